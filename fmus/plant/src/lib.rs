@@ -1,0 +1,1 @@
+//! The CsiPmsmPlant FMU binary (being written).

@@ -1,0 +1,1 @@
+//! The sensorless FOC controller of DESIGN.md §4 (being written).

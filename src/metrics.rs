@@ -1,0 +1,1 @@
+//! Startup figures of DESIGN.md §5 computed from a trace (being written).

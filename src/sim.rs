@@ -1,0 +1,1 @@
+//! Direct closed-loop simulation of plant and controller without FMI (being written).
