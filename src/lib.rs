@@ -11,6 +11,9 @@
 //! - `packager`: builds the FMU archives.
 
 pub mod controller;
+pub mod fmi2;
 pub mod metrics;
+pub mod models;
+pub mod packager;
 pub mod plant;
 pub mod sim;

@@ -1,1 +1,5 @@
-//! The CsiPmsmPlant FMU binary (being written).
+//! The CsiPmsmPlant FMU binary: the generic FMI 2.0 entry points bound to the plant model.
+// The library name must equal the FMU's modelIdentifier.
+#![allow(non_snake_case)]
+
+csifoc::export_fmi2!(csifoc::models::plant::PlantModel);

@@ -1,0 +1,209 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="2.0" modelName="CsiPmsmPlant" guid="{0fa4922f-0d7b-d21b-51fe-5c1cb0078c3a}" description="CSI-fed surface PMSM submersible-pump drive: diode front end with asymmetric H-bridge, DC-link inductor, averaged current-source inverter, output filter capacitors, long cable (series R-L or one pi section), SPMSM and pump load with breakaway friction." version="0.1.0" generationTool="csifoc 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
+  <CoSimulation modelIdentifier="CsiPmsmPlant" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
+  <UnitDefinitions>
+    <Unit name="A">
+      <BaseUnit A="1"/>
+    </Unit>
+    <Unit name="V">
+      <BaseUnit kg="1" m="2" s="-3" A="-1"/>
+    </Unit>
+    <Unit name="Ohm">
+      <BaseUnit kg="1" m="2" s="-3" A="-2"/>
+    </Unit>
+    <Unit name="H">
+      <BaseUnit kg="1" m="2" s="-2" A="-2"/>
+      <DisplayUnit name="mH" factor="1000"/>
+    </Unit>
+    <Unit name="F">
+      <BaseUnit kg="-1" m="-2" s="4" A="2"/>
+      <DisplayUnit name="uF" factor="1000000"/>
+    </Unit>
+    <Unit name="Wb">
+      <BaseUnit kg="1" m="2" s="-2" A="-1"/>
+    </Unit>
+    <Unit name="s">
+      <BaseUnit s="1"/>
+      <DisplayUnit name="ms" factor="1000"/>
+    </Unit>
+    <Unit name="Hz">
+      <BaseUnit s="-1"/>
+    </Unit>
+    <Unit name="rad">
+      <BaseUnit rad="1"/>
+      <DisplayUnit name="deg" factor="57.29577951308232"/>
+    </Unit>
+    <Unit name="rpm">
+      <BaseUnit s="-1" rad="1" factor="0.10471975511965977"/>
+    </Unit>
+    <Unit name="N.m">
+      <BaseUnit kg="1" m="2" s="-2"/>
+    </Unit>
+    <Unit name="kg.m2">
+      <BaseUnit kg="1" m="2"/>
+    </Unit>
+    <Unit name="N.m.s/rad">
+      <BaseUnit kg="1" m="2" s="-1" rad="-1"/>
+    </Unit>
+    <Unit name="N.m.s2/rad2">
+      <BaseUnit kg="1" m="2" rad="-2"/>
+    </Unit>
+  </UnitDefinitions>
+  <LogCategories>
+    <Category name="logEvents" description="Model events: mode changes, guards that hold a switch back, limits reached"/>
+    <Category name="logStatusWarning" description="Warnings (on unless switched off)"/>
+    <Category name="logStatusError" description="Errors with their reason (on unless switched off)"/>
+    <Category name="logCalls" description="Every FMI function call with its arguments"/>
+  </LogCategories>
+  <DefaultExperiment startTime="0" stopTime="5" stepSize="0.0001"/>
+  <ModelVariables>
+    <ScalarVariable name="R_s" valueReference="0" description="Stator resistance per phase" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="Ohm" start="2.16" min="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="L_s" valueReference="1" description="Stator inductance per phase (&gt; 0)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="H" displayUnit="mH" start="0.00456" min="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="R_c" valueReference="2" description="Cable series resistance per phase" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="Ohm" start="11.76" min="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="L_c" valueReference="3" description="Cable series inductance per phase (&gt; 0)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="H" displayUnit="mH" start="0.0097" min="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="C_c" valueReference="4" description="Cable shunt capacitance per phase (pi section: half at each end)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="F" displayUnit="uF" start="1.11e-7" min="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="pole_pairs" valueReference="5" description="Motor pole pairs P" causality="parameter" variability="fixed" initial="exact">
+      <Integer start="6" min="1"/>
+    </ScalarVariable>
+    <ScalarVariable name="V_grid" valueReference="6" description="Grid line-to-line rms voltage; v_rect = 1.35 V_grid (&gt; 0)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="V" start="480" min="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="f_grid" valueReference="7" description="Grid frequency (&gt; 0)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="Hz" start="60" min="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="L_dc" valueReference="8" description="DC-link inductance (&gt; 0)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="H" displayUnit="mH" start="0.01" min="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="C_o" valueReference="9" description="CSI output filter capacitance per phase, Y-equivalent (&gt; 0)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="F" displayUnit="uF" start="5e-5" min="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="psi_f" valueReference="10" description="Permanent-magnet flux linkage (&gt; 0)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="Wb" start="0.7" min="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="J" valueReference="11" description="Rotor plus pump inertia (&gt; 0)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="kg.m2" start="0.08" min="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="B" valueReference="12" description="Viscous friction" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="N.m.s/rad" start="0.005" min="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="k_pump" valueReference="13" description="Pump load coefficient: T = k_pump w|w|" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="N.m.s2/rad2" start="0.011" min="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="T_break" valueReference="14" description="Breakaway (Coulomb) friction torque" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="N.m" start="2.2" min="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="R_dc" valueReference="15" description="DC-link resistance" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="Ohm" start="0.1" min="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="theta0" valueReference="16" description="Initial electrical rotor angle" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="rad" displayUnit="deg" start="0.3"/>
+    </ScalarVariable>
+    <ScalarVariable name="cable_model" valueReference="17" description="0: series R-L cable; 1: one pi section" causality="parameter" variability="fixed" initial="exact">
+      <Integer start="0" min="0" max="1"/>
+    </ScalarVariable>
+    <ScalarVariable name="h_max" valueReference="18" description="Largest internal integration step (&gt; 0)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="s" start="5e-6" min="0" max="0.001"/>
+    </ScalarVariable>
+    <ScalarVariable name="m_a" valueReference="19" description="CSI modulation, phase a (common mode removed, |m_alphabeta| limited to 1)" causality="input" variability="continuous">
+      <Real start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="m_b" valueReference="20" description="CSI modulation, phase b" causality="input" variability="continuous">
+      <Real start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="m_c" valueReference="21" description="CSI modulation, phase c" causality="input" variability="continuous">
+      <Real start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="duty_dc" valueReference="22" description="Duty of the asymmetric H-bridge on the DC link" causality="input" variability="continuous">
+      <Real start="0" min="-1" max="1"/>
+    </ScalarVariable>
+    <ScalarVariable name="load_torque" valueReference="23" description="Additional load torque on the shaft" causality="input" variability="continuous">
+      <Real unit="N.m" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="i_a" valueReference="24" description="Line current into the cable, phase a, after the filter capacitors" causality="output" variability="continuous" initial="calculated">
+      <Real unit="A"/>
+    </ScalarVariable>
+    <ScalarVariable name="i_b" valueReference="25" description="Line current into the cable, phase b" causality="output" variability="continuous" initial="calculated">
+      <Real unit="A"/>
+    </ScalarVariable>
+    <ScalarVariable name="i_c" valueReference="26" description="Line current into the cable, phase c" causality="output" variability="continuous" initial="calculated">
+      <Real unit="A"/>
+    </ScalarVariable>
+    <ScalarVariable name="v_a" valueReference="27" description="Filter capacitor phase voltage, phase a" causality="output" variability="continuous" initial="calculated">
+      <Real unit="V"/>
+    </ScalarVariable>
+    <ScalarVariable name="v_b" valueReference="28" description="Filter capacitor phase voltage, phase b" causality="output" variability="continuous" initial="calculated">
+      <Real unit="V"/>
+    </ScalarVariable>
+    <ScalarVariable name="v_c" valueReference="29" description="Filter capacitor phase voltage, phase c" causality="output" variability="continuous" initial="calculated">
+      <Real unit="V"/>
+    </ScalarVariable>
+    <ScalarVariable name="i_dc" valueReference="30" description="DC-link current" causality="output" variability="continuous" initial="calculated">
+      <Real unit="A"/>
+    </ScalarVariable>
+    <ScalarVariable name="theta_e" valueReference="31" description="True electrical rotor angle, wrapped to [-pi, pi) (verification only)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="rad" displayUnit="deg"/>
+    </ScalarVariable>
+    <ScalarVariable name="speed" valueReference="32" description="True mechanical speed (verification only)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="rpm"/>
+    </ScalarVariable>
+    <ScalarVariable name="torque" valueReference="33" description="Electromagnetic torque (verification only)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="N.m"/>
+    </ScalarVariable>
+    <ScalarVariable name="i_d" valueReference="34" description="True motor current, rotor d axis (verification only)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="A"/>
+    </ScalarVariable>
+    <ScalarVariable name="i_q" valueReference="35" description="True motor current, rotor q axis (verification only)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="A"/>
+    </ScalarVariable>
+    <ScalarVariable name="v_dc" valueReference="36" description="CSI DC-side voltage v_inv = 1.5 (m_alpha v_alpha + m_beta v_beta)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="V"/>
+    </ScalarVariable>
+    <ScalarVariable name="m_limited" valueReference="37" description="True when |m_alphabeta| exceeded 1 and was limited in the last step" causality="output" variability="discrete" initial="calculated">
+      <Boolean/>
+    </ScalarVariable>
+  </ModelVariables>
+  <ModelStructure>
+    <Outputs>
+      <Unknown index="25" dependencies=""/>
+      <Unknown index="26" dependencies=""/>
+      <Unknown index="27" dependencies=""/>
+      <Unknown index="28" dependencies=""/>
+      <Unknown index="29" dependencies=""/>
+      <Unknown index="30" dependencies=""/>
+      <Unknown index="31" dependencies=""/>
+      <Unknown index="32" dependencies=""/>
+      <Unknown index="33" dependencies=""/>
+      <Unknown index="34" dependencies=""/>
+      <Unknown index="35" dependencies=""/>
+      <Unknown index="36" dependencies=""/>
+      <Unknown index="37" dependencies=""/>
+      <Unknown index="38" dependencies=""/>
+    </Outputs>
+    <InitialUnknowns>
+      <Unknown index="25" dependencies=""/>
+      <Unknown index="26" dependencies=""/>
+      <Unknown index="27" dependencies=""/>
+      <Unknown index="28" dependencies=""/>
+      <Unknown index="29" dependencies=""/>
+      <Unknown index="30" dependencies=""/>
+      <Unknown index="31" dependencies=""/>
+      <Unknown index="32" dependencies="17"/>
+      <Unknown index="33" dependencies=""/>
+      <Unknown index="34" dependencies=""/>
+      <Unknown index="35" dependencies=""/>
+      <Unknown index="36" dependencies=""/>
+      <Unknown index="37" dependencies=""/>
+      <Unknown index="38" dependencies=""/>
+    </InitialUnknowns>
+  </ModelStructure>
+</fmiModelDescription>

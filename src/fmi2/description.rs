@@ -1,0 +1,422 @@
+//! modelDescription.xml generated from a model's variable table (serde + quick-xml), the
+//! GUID (a stable hash of the whole interface), and the checks that keep a table legal.
+//!
+//! Owns: the XML schema subset FMI 2.0 Co-Simulation needs, `ModelStructure` derivation,
+//! `UnitDefinitions` for the units used, and [`validate_table`]. Must not know any model.
+
+use std::collections::BTreeSet;
+
+use serde::Serialize;
+use sha2::{Digest, Sha256};
+
+use super::model::{LogCategory, Model};
+use super::units;
+use super::vars::{Causality, VarDecl, VarType, Variability};
+
+/// Name and version written as `generationTool`.
+pub const GENERATION_TOOL: &str = concat!("csifoc ", env!("CARGO_PKG_VERSION"));
+
+#[derive(Serialize)]
+#[serde(rename = "fmiModelDescription")]
+struct Fmd {
+    #[serde(rename = "@fmiVersion")]
+    fmi_version: &'static str,
+    #[serde(rename = "@modelName")]
+    model_name: &'static str,
+    #[serde(rename = "@guid")]
+    guid: String,
+    #[serde(rename = "@description")]
+    description: &'static str,
+    #[serde(rename = "@version")]
+    version: &'static str,
+    #[serde(rename = "@generationTool")]
+    generation_tool: &'static str,
+    #[serde(rename = "@variableNamingConvention")]
+    naming: &'static str,
+    #[serde(rename = "@numberOfEventIndicators")]
+    event_indicators: u32,
+    #[serde(rename = "CoSimulation")]
+    co_simulation: CoSim,
+    #[serde(rename = "UnitDefinitions")]
+    units: UnitDefs,
+    #[serde(rename = "LogCategories")]
+    log_categories: LogCats,
+    #[serde(rename = "DefaultExperiment")]
+    default_experiment: DefExp,
+    #[serde(rename = "ModelVariables")]
+    variables: ModelVars,
+    #[serde(rename = "ModelStructure")]
+    structure: Structure,
+}
+
+#[derive(Serialize)]
+struct CoSim {
+    #[serde(rename = "@modelIdentifier")]
+    model_identifier: &'static str,
+    #[serde(rename = "@needsExecutionTool")]
+    needs_execution_tool: bool,
+    #[serde(rename = "@canHandleVariableCommunicationStepSize")]
+    variable_step: bool,
+    #[serde(rename = "@canInterpolateInputs")]
+    interpolate_inputs: bool,
+    #[serde(rename = "@maxOutputDerivativeOrder")]
+    max_output_derivative_order: u32,
+    #[serde(rename = "@canRunAsynchronuously")]
+    asynchronous: bool,
+    #[serde(rename = "@canBeInstantiatedOnlyOncePerProcess")]
+    once_per_process: bool,
+    #[serde(rename = "@canNotUseMemoryManagementFunctions")]
+    no_memory_functions: bool,
+    #[serde(rename = "@canGetAndSetFMUstate")]
+    get_set_state: bool,
+    #[serde(rename = "@canSerializeFMUstate")]
+    serialize_state: bool,
+    #[serde(rename = "@providesDirectionalDerivative")]
+    directional_derivative: bool,
+}
+
+#[derive(Serialize)]
+struct UnitDefs {
+    #[serde(rename = "Unit")]
+    units: Vec<UnitXml>,
+}
+
+#[derive(Serialize)]
+struct UnitXml {
+    #[serde(rename = "@name")]
+    name: &'static str,
+    #[serde(rename = "BaseUnit")]
+    base: BaseXml,
+    #[serde(rename = "DisplayUnit", skip_serializing_if = "Vec::is_empty")]
+    display: Vec<DisplayXml>,
+}
+
+#[derive(Serialize)]
+struct BaseXml {
+    #[serde(rename = "@kg", skip_serializing_if = "is_zero")]
+    kg: i32,
+    #[serde(rename = "@m", skip_serializing_if = "is_zero")]
+    m: i32,
+    #[serde(rename = "@s", skip_serializing_if = "is_zero")]
+    s: i32,
+    #[serde(rename = "@A", skip_serializing_if = "is_zero")]
+    a: i32,
+    #[serde(rename = "@rad", skip_serializing_if = "is_zero")]
+    rad: i32,
+    #[serde(rename = "@factor", skip_serializing_if = "Option::is_none")]
+    factor: Option<String>,
+}
+
+#[derive(Serialize)]
+struct DisplayXml {
+    #[serde(rename = "@name")]
+    name: &'static str,
+    #[serde(rename = "@factor")]
+    factor: String,
+}
+
+#[derive(Serialize)]
+struct LogCats {
+    #[serde(rename = "Category")]
+    categories: Vec<CategoryXml>,
+}
+
+#[derive(Serialize)]
+struct CategoryXml {
+    #[serde(rename = "@name")]
+    name: &'static str,
+    #[serde(rename = "@description")]
+    description: &'static str,
+}
+
+#[derive(Serialize)]
+struct DefExp {
+    #[serde(rename = "@startTime")]
+    start: String,
+    #[serde(rename = "@stopTime")]
+    stop: String,
+    #[serde(rename = "@stepSize")]
+    step: String,
+}
+
+#[derive(Serialize)]
+struct ModelVars {
+    #[serde(rename = "ScalarVariable")]
+    variables: Vec<ScalarXml>,
+}
+
+#[derive(Serialize)]
+struct ScalarXml {
+    #[serde(rename = "@name")]
+    name: &'static str,
+    #[serde(rename = "@valueReference")]
+    value_reference: u32,
+    #[serde(rename = "@description", skip_serializing_if = "str::is_empty")]
+    description: &'static str,
+    #[serde(rename = "@causality")]
+    causality: &'static str,
+    #[serde(rename = "@variability")]
+    variability: &'static str,
+    #[serde(rename = "@initial", skip_serializing_if = "Option::is_none")]
+    initial: Option<&'static str>,
+    #[serde(rename = "$value")]
+    ty: TypeXml,
+}
+
+#[derive(Serialize)]
+enum TypeXml {
+    Real {
+        #[serde(rename = "@unit", skip_serializing_if = "Option::is_none")]
+        unit: Option<&'static str>,
+        #[serde(rename = "@displayUnit", skip_serializing_if = "Option::is_none")]
+        display_unit: Option<&'static str>,
+        #[serde(rename = "@start", skip_serializing_if = "Option::is_none")]
+        start: Option<String>,
+        #[serde(rename = "@min", skip_serializing_if = "Option::is_none")]
+        min: Option<String>,
+        #[serde(rename = "@max", skip_serializing_if = "Option::is_none")]
+        max: Option<String>,
+    },
+    Integer {
+        #[serde(rename = "@start", skip_serializing_if = "Option::is_none")]
+        start: Option<String>,
+        #[serde(rename = "@min", skip_serializing_if = "Option::is_none")]
+        min: Option<String>,
+        #[serde(rename = "@max", skip_serializing_if = "Option::is_none")]
+        max: Option<String>,
+    },
+    Boolean {
+        #[serde(rename = "@start", skip_serializing_if = "Option::is_none")]
+        start: Option<&'static str>,
+    },
+}
+
+#[derive(Serialize)]
+struct Structure {
+    #[serde(rename = "Outputs")]
+    outputs: Unknowns,
+    #[serde(rename = "InitialUnknowns")]
+    initial_unknowns: Unknowns,
+}
+
+#[derive(Serialize)]
+struct Unknowns {
+    #[serde(rename = "Unknown")]
+    unknowns: Vec<UnknownXml>,
+}
+
+#[derive(Serialize)]
+struct UnknownXml {
+    #[serde(rename = "@index")]
+    index: usize,
+    #[serde(rename = "@dependencies", skip_serializing_if = "Option::is_none")]
+    dependencies: Option<String>,
+}
+
+fn is_zero(x: &i32) -> bool {
+    *x == 0
+}
+
+/// A Real as written in XML: shortest text that reads back to the same double.
+pub fn real_text(x: f64) -> String {
+    let s = format!("{x:?}");
+    s.strip_suffix(".0").map(str::to_string).unwrap_or(s)
+}
+
+/// Check that a variable table is legal FMI 2.0 and consistent with the unit registry.
+pub fn validate_table(table: &[VarDecl]) -> Result<(), String> {
+    let mut names = BTreeSet::new();
+    for (vr, v) in table.iter().enumerate() {
+        let at = format!("variable `{}` (value reference {vr})", v.name);
+        if !names.insert(v.name) {
+            return Err(format!("{at}: the name is declared twice"));
+        }
+        if v.causality == Causality::Parameter && !matches!(v.variability, Variability::Fixed | Variability::Tunable) {
+            return Err(format!("{at}: a parameter must be fixed or tunable"));
+        }
+        if v.causality != Causality::Parameter && matches!(v.variability, Variability::Fixed | Variability::Tunable) {
+            return Err(format!("{at}: only parameters may be fixed or tunable"));
+        }
+        if v.ty != VarType::Real && v.variability == Variability::Continuous {
+            return Err(format!("{at}: only Real variables may be continuous"));
+        }
+        if v.is_settable() != v.start.is_some() {
+            return Err(format!("{at}: parameters and inputs need a start value, calculated variables must have none"));
+        }
+        if let Some(unit) = v.unit {
+            let Some(u) = units::find(unit) else {
+                return Err(format!("{at}: unit `{unit}` is not in the unit registry (src/fmi2/units.rs)"));
+            };
+            if let Some(d) = v.display_unit
+                && !u.display.iter().any(|x| x.name == d)
+            {
+                return Err(format!("{at}: display unit `{d}` is not defined for unit `{unit}`"));
+            }
+        } else if v.display_unit.is_some() {
+            return Err(format!("{at}: a display unit needs a unit"));
+        }
+        if v.ty != VarType::Real && v.unit.is_some() {
+            return Err(format!("{at}: only Real variables carry units"));
+        }
+        if let (Some(lo), Some(hi)) = (v.min, v.max)
+            && lo > hi
+        {
+            return Err(format!("{at}: min {lo} > max {hi}"));
+        }
+        if let Some(s) = v.start {
+            if v.min.is_some_and(|lo| s < lo) || v.max.is_some_and(|hi| s > hi) {
+                return Err(format!("{at}: start {s} is outside [min, max]"));
+            }
+            if v.ty == VarType::Integer && (s.fract() != 0.0 || s.abs() > f64::from(i32::MAX)) {
+                return Err(format!("{at}: Integer start {s} is not an i32"));
+            }
+        }
+        for dep in v.initial_dependencies.unwrap_or(&[]).iter().chain(v.output_dependencies) {
+            match table.iter().find(|d| d.name == *dep) {
+                Some(d) if d.is_settable() => {}
+                Some(_) => return Err(format!("{at}: dependency `{dep}` is not a parameter or input")),
+                None => return Err(format!("{at}: dependency `{dep}` is not a variable of this model")),
+            }
+        }
+        if v.causality != Causality::Output && (v.initial_dependencies.is_some() || !v.output_dependencies.is_empty()) {
+            return Err(format!("{at}: only outputs declare dependencies"));
+        }
+    }
+    Ok(())
+}
+
+fn indices(table: &[VarDecl], names: &[&str]) -> String {
+    let mut idx: Vec<usize> =
+        names.iter().map(|n| table.iter().position(|d| d.name == *n).expect("validated") + 1).collect();
+    idx.sort_unstable();
+    idx.iter().map(|i| i.to_string()).collect::<Vec<_>>().join(" ")
+}
+
+fn build<M: Model>(guid: String) -> Result<Fmd, String> {
+    let info = M::info();
+    let table = M::variables();
+    validate_table(table).map_err(|e| format!("{}: {e}", info.model_identifier))?;
+
+    let used: BTreeSet<&str> = table.iter().filter_map(|v| v.unit).collect();
+    let units = units::UNITS
+        .iter()
+        .filter(|u| used.contains(u.name))
+        .map(|u| UnitXml {
+            name: u.name,
+            base: BaseXml {
+                kg: u.base.kg,
+                m: u.base.m,
+                s: u.base.s,
+                a: u.base.a,
+                rad: u.base.rad,
+                factor: (u.base.factor != 1.0).then(|| real_text(u.base.factor)),
+            },
+            display: u.display.iter().map(|d| DisplayXml { name: d.name, factor: real_text(d.factor) }).collect(),
+        })
+        .collect();
+
+    let variables = table
+        .iter()
+        .enumerate()
+        .map(|(vr, v)| ScalarXml {
+            name: v.name,
+            value_reference: vr as u32,
+            description: v.description,
+            causality: v.causality.name(),
+            variability: v.variability.name(),
+            initial: v.initial().map(|i| i.name()),
+            ty: match v.ty {
+                VarType::Real => TypeXml::Real {
+                    unit: v.unit,
+                    display_unit: v.display_unit,
+                    start: v.start.map(real_text),
+                    min: v.min.map(real_text),
+                    max: v.max.map(real_text),
+                },
+                VarType::Integer => TypeXml::Integer {
+                    start: v.start.map(|s| (s as i32).to_string()),
+                    min: v.min.map(|s| (s as i32).to_string()),
+                    max: v.max.map(|s| (s as i32).to_string()),
+                },
+                VarType::Boolean => {
+                    TypeXml::Boolean { start: v.start.map(|s| if s != 0.0 { "true" } else { "false" }) }
+                }
+            },
+        })
+        .collect();
+
+    let outputs = table
+        .iter()
+        .enumerate()
+        .filter(|(_, v)| v.causality == Causality::Output)
+        .map(|(i, v)| UnknownXml { index: i + 1, dependencies: Some(indices(table, v.output_dependencies)) })
+        .collect();
+    let initial_unknowns = table
+        .iter()
+        .enumerate()
+        .filter(|(_, v)| v.causality == Causality::Output)
+        .map(|(i, v)| UnknownXml { index: i + 1, dependencies: v.initial_dependencies.map(|d| indices(table, d)) })
+        .collect();
+
+    let de = info.default_experiment;
+    Ok(Fmd {
+        fmi_version: "2.0",
+        model_name: info.model_identifier,
+        guid,
+        description: info.description,
+        version: info.version,
+        generation_tool: GENERATION_TOOL,
+        naming: "flat",
+        event_indicators: 0,
+        co_simulation: CoSim {
+            model_identifier: info.model_identifier,
+            needs_execution_tool: false,
+            variable_step: true,
+            interpolate_inputs: false,
+            max_output_derivative_order: 0,
+            asynchronous: false,
+            once_per_process: false,
+            no_memory_functions: true,
+            get_set_state: true,
+            serialize_state: true,
+            directional_derivative: false,
+        },
+        units: UnitDefs { units },
+        log_categories: LogCats {
+            categories: LogCategory::ALL
+                .iter()
+                .map(|c| CategoryXml { name: c.name(), description: c.description() })
+                .collect(),
+        },
+        default_experiment: DefExp {
+            start: real_text(de.start_time),
+            stop: real_text(de.stop_time),
+            step: real_text(de.step_size),
+        },
+        variables: ModelVars { variables },
+        structure: Structure { outputs: Unknowns { unknowns: outputs }, initial_unknowns: Unknowns { unknowns: initial_unknowns } },
+    })
+}
+
+fn render_with<M: Model>(guid: String) -> Result<String, String> {
+    let fmd = build::<M>(guid)?;
+    let mut body = String::new();
+    let mut ser = quick_xml::se::Serializer::new(&mut body);
+    ser.indent(' ', 2);
+    fmd.serialize(ser).map_err(|e| format!("modelDescription.xml could not be written: {e}"))?;
+    Ok(format!("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n{body}\n"))
+}
+
+/// The GUID: SHA-256 of the modelDescription.xml rendered with an empty GUID, formatted
+/// as `{8-4-4-4-12}` hex. Any change of the interface changes it.
+pub fn guid<M: Model>() -> String {
+    let text = render_with::<M>(String::new()).unwrap_or_else(|e| e);
+    let d = Sha256::digest(text.as_bytes());
+    let h: String = d.iter().take(16).map(|b| format!("{b:02x}")).collect();
+    format!("{{{}-{}-{}-{}-{}}}", &h[0..8], &h[8..12], &h[12..16], &h[16..20], &h[20..32])
+}
+
+/// The complete modelDescription.xml of model `M`.
+pub fn model_description<M: Model>() -> Result<String, String> {
+    render_with::<M>(guid::<M>())
+}

@@ -1,0 +1,825 @@
+//! One FMU instance in safe Rust: the FMI 2.0 Co-Simulation calling-sequence state
+//! machine (checked in one place, [`Instance::enter`]), the checks on every argument,
+//! logging through the importer's logger, and the FMU state snapshots.
+//!
+//! Owns: [`Instance`], [`Status`], [`FmuState`], [`LogSink`]. Must not know any model, nor
+//! touch raw pointers: the C ABI (`abi.rs`) converts arguments and calls in here.
+
+use std::path::PathBuf;
+
+use percent_encoding::percent_decode_str;
+use serde::{Deserialize, Serialize};
+
+use super::description::guid;
+use super::model::{LogCategory, Model, StepLog};
+use super::state;
+use super::vars::{Causality, Values, VarDecl, VarType, Variability};
+
+/// `fmi2Status`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+#[repr(i32)]
+pub enum Status {
+    /// fmi2OK
+    Ok = 0,
+    /// fmi2Warning
+    Warning = 1,
+    /// fmi2Discard
+    Discard = 2,
+    /// fmi2Error
+    Error = 3,
+    /// fmi2Fatal
+    Fatal = 4,
+    /// fmi2Pending
+    Pending = 5,
+}
+
+impl Status {
+    /// Name as in the standard, for log lines.
+    pub fn name(self) -> &'static str {
+        match self {
+            Status::Ok => "fmi2OK",
+            Status::Warning => "fmi2Warning",
+            Status::Discard => "fmi2Discard",
+            Status::Error => "fmi2Error",
+            Status::Fatal => "fmi2Fatal",
+            Status::Pending => "fmi2Pending",
+        }
+    }
+}
+
+/// `fmi2Type::fmi2CoSimulation`.
+pub const FMI2_COSIMULATION: i32 = 1;
+
+/// States of the FMI 2.0 Co-Simulation state machine (no asynchronous steps, so
+/// stepInProgress and stepCanceled never occur).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum FmuState {
+    /// After fmi2Instantiate / fmi2Reset.
+    Instantiated,
+    /// Between fmi2EnterInitializationMode and fmi2ExitInitializationMode.
+    InitializationMode,
+    /// Ready for fmi2DoStep.
+    StepComplete,
+    /// A step failed; outputs may be read, then terminate, reset or restore a state.
+    StepFailed,
+    /// After fmi2Terminate.
+    Terminated,
+    /// After an fmi2Error of the computation.
+    Error,
+}
+
+impl FmuState {
+    fn bit(self) -> u8 {
+        1 << (self as u8)
+    }
+
+    fn name(self) -> &'static str {
+        match self {
+            FmuState::Instantiated => "Instantiated",
+            FmuState::InitializationMode => "InitializationMode",
+            FmuState::StepComplete => "StepComplete",
+            FmuState::StepFailed => "StepFailed",
+            FmuState::Terminated => "Terminated",
+            FmuState::Error => "Error",
+        }
+    }
+}
+
+const INSTANTIATED: u8 = 1 << 0;
+const INIT: u8 = 1 << 1;
+const STEP_COMPLETE: u8 = 1 << 2;
+const STEP_FAILED: u8 = 1 << 3;
+const TERMINATED: u8 = 1 << 4;
+const ERROR: u8 = 1 << 5;
+const ANY: u8 = INSTANTIATED | INIT | STEP_COMPLETE | STEP_FAILED | TERMINATED | ERROR;
+
+/// Every instance function, with the states it may be called in (FMI 2.0 §4.2.4).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Call {
+    /// fmi2SetDebugLogging
+    SetDebugLogging,
+    /// fmi2SetupExperiment
+    SetupExperiment,
+    /// fmi2EnterInitializationMode
+    EnterInitializationMode,
+    /// fmi2ExitInitializationMode
+    ExitInitializationMode,
+    /// fmi2Terminate
+    Terminate,
+    /// fmi2Reset
+    Reset,
+    /// fmi2Get{Real,Integer,Boolean,String}
+    Get,
+    /// fmi2SetReal
+    SetReal,
+    /// fmi2Set{Integer,Boolean,String}
+    SetOther,
+    /// fmi2{Get,Set,Free}FMUstate, fmi2Serialize..., fmi2DeSerializeFMUstate
+    State,
+    /// fmi2GetDirectionalDerivative
+    DirectionalDerivative,
+    /// fmi2SetRealInputDerivatives
+    SetInputDerivatives,
+    /// fmi2GetRealOutputDerivatives
+    GetOutputDerivatives,
+    /// fmi2DoStep
+    DoStep,
+    /// fmi2CancelStep
+    CancelStep,
+    /// fmi2Get*Status
+    GetStatus,
+}
+
+impl Call {
+    fn allowed(self) -> u8 {
+        match self {
+            Call::SetDebugLogging | Call::Reset | Call::State => ANY,
+            Call::SetupExperiment | Call::EnterInitializationMode => INSTANTIATED,
+            Call::ExitInitializationMode => INIT,
+            Call::Terminate => STEP_COMPLETE | STEP_FAILED,
+            Call::Get | Call::DirectionalDerivative => INIT | STEP_COMPLETE | STEP_FAILED | TERMINATED | ERROR,
+            Call::SetReal | Call::SetOther | Call::SetInputDerivatives => INSTANTIATED | INIT | STEP_COMPLETE,
+            Call::GetOutputDerivatives => STEP_COMPLETE | STEP_FAILED | TERMINATED | ERROR,
+            Call::DoStep => STEP_COMPLETE,
+            Call::CancelStep => 0,
+            Call::GetStatus => STEP_COMPLETE | STEP_FAILED | TERMINATED,
+        }
+    }
+}
+
+/// Where log lines go: the importer's `fmi2CallbackLogger` with its componentEnvironment
+/// (implemented in the C ABI), or a Rust closure in tests.
+pub trait LogSink: Send {
+    /// Deliver one line.
+    fn log(&self, instance_name: &str, status: Status, category: &str, message: &str);
+}
+
+/// The part of an instance that `fmi2GetFMUstate` saves and `fmi2SetFMUstate` restores.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(bound = "")]
+pub struct Snapshot<M: Model> {
+    state: FmuState,
+    values: Values,
+    model: Option<M>,
+    time: f64,
+    start_time: f64,
+    stop_time: Option<f64>,
+}
+
+/// A running instance of model `M`.
+pub struct Instance<M: Model> {
+    name: String,
+    guid: String,
+    sink: Box<dyn LogSink>,
+    categories: [bool; LogCategory::ALL.len()],
+    resource_dir: Option<PathBuf>,
+    core: Snapshot<M>,
+}
+
+/// `Err(status)` short-circuits an instance function with that status.
+type Res<T = ()> = Result<T, Status>;
+
+fn join<T: std::fmt::Display>(items: &[T]) -> String {
+    let parts: Vec<String> = items.iter().map(|x| x.to_string()).collect();
+    format!("[{}]", parts.join(", "))
+}
+
+impl<M: Model> Instance<M> {
+    /// `fmi2Instantiate`: check the arguments against this FMU; `None` (after a logged
+    /// reason) when they do not fit.
+    pub fn instantiate(
+        name: &str,
+        fmu_type: i32,
+        fmu_guid: &str,
+        resource_location: Option<&str>,
+        logging_on: bool,
+        sink: Box<dyn LogSink>,
+    ) -> Option<Self> {
+        let mut categories = [false; LogCategory::ALL.len()];
+        for c in LogCategory::ALL {
+            categories[c.index()] = c.on_by_default(logging_on);
+        }
+        let table = M::variables();
+        let mut inst = Instance {
+            name: name.to_string(),
+            guid: guid::<M>(),
+            sink,
+            categories,
+            resource_dir: None,
+            core: Snapshot {
+                state: FmuState::Instantiated,
+                values: Values::from_table(table),
+                model: None,
+                time: 0.0,
+                start_time: 0.0,
+                stop_time: None,
+            },
+        };
+        inst.trace(|| {
+            format!(
+                "fmi2Instantiate(instanceName=\"{name}\", fmuType={fmu_type}, fmuGUID=\"{fmu_guid}\", \
+                 fmuResourceLocation={resource_location:?}, loggingOn={logging_on})"
+            )
+        });
+        if name.is_empty() {
+            inst.error("fmi2Instantiate: instanceName must not be empty");
+            return None;
+        }
+        if fmu_type != FMI2_COSIMULATION {
+            inst.error(&format!(
+                "fmi2Instantiate: fmuType = {fmu_type} is not supported: {} is a Co-Simulation FMU only \
+                 (fmuType must be fmi2CoSimulation = 1)",
+                M::info().model_identifier
+            ));
+            return None;
+        }
+        if fmu_guid != inst.guid {
+            inst.error(&format!(
+                "fmi2Instantiate: GUID mismatch: the importer passed \"{fmu_guid}\" but this binary of {} has \
+                 \"{}\"; the binary does not belong to the modelDescription.xml you read — re-extract the FMU",
+                M::info().model_identifier,
+                inst.guid
+            ));
+            return None;
+        }
+        if let Some(uri) = resource_location {
+            match decode_file_uri(uri) {
+                Ok(path) => {
+                    if !path.is_dir() {
+                        inst.log(
+                            LogCategory::Events,
+                            Status::Ok,
+                            &format!("fmuResourceLocation \"{uri}\" is not an existing directory ({})", path.display()),
+                        );
+                    }
+                    inst.resource_dir = Some(path);
+                }
+                Err(why) => {
+                    inst.error(&format!("fmi2Instantiate: fmuResourceLocation \"{uri}\" {why}"));
+                    return None;
+                }
+            }
+        }
+        Some(inst)
+    }
+
+    /// The instance name.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// The decoded resource directory, when the importer gave one.
+    pub fn resource_dir(&self) -> Option<&std::path::Path> {
+        self.resource_dir.as_deref()
+    }
+
+    /// The current FSM state.
+    pub fn state(&self) -> FmuState {
+        self.core.state
+    }
+
+    // ---------------------------------------------------------------- logging
+
+    fn log(&self, category: LogCategory, status: Status, message: &str) {
+        if self.categories[category.index()] {
+            self.sink.log(&self.name, status, category.name(), message);
+        }
+    }
+
+    fn error(&self, message: &str) {
+        self.log(LogCategory::Error, Status::Error, message);
+    }
+
+    /// Log an error and return `Err(Status::Error)`.
+    fn fail<T>(&self, message: &str) -> Res<T> {
+        self.error(message);
+        Err(Status::Error)
+    }
+
+    fn trace(&self, line: impl FnOnce() -> String) {
+        if self.categories[LogCategory::Calls.index()] {
+            self.sink.log(&self.name, Status::Ok, LogCategory::Calls.name(), &line());
+        }
+    }
+
+    /// Log the model's lines; `Warning` if any was a warning.
+    fn flush(&self, log: StepLog) -> Status {
+        let mut status = Status::Ok;
+        for (cat, line) in &log.lines {
+            let s = if *cat == LogCategory::Warning { Status::Warning } else { Status::Ok };
+            status = status.max(s);
+            self.log(*cat, s, line);
+        }
+        status
+    }
+
+    /// Log a panic caught at the C boundary and put the instance in the Error state.
+    pub fn panicked(&mut self, function: &str, message: &str) {
+        self.core.state = FmuState::Error;
+        self.error(&format!(
+            "{function}: internal error (a bug in {}, please report it): {message}; the instance is now in the \
+             Error state — call fmi2Reset or fmi2FreeInstance",
+            M::info().model_identifier
+        ));
+    }
+
+    /// The calling-sequence check, in one place for every function.
+    fn enter(&self, call: Call, function: &str) -> Res {
+        if call.allowed() & self.core.state.bit() == 0 {
+            return self.fail(&format!(
+                "{function}: illegal call sequence: not allowed in state {}",
+                self.core.state.name()
+            ));
+        }
+        Ok(())
+    }
+
+    fn finish(r: Res<Status>) -> Status {
+        r.unwrap_or_else(|s| s)
+    }
+
+    // ---------------------------------------------------------------- life cycle
+
+    /// `fmi2SetDebugLogging`.
+    pub fn set_debug_logging(&mut self, logging_on: bool, categories: &[&str]) -> Status {
+        self.trace(|| format!("fmi2SetDebugLogging(loggingOn={logging_on}, categories={categories:?})"));
+        Self::finish((|| {
+            self.enter(Call::SetDebugLogging, "fmi2SetDebugLogging")?;
+            let mut selected = Vec::with_capacity(categories.len());
+            for name in categories {
+                match LogCategory::ALL.iter().find(|c| c.name() == *name) {
+                    Some(c) => selected.push(*c),
+                    None => {
+                        let known: Vec<&str> = LogCategory::ALL.iter().map(|c| c.name()).collect();
+                        return self.fail(&format!(
+                            "fmi2SetDebugLogging: unknown log category \"{name}\"; this FMU declares {known:?}"
+                        ));
+                    }
+                }
+            }
+            if selected.is_empty() {
+                selected.extend(LogCategory::ALL);
+            }
+            for c in selected {
+                self.categories[c.index()] = logging_on;
+            }
+            Ok(Status::Ok)
+        })())
+    }
+
+    /// `fmi2SetupExperiment`.
+    pub fn setup_experiment(&mut self, tolerance: Option<f64>, start_time: f64, stop_time: Option<f64>) -> Status {
+        self.trace(|| {
+            format!("fmi2SetupExperiment(tolerance={tolerance:?}, startTime={start_time}, stopTime={stop_time:?})")
+        });
+        Self::finish((|| {
+            self.enter(Call::SetupExperiment, "fmi2SetupExperiment")?;
+            if !start_time.is_finite() {
+                return self.fail(&format!("fmi2SetupExperiment: startTime = {start_time} is not a finite number"));
+            }
+            if let Some(stop) = stop_time
+                && !(stop.is_finite() && stop >= start_time)
+            {
+                return self.fail(&format!(
+                    "fmi2SetupExperiment: stopTime = {stop} must be finite and not before startTime = {start_time}"
+                ));
+            }
+            self.core.start_time = start_time;
+            self.core.time = start_time;
+            self.core.stop_time = stop_time;
+            Ok(Status::Ok)
+        })())
+    }
+
+    /// `fmi2EnterInitializationMode`.
+    pub fn enter_initialization_mode(&mut self) -> Status {
+        self.trace(|| "fmi2EnterInitializationMode()".into());
+        Self::finish((|| {
+            self.enter(Call::EnterInitializationMode, "fmi2EnterInitializationMode")?;
+            self.core.state = FmuState::InitializationMode;
+            Ok(Status::Ok)
+        })())
+    }
+
+    /// Build the model from the current values (initial outputs).
+    fn build_model(&self, function: &str) -> Res<(M, StepLog)> {
+        let mut log = StepLog::default();
+        match M::initialize(&self.core.values, self.core.start_time, &mut log) {
+            Ok(model) => Ok((model, log)),
+            Err(why) => self.fail(&format!("{function}: {why}")),
+        }
+    }
+
+    /// `fmi2ExitInitializationMode`.
+    pub fn exit_initialization_mode(&mut self) -> Status {
+        self.trace(|| "fmi2ExitInitializationMode()".into());
+        Self::finish((|| {
+            self.enter(Call::ExitInitializationMode, "fmi2ExitInitializationMode")?;
+            match self.build_model("fmi2ExitInitializationMode") {
+                Ok((model, log)) => {
+                    model.write_outputs(&mut self.core.values);
+                    self.core.model = Some(model);
+                    self.core.time = self.core.start_time;
+                    self.core.state = FmuState::StepComplete;
+                    Ok(self.flush(log))
+                }
+                Err(s) => {
+                    self.core.state = FmuState::Error;
+                    Err(s)
+                }
+            }
+        })())
+    }
+
+    /// `fmi2Terminate`.
+    pub fn terminate(&mut self) -> Status {
+        self.trace(|| "fmi2Terminate()".into());
+        Self::finish((|| {
+            self.enter(Call::Terminate, "fmi2Terminate")?;
+            self.core.state = FmuState::Terminated;
+            Ok(Status::Ok)
+        })())
+    }
+
+    /// `fmi2Reset`: back to the state right after fmi2Instantiate, start values restored.
+    pub fn reset(&mut self) -> Status {
+        self.trace(|| "fmi2Reset()".into());
+        Self::finish((|| {
+            self.enter(Call::Reset, "fmi2Reset")?;
+            self.core = Snapshot {
+                state: FmuState::Instantiated,
+                values: Values::from_table(M::variables()),
+                model: None,
+                time: 0.0,
+                start_time: 0.0,
+                stop_time: None,
+            };
+            Ok(Status::Ok)
+        })())
+    }
+
+    /// Log the `fmi2FreeInstance` call (the C ABI frees the memory).
+    pub fn free(&self) {
+        self.trace(|| "fmi2FreeInstance()".into());
+    }
+
+    // ---------------------------------------------------------------- values
+
+    fn lookup(&self, function: &str, vr: u32, ty: VarType) -> Res<&'static VarDecl> {
+        let table = M::variables();
+        let Some(decl) = table.get(vr as usize) else {
+            return self.fail(&format!(
+                "{function}: unknown value reference {vr}; {} has value references 0..={}",
+                M::info().model_identifier,
+                table.len().saturating_sub(1)
+            ));
+        };
+        if decl.ty != ty {
+            return self.fail(&format!(
+                "{function}: value reference {vr} is `{}`, a {} variable, not {}",
+                decl.name,
+                decl.ty.name(),
+                ty.name()
+            ));
+        }
+        Ok(decl)
+    }
+
+    fn check_counts(&self, function: &str, nvr: usize, nvalues: usize) -> Res {
+        if nvr != nvalues {
+            return self.fail(&format!("{function}: {nvr} value references but {nvalues} values"));
+        }
+        Ok(())
+    }
+
+    /// In initialization mode, outputs are computed from the current parameters.
+    fn refresh_initial_outputs(&mut self, function: &str) -> Res {
+        if self.core.state == FmuState::InitializationMode {
+            let (model, _log) = self.build_model(function)?;
+            model.write_outputs(&mut self.core.values);
+        }
+        Ok(())
+    }
+
+    /// `fmi2Get{Real,Integer,Boolean}`: read the values as f64 (the ABI converts).
+    pub fn get(&mut self, ty: VarType, vrs: &[u32], out: &mut [f64]) -> Status {
+        let function = get_name(ty);
+        self.trace(|| format!("{function}(vr={})", join(vrs)));
+        Self::finish((|| {
+            self.enter(Call::Get, function)?;
+            self.check_counts(function, vrs.len(), out.len())?;
+            let mut decls = Vec::with_capacity(vrs.len());
+            for &vr in vrs {
+                decls.push(self.lookup(function, vr, ty)?);
+            }
+            if !vrs.is_empty() {
+                self.refresh_initial_outputs(function)?;
+            }
+            for (slot, &vr) in out.iter_mut().zip(vrs) {
+                *slot = self.core.values.get(vr as usize);
+            }
+            Ok(Status::Ok)
+        })())
+    }
+
+    fn check_settable(&self, function: &str, vr: u32, decl: &VarDecl, value: f64) -> Res {
+        let state = self.core.state;
+        if !decl.is_settable() {
+            let what = if decl.causality == Causality::Output { "an output" } else { "a local variable" };
+            return self.fail(&format!("{function}: `{}` is {what}, computed by the FMU; it cannot be set", decl.name));
+        }
+        if state == FmuState::StepComplete
+            && decl.causality == Causality::Parameter
+            && decl.variability != Variability::Tunable
+        {
+            return self.fail(&format!(
+                "{function}: `{}` is a fixed parameter; set it before fmi2ExitInitializationMode (after \
+                 fmi2Instantiate or fmi2Reset)",
+                decl.name
+            ));
+        }
+        if !value.is_finite() {
+            return self.fail(&format!(
+                "{function}: `{}` = {value} is not a finite number; the value was refused and `{}` keeps {}",
+                decl.name,
+                decl.name,
+                self.core.values.get(vr as usize)
+            ));
+        }
+        if let Some(min) = decl.min
+            && value < min
+        {
+            return self.fail(&format!(
+                "{function}: `{}` = {value} is below its minimum {min}{}; the value was refused",
+                decl.name,
+                unit_suffix(decl)
+            ));
+        }
+        if let Some(max) = decl.max
+            && value > max
+        {
+            return self.fail(&format!(
+                "{function}: `{}` = {value} is above its maximum {max}{}; the value was refused",
+                decl.name,
+                unit_suffix(decl)
+            ));
+        }
+        Ok(())
+    }
+
+    /// `fmi2Set{Real,Integer,Boolean}`: all values are checked before any is stored, so a
+    /// refused call changes nothing.
+    pub fn set(&mut self, ty: VarType, vrs: &[u32], values: &[f64]) -> Status {
+        let function = set_name(ty);
+        self.trace(|| format!("{function}(vr={}, value={})", join(vrs), join(values)));
+        Self::finish((|| {
+            let call = if ty == VarType::Real { Call::SetReal } else { Call::SetOther };
+            self.enter(call, function)?;
+            self.check_counts(function, vrs.len(), values.len())?;
+            for (&vr, &value) in vrs.iter().zip(values) {
+                let decl = self.lookup(function, vr, ty)?;
+                if let Err(s) = self.check_settable(function, vr, decl, value) {
+                    if !value.is_finite() && decl.causality == Causality::Input {
+                        self.invalid_input(decl.name, value);
+                    }
+                    return Err(s);
+                }
+            }
+            for (&vr, &value) in vrs.iter().zip(values) {
+                let v = if ty == VarType::Boolean && value != 0.0 { 1.0 } else { value };
+                self.core.values.set(vr as usize, v);
+            }
+            Ok(Status::Ok)
+        })())
+    }
+
+    fn invalid_input(&mut self, name: &str, value: f64) {
+        if let Some(model) = self.core.model.as_mut()
+            && let Some(line) = model.on_invalid_input(name, value)
+        {
+            model.write_outputs(&mut self.core.values);
+            self.log(LogCategory::Events, Status::Ok, &line);
+        }
+    }
+
+    /// `fmi2GetString`/`fmi2SetString`: these FMUs have no String variables, so any value
+    /// reference is refused (an empty call succeeds).
+    pub fn strings(&mut self, set: bool, vrs: &[u32]) -> Status {
+        let function = if set { "fmi2SetString" } else { "fmi2GetString" };
+        self.trace(|| format!("{function}(vr={})", join(vrs)));
+        Self::finish((|| {
+            self.enter(if set { Call::SetOther } else { Call::Get }, function)?;
+            if let Some(&vr) = vrs.first() {
+                let table = M::variables();
+                return match table.get(vr as usize) {
+                    Some(d) => self.fail(&format!(
+                        "{function}: value reference {vr} is `{}`, a {} variable, not String",
+                        d.name,
+                        d.ty.name()
+                    )),
+                    None => self.fail(&format!("{function}: unknown value reference {vr}")),
+                };
+            }
+            Ok(Status::Ok)
+        })())
+    }
+
+    // ---------------------------------------------------------------- stepping
+
+    /// `fmi2DoStep`.
+    pub fn do_step(&mut self, t: f64, h: f64, no_set_prior: bool) -> Status {
+        self.trace(|| {
+            format!(
+                "fmi2DoStep(currentCommunicationPoint={t}, communicationStepSize={h}, \
+                 noSetFMUStatePriorToCurrentPoint={no_set_prior})"
+            )
+        });
+        Self::finish((|| {
+            self.enter(Call::DoStep, "fmi2DoStep")?;
+            if !(h.is_finite() && h > 0.0) {
+                return self.fail(&format!("fmi2DoStep: communicationStepSize = {h} must be a positive number"));
+            }
+            let now = self.core.time;
+            let tol = 1e-9 * now.abs().max(1.0);
+            if !t.is_finite() || (t - now).abs() > tol {
+                return self.fail(&format!(
+                    "fmi2DoStep: currentCommunicationPoint = {t} does not continue from the last communication \
+                     point {now} (steps must be contiguous; use fmi2SetFMUstate to go back)"
+                ));
+            }
+            if let Some(stop) = self.core.stop_time
+                && t + h > stop + 1e-9 * stop.abs().max(1.0)
+            {
+                return self.fail(&format!(
+                    "fmi2DoStep: the step to {} goes beyond stopTime = {stop} given in fmi2SetupExperiment",
+                    t + h
+                ));
+            }
+            let mut log = StepLog::default();
+            let model = self.core.model.as_mut().expect("model exists in StepComplete");
+            match model.do_step(t, h, &self.core.values, &mut log) {
+                Ok(()) => {
+                    model.write_outputs(&mut self.core.values);
+                    self.core.time = t + h;
+                    Ok(self.flush(log))
+                }
+                Err(why) => {
+                    self.flush(log);
+                    self.core.state = FmuState::Error;
+                    self.fail(&format!("fmi2DoStep at t = {t}: {why}"))
+                }
+            }
+        })())
+    }
+
+    /// Functions of capabilities this FMU declares as not offered.
+    pub fn unsupported(&mut self, call: Call, function: &str, why: &str) -> Status {
+        self.trace(|| format!("{function}(...)"));
+        Self::finish((|| {
+            self.enter(call, function)?;
+            self.fail(&format!("{function}: not supported: {why}"))
+        })())
+    }
+
+    /// `fmi2GetRealStatus(fmi2LastSuccessfulTime)`.
+    pub fn last_successful_time(&mut self) -> Result<f64, Status> {
+        self.trace(|| "fmi2GetRealStatus(fmi2LastSuccessfulTime)".into());
+        self.enter(Call::GetStatus, "fmi2GetRealStatus")?;
+        Ok(self.core.time)
+    }
+
+    /// `fmi2GetBooleanStatus(fmi2Terminated)`: these models never ask to terminate.
+    pub fn terminated_status(&mut self) -> Result<bool, Status> {
+        self.trace(|| "fmi2GetBooleanStatus(fmi2Terminated)".into());
+        self.enter(Call::GetStatus, "fmi2GetBooleanStatus")?;
+        Ok(false)
+    }
+
+    /// Status kinds that are not defined for a function (fmi2Discard, per the standard).
+    pub fn status_not_available(&mut self, function: &str, kind: i32) -> Status {
+        self.trace(|| format!("{function}(kind={kind})"));
+        Self::finish((|| {
+            self.enter(Call::GetStatus, function)?;
+            self.log(
+                LogCategory::Warning,
+                Status::Discard,
+                &format!("{function}: status kind {kind} is not available (no asynchronous steps in this FMU)"),
+            );
+            Ok(Status::Discard)
+        })())
+    }
+
+    // ---------------------------------------------------------------- FMU state
+
+    /// `fmi2GetFMUstate`: a copy of everything that determines the continuation.
+    pub fn get_state(&mut self) -> Result<Snapshot<M>, Status> {
+        self.trace(|| "fmi2GetFMUstate()".into());
+        self.enter(Call::State, "fmi2GetFMUstate")?;
+        Ok(self.core.clone())
+    }
+
+    /// `fmi2SetFMUstate`.
+    pub fn set_state(&mut self, snapshot: &Snapshot<M>) -> Status {
+        self.trace(|| "fmi2SetFMUstate()".into());
+        Self::finish((|| {
+            self.enter(Call::State, "fmi2SetFMUstate")?;
+            self.core = snapshot.clone();
+            Ok(Status::Ok)
+        })())
+    }
+
+    /// Log the start of a state call that needs no further checks (free, size).
+    pub fn state_call(&mut self, function: &str) -> Status {
+        self.trace(|| format!("{function}()"));
+        Self::finish(self.enter(Call::State, function).map(|_| Status::Ok))
+    }
+
+    /// `fmi2SerializeFMUstate` (the bytes; the ABI copies them out).
+    pub fn serialize(&self, snapshot: &Snapshot<M>) -> Result<Vec<u8>, Status> {
+        state::encode(&self.guid, snapshot).or_else(|why| self.fail(&format!("fmi2SerializeFMUstate: {why}")))
+    }
+
+    /// `fmi2DeSerializeFMUstate`: refuses bytes that are corrupt, truncated, of another
+    /// format version or of another FMU.
+    pub fn deserialize(&mut self, bytes: &[u8]) -> Result<Snapshot<M>, Status> {
+        self.trace(|| format!("fmi2DeSerializeFMUstate(size={})", bytes.len()));
+        self.enter(Call::State, "fmi2DeSerializeFMUstate")?;
+        state::decode(&self.guid, bytes).or_else(|why| self.fail(&format!("fmi2DeSerializeFMUstate: {why}")))
+    }
+
+    /// Log and refuse a NULL or foreign pointer argument.
+    pub fn bad_argument(&self, function: &str, what: &str) -> Status {
+        self.error(&format!("{function}: {what}"));
+        Status::Error
+    }
+}
+
+fn get_name(ty: VarType) -> &'static str {
+    match ty {
+        VarType::Real => "fmi2GetReal",
+        VarType::Integer => "fmi2GetInteger",
+        VarType::Boolean => "fmi2GetBoolean",
+    }
+}
+
+fn set_name(ty: VarType) -> &'static str {
+    match ty {
+        VarType::Real => "fmi2SetReal",
+        VarType::Integer => "fmi2SetInteger",
+        VarType::Boolean => "fmi2SetBoolean",
+    }
+}
+
+fn unit_suffix(decl: &VarDecl) -> String {
+    decl.unit.map(|u| format!(" {u}")).unwrap_or_default()
+}
+
+/// Decode a `file:` URI (`file:///abs/path`, `file://localhost/abs/path`, `file:/abs/path`)
+/// with percent-encoding into a path.
+pub fn decode_file_uri(uri: &str) -> Result<PathBuf, String> {
+    let Some(rest) = uri.strip_prefix("file:") else {
+        return Err("is not a file: URI (expected file:///absolute/path)".into());
+    };
+    let path = if let Some(after) = rest.strip_prefix("//") {
+        // authority: empty or localhost
+        let (host, path) = after.split_at(after.find('/').unwrap_or(after.len()));
+        if !(host.is_empty() || host.eq_ignore_ascii_case("localhost")) {
+            return Err(format!("names host \"{host}\"; only local file: URIs are supported"));
+        }
+        path
+    } else {
+        rest
+    };
+    if !path.starts_with('/') {
+        return Err("is not an absolute file: URI (expected file:///absolute/path)".into());
+    }
+    let decoded = percent_decode_str(path)
+        .decode_utf8()
+        .map_err(|_| "is not valid UTF-8 after percent-decoding".to_string())?;
+    Ok(PathBuf::from(decoded.as_ref()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn file_uris_decode_with_percent_escapes_and_localhost() {
+        assert_eq!(decode_file_uri("file:///tmp/a%20b/res").unwrap(), PathBuf::from("/tmp/a b/res"));
+        assert_eq!(decode_file_uri("file://localhost/tmp/x").unwrap(), PathBuf::from("/tmp/x"));
+        assert_eq!(decode_file_uri("file:/tmp/x").unwrap(), PathBuf::from("/tmp/x"));
+        assert!(decode_file_uri("http://host/x").is_err());
+        assert!(decode_file_uri("file://server/share").is_err());
+        assert!(decode_file_uri("file:relative").is_err());
+    }
+
+    #[test]
+    fn masks_follow_the_fmi2_cosimulation_state_machine() {
+        assert_eq!(Call::DoStep.allowed(), STEP_COMPLETE);
+        assert_eq!(Call::ExitInitializationMode.allowed(), INIT);
+        assert_eq!(Call::Get.allowed() & INSTANTIATED, 0);
+        assert_ne!(Call::SetReal.allowed() & INSTANTIATED, 0);
+        assert_eq!(Call::SetReal.allowed() & TERMINATED, 0);
+        assert_eq!(Call::Terminate.allowed() & INIT, 0);
+    }
+}

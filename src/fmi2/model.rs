@@ -1,0 +1,145 @@
+//! The contract between the generic FMI 2.0 layer and one model: static facts
+//! ([`ModelInfo`]), the variable table, and the equations ([`Model`]).
+//!
+//! Owns: the [`Model`] trait, [`ModelInfo`], log categories and [`StepLog`]. Must not know
+//! any particular model, nor anything of the C ABI.
+
+use serde::Serialize;
+use serde::de::DeserializeOwned;
+
+use super::vars::{Values, VarDecl};
+
+/// Default experiment written to modelDescription.xml.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DefaultExperiment {
+    /// Start time [s].
+    pub start_time: f64,
+    /// Stop time [s].
+    pub stop_time: f64,
+    /// Suggested communication step [s].
+    pub step_size: f64,
+}
+
+/// Static facts about a model.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ModelInfo {
+    /// `modelName` and `modelIdentifier` (also the shared library's file name).
+    pub model_identifier: &'static str,
+    /// One-paragraph description of the model.
+    pub description: &'static str,
+    /// Model version (changes the GUID).
+    pub version: &'static str,
+    /// Default experiment.
+    pub default_experiment: DefaultExperiment,
+    /// Extra documentation (an HTML fragment) for documentation/index.html: what a user
+    /// must know beyond the variable table (conventions, codes, how to connect it).
+    pub notes_html: &'static str,
+}
+
+/// A log category an FMU declares in its modelDescription.xml.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LogCategory {
+    /// Model events: mode changes, guards, limits reached (debug; on with `loggingOn`).
+    Events,
+    /// Warnings (on by default).
+    Warning,
+    /// Errors, each with the reason (on by default).
+    Error,
+    /// Every FMI function call with its arguments (debug; on with `loggingOn`).
+    Calls,
+}
+
+impl LogCategory {
+    /// All categories, in declaration order.
+    pub const ALL: [LogCategory; 4] = [LogCategory::Events, LogCategory::Warning, LogCategory::Error, LogCategory::Calls];
+
+    /// Category name as declared in modelDescription.xml.
+    pub fn name(self) -> &'static str {
+        match self {
+            LogCategory::Events => "logEvents",
+            LogCategory::Warning => "logStatusWarning",
+            LogCategory::Error => "logStatusError",
+            LogCategory::Calls => "logCalls",
+        }
+    }
+
+    /// Description written beside the category.
+    pub fn description(self) -> &'static str {
+        match self {
+            LogCategory::Events => "Model events: mode changes, guards that hold a switch back, limits reached",
+            LogCategory::Warning => "Warnings (on unless switched off)",
+            LogCategory::Error => "Errors with their reason (on unless switched off)",
+            LogCategory::Calls => "Every FMI function call with its arguments",
+        }
+    }
+
+    /// Whether the category is on when the instance was created with `loggingOn`.
+    pub fn on_by_default(self, logging_on: bool) -> bool {
+        match self {
+            LogCategory::Warning | LogCategory::Error => true,
+            LogCategory::Events | LogCategory::Calls => logging_on,
+        }
+    }
+
+    /// Index into per-instance arrays.
+    pub fn index(self) -> usize {
+        self as usize
+    }
+}
+
+/// What a model reports while stepping: event lines and warnings for the importer's log.
+#[derive(Debug, Default)]
+pub struct StepLog {
+    /// (category, message) pairs, logged in order after the call.
+    pub lines: Vec<(LogCategory, String)>,
+}
+
+impl StepLog {
+    /// An event line (category `logEvents`).
+    pub fn event(&mut self, message: impl Into<String>) {
+        self.lines.push((LogCategory::Events, message.into()));
+    }
+
+    /// A warning line (category `logStatusWarning`); the call returns `fmi2Warning`.
+    pub fn warning(&mut self, message: impl Into<String>) {
+        self.lines.push((LogCategory::Warning, message.into()));
+    }
+
+    /// Whether a warning was logged.
+    pub fn has_warning(&self) -> bool {
+        self.lines.iter().any(|(c, _)| *c == LogCategory::Warning)
+    }
+}
+
+/// One model behind the generic FMI 2.0 Co-Simulation layer.
+///
+/// The layer owns the [`Values`] of all variables (start values, what the importer set,
+/// the outputs the model wrote) and the calling sequence; the model only reads its
+/// parameters and inputs from them and writes its outputs into them.
+pub trait Model: Sized + Clone + Send + Serialize + DeserializeOwned + 'static {
+    /// Static facts.
+    fn info() -> &'static ModelInfo;
+
+    /// The variable table, in value-reference order (declared with `variables!`).
+    fn variables() -> &'static [VarDecl];
+
+    /// Build the model from the parameter and input values at the end of
+    /// initialization. An `Err` names what is wrong and what to do; it becomes
+    /// `fmi2Error` with that message.
+    fn initialize(values: &Values, start_time: f64, log: &mut StepLog) -> Result<Self, String>;
+
+    /// Write every output into `values` from the model's state.
+    fn write_outputs(&self, values: &mut Values);
+
+    /// Advance over `[t, t + h)` with the inputs in `values` (as set before the step).
+    /// An `Err` is a failure of the computation (`fmi2Error`).
+    fn do_step(&mut self, t: f64, h: f64, values: &Values, log: &mut StepLog) -> Result<(), String>;
+
+    /// Called when the importer tried to set a non-finite value on an input (the set
+    /// itself is refused with `fmi2Error` and the value is not stored). A model that
+    /// must react (a controller going to a safe state) does so here; the default does
+    /// nothing. Returns a line for the log, if any.
+    fn on_invalid_input(&mut self, _name: &str, _value: f64) -> Option<String> {
+        None
+    }
+}
