@@ -12,6 +12,7 @@
 
 pub mod controller;
 pub mod fmi2;
+pub mod master;
 pub mod metrics;
 pub mod models;
 pub mod packager;

@@ -1,1 +1,21 @@
-//! The CSI-fed PMSM drive plant of DESIGN.md §3 (being written).
+//! The CSI-fed PMSM drive plant of DESIGN.md §2–3: diode rectifier and H-bridge, DC link,
+//! averaged current-source inverter, output filter, long cable (series or one π section),
+//! surface PMSM and pump load with breakaway, integrated with fixed-step RK4.
+//!
+//! Owns: the plant physics ([`Plant`], [`PlantParams`], [`PlantInputs`], [`PlantOutputs`],
+//! [`CableModel`], [`PlantError`]) and their validation.
+//! Must not touch: FMI (value references, model descriptions, the C boundary — that is
+//! `fmi2` and `models`), the controller, and any file outside `src/plant/`. Nothing here
+//! allocates or logs while stepping.
+//!
+//! Internally everything is in the stationary αβ frame (amplitude-invariant Clarke);
+//! three-phase outputs are phase values obtained by the inverse Clarke transform.
+
+mod model;
+mod params;
+mod state;
+#[cfg(test)]
+mod tests;
+
+pub use model::{Plant, PlantInputs, PlantOutputs};
+pub use params::{CableModel, H_MAX_LIMIT, PlantError, PlantParams};

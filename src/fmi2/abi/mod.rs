@@ -1,10 +1,13 @@
-//! The FMI 2.0 C ABI: one generic set of `fmi2*` entry points, instantiated for a model by
-//! [`export_fmi2!`](crate::export_fmi2) in that model's cdylib crate.
+//! The FMI 2.0 C ABI, both directions. Export: one generic set of `fmi2*` entry points,
+//! instantiated for a model by [`export_fmi2!`](crate::export_fmi2) in that model's cdylib
+//! crate. Import ([`import`]): loading a foreign FMU binary for the master and the tests.
 //!
 //! Owns: every `unsafe` block of the project — converting raw pointers and C strings to
 //! Rust values, the component and FMU-state boxes, the importer's variadic logger — and
 //! the `catch_unwind` that keeps panics from crossing into the importer. Must not hold
 //! any logic of its own: the calling sequence and all checks live in `instance.rs`.
+
+pub mod import;
 
 use std::ffi::{CStr, CString, c_char, c_int, c_uint, c_void};
 use std::panic::{AssertUnwindSafe, catch_unwind};

@@ -1,0 +1,9 @@
+//! A generic FMI 2.0 Co-Simulation master: opens any FMI 2.0 CS FMU ([`fmu`]), and runs
+//! connected FMUs at a fixed communication step.
+//!
+//! Owns: importer-side logic (archives, modelDescription reading, connections, stepping,
+//! recording). Must not know our models' equations; it drives FMUs only through FMI.
+
+pub mod fmu;
+
+pub use fmu::{Fmu, FmuError, ModelDescription};

@@ -1,0 +1,630 @@
+//! Behaviour tests of the plant: parameter table and validation, analytic steady states,
+//! breakaway, diodes, modulation handling, sub-stepping, energy balance, angle wrapping,
+//! determinism, serialization and an open-loop drag to synchronous speed.
+//!
+//! Owns: nothing public. Must not touch: anything outside `src/plant/`.
+
+use super::model::{substeps, wrap_angle};
+use super::*;
+use std::f64::consts::{PI, TAU};
+
+/// v_rect = 1.35 V_grid.
+fn v_rect(p: &PlantParams) -> f64 {
+    1.35 * p.v_grid
+}
+
+/// Phase modulation indices of a vector of magnitude `mag` at angle `phi` (balanced set).
+fn m_abc(mag: f64, phi: f64) -> (f64, f64, f64) {
+    (mag * phi.cos(), mag * (phi - TAU / 3.0).cos(), mag * (phi + TAU / 3.0).cos())
+}
+
+fn inputs_at(mag: f64, phi: f64, duty_dc: f64, load_torque: f64) -> PlantInputs {
+    let (m_a, m_b, m_c) = m_abc(mag, phi);
+    PlantInputs { m_a, m_b, m_c, duty_dc, load_torque }
+}
+
+fn params_with(cable_model: CableModel) -> PlantParams {
+    PlantParams { cable_model, ..PlantParams::default() }
+}
+
+/// Run `duration` with fixed inputs in communication steps `h`.
+fn run_fixed(plant: &mut Plant, inputs: &PlantInputs, h: f64, duration: f64) {
+    let steps = (duration / h).round() as usize;
+    for _ in 0..steps {
+        plant.step(inputs, h);
+    }
+}
+
+fn rel_close(a: f64, b: f64, rel: f64, abs: f64) -> bool {
+    (a - b).abs() <= rel * a.abs().max(b.abs()) + abs
+}
+
+/// Bit patterns of every output, for exact comparisons.
+fn bits(o: &PlantOutputs) -> [u64; 14] {
+    [
+        o.i_a.to_bits(),
+        o.i_b.to_bits(),
+        o.i_c.to_bits(),
+        o.v_a.to_bits(),
+        o.v_b.to_bits(),
+        o.v_c.to_bits(),
+        o.i_dc.to_bits(),
+        o.theta_e.to_bits(),
+        o.speed.to_bits(),
+        o.torque.to_bits(),
+        o.i_d.to_bits(),
+        o.i_q.to_bits(),
+        o.v_dc.to_bits(),
+        u64::from(o.m_limited),
+    ]
+}
+
+/// Open-loop drag scenario: |m| = 0.8, electrical frequency ramping 0 → 10 Hz over 1 s, then
+/// held; duty 0.2. Calls `each` after every communication step with (t, plant, inputs).
+fn drag_run(
+    plant: &mut Plant,
+    h: f64,
+    duration: f64,
+    load_torque: f64,
+    mut each: impl FnMut(f64, &Plant, &PlantInputs),
+) {
+    const F_END: f64 = 10.0; // Hz electrical
+    const T_RAMP: f64 = 1.0; // s
+    let steps = (duration / h).round() as usize;
+    let mut phi = 0.0;
+    for k in 0..steps {
+        let t = k as f64 * h;
+        let t_mid = t + 0.5 * h;
+        let f = F_END * (t_mid / T_RAMP).min(1.0);
+        let inputs = inputs_at(0.8, phi, 0.2, load_torque);
+        plant.step(&inputs, h);
+        phi += TAU * f * h;
+        each(t + h, plant, &inputs);
+    }
+}
+
+#[test]
+fn defaults_equal_design_table() {
+    let p = PlantParams::default();
+    assert_eq!(p.r_s, 2.16);
+    assert_eq!(p.l_s, 4.56e-3);
+    assert_eq!(p.r_c, 11.76);
+    assert_eq!(p.l_c, 9.7e-3);
+    assert_eq!(p.c_c, 111e-9);
+    assert_eq!(p.pole_pairs, 6);
+    assert_eq!(p.v_grid, 480.0);
+    assert_eq!(p.f_grid, 60.0);
+    assert_eq!(p.l_dc, 10e-3);
+    assert_eq!(p.c_o, 50e-6);
+    assert_eq!(p.psi_f, 0.7);
+    assert_eq!(p.j, 0.08);
+    assert_eq!(p.b, 0.005);
+    assert_eq!(p.k_pump, 0.011);
+    assert_eq!(p.t_break, 2.2);
+    assert_eq!(p.r_dc, 0.1);
+    assert_eq!(p.theta0, 0.3);
+    assert_eq!(p.cable_model, CableModel::Series);
+    assert_eq!(p.h_max, 5e-6);
+    assert_eq!(p.validate(), Ok(()));
+    assert_eq!(params_with(CableModel::Pi).validate(), Ok(()));
+}
+
+#[test]
+fn cable_model_codes_round_trip() {
+    assert_eq!(CableModel::from_code(0), Some(CableModel::Series));
+    assert_eq!(CableModel::from_code(1), Some(CableModel::Pi));
+    assert_eq!(CableModel::from_code(2), None);
+    assert_eq!(CableModel::from_code(-1), None);
+    assert_eq!(CableModel::Series.code(), 0);
+    assert_eq!(CableModel::Pi.code(), 1);
+    let msg = PlantError::UnknownCableModel { code: 2 }.to_string();
+    assert!(msg.starts_with("cable_model = 2"), "{msg}");
+}
+
+#[test]
+fn validate_refuses_each_bad_parameter_with_a_message_naming_it() {
+    type Edit = fn(&mut PlantParams);
+    let cases: Vec<(&str, Edit)> = vec![
+        // non-finite
+        ("R_s", |p| p.r_s = f64::NAN),
+        ("L_s", |p| p.l_s = f64::INFINITY),
+        ("R_c", |p| p.r_c = f64::NAN),
+        ("L_c", |p| p.l_c = f64::NAN),
+        ("C_c", |p| p.c_c = f64::NAN),
+        ("V_grid", |p| p.v_grid = f64::NAN),
+        ("f_grid", |p| p.f_grid = f64::NEG_INFINITY),
+        ("L_dc", |p| p.l_dc = f64::NAN),
+        ("C_o", |p| p.c_o = f64::NAN),
+        ("psi_f", |p| p.psi_f = f64::NAN),
+        ("J", |p| p.j = f64::NAN),
+        ("B", |p| p.b = f64::NAN),
+        ("k_pump", |p| p.k_pump = f64::INFINITY),
+        ("T_break", |p| p.t_break = f64::NAN),
+        ("R_dc", |p| p.r_dc = f64::NAN),
+        ("theta0", |p| p.theta0 = f64::NAN),
+        ("h_max", |p| p.h_max = f64::NAN),
+        // negative where >= 0 is required
+        ("R_s", |p| p.r_s = -1.0),
+        ("R_c", |p| p.r_c = -0.1),
+        ("R_dc", |p| p.r_dc = -0.1),
+        ("B", |p| p.b = -1e-3),
+        ("k_pump", |p| p.k_pump = -1e-3),
+        ("T_break", |p| p.t_break = -2.2),
+        ("C_c", |p| p.c_c = -1e-9),
+        // zero or negative where > 0 is required
+        ("L_s", |p| p.l_s = 0.0),
+        ("L_c", |p| p.l_c = 0.0),
+        ("L_dc", |p| p.l_dc = -1e-3),
+        ("C_o", |p| p.c_o = 0.0),
+        ("psi_f", |p| p.psi_f = 0.0),
+        ("J", |p| p.j = 0.0),
+        ("V_grid", |p| p.v_grid = 0.0),
+        ("f_grid", |p| p.f_grid = 0.0),
+        ("h_max", |p| p.h_max = 0.0),
+        // structural
+        ("pole_pairs", |p| p.pole_pairs = 0),
+        ("h_max", |p| p.h_max = 2e-3),
+        ("C_c", |p| {
+            p.cable_model = CableModel::Pi;
+            p.c_c = 0.0;
+        }),
+        // RK4 would diverge on the π cable's motor-end resonance (stable limit ≈ 3.2e-5 s).
+        ("h_max", |p| {
+            p.cable_model = CableModel::Pi;
+            p.h_max = 5e-5;
+        }),
+    ];
+    for (name, edit) in cases {
+        let mut p = PlantParams::default();
+        edit(&mut p);
+        let err = p.validate().expect_err(name);
+        let msg = err.to_string();
+        assert!(msg.starts_with(&format!("{name} = ")), "message for {name} does not name it: {msg}");
+        assert!(msg.contains("; set "), "message gives no advice: {msg}");
+        assert_eq!(Plant::new(p).expect_err(name).to_string(), msg);
+    }
+    // The example message of the brief.
+    let p = PlantParams { j: 0.0, ..PlantParams::default() };
+    assert_eq!(
+        p.validate().unwrap_err().to_string(),
+        "J = 0 kg·m²: the rotor inertia must be > 0; set J to the motor+pump inertia \
+         (0.08 kg·m² by default)"
+    );
+    // Boundary values that are fine.
+    let ok: Vec<Edit> = vec![
+        |p| p.r_s = 0.0,
+        |p| p.r_c = 0.0,
+        |p| p.r_dc = 0.0,
+        |p| p.b = 0.0,
+        |p| p.k_pump = 0.0,
+        |p| p.t_break = 0.0,
+        |p| p.c_c = 0.0,
+        |p| p.h_max = 1e-3,
+        |p| {
+            p.cable_model = CableModel::Pi;
+            p.h_max = 3e-5;
+        },
+        |p| p.theta0 = -10.0,
+    ];
+    for edit in ok {
+        let mut p = PlantParams::default();
+        edit(&mut p);
+        assert_eq!(p.validate(), Ok(()), "{p:?}");
+    }
+}
+
+#[test]
+fn new_plant_is_at_rest_at_theta0() {
+    for model in [CableModel::Series, CableModel::Pi] {
+        let plant = Plant::new(params_with(model)).unwrap();
+        let o = plant.outputs();
+        assert_eq!(o.theta_e, 0.3);
+        for x in [o.i_a, o.i_b, o.i_c, o.v_a, o.v_b, o.v_c, o.i_dc, o.speed, o.torque, o.i_d, o.i_q, o.v_dc] {
+            assert_eq!(x, 0.0);
+        }
+        assert!(!o.m_limited);
+        assert_eq!(plant.limit_count(), 0);
+        assert_eq!(plant.params(), &params_with(model));
+    }
+}
+
+/// Locked-rotor DC steady state (ω_m = 0, so e = 0; all capacitor currents 0):
+/// i_s = i_m = i_w = m i_dc; series: v = (R_c + R_s) i_s; π: v_m = R_s i_m, v = v_m + R_c i_s,
+/// so both give v = (R_c + R_s) m i_dc and v_inv = 1.5 m·v = 1.5 |m|² (R_c + R_s) i_dc.
+/// DC link at rest: duty v_rect = v_inv + R_dc i_dc, hence
+/// i_dc = duty v_rect / (R_dc + 1.5 |m|² (R_c + R_s)) for either cable model.
+fn check_locked_steady_state(model: CableModel, m_angle: f64, t_break: f64) {
+    let params = PlantParams { cable_model: model, t_break, ..PlantParams::default() };
+    let (mag, duty) = (0.8, 0.1);
+    let r = params.r_c + params.r_s;
+    let i_dc = duty * v_rect(&params) / (params.r_dc + 1.5 * mag * mag * r);
+    let (i_alpha, i_beta) = (mag * m_angle.cos() * i_dc, mag * m_angle.sin() * i_dc);
+    let i_q = -i_alpha * params.theta0.sin() + i_beta * params.theta0.cos();
+    let i_d = i_alpha * params.theta0.cos() + i_beta * params.theta0.sin();
+    let mut plant = Plant::new(params.clone()).unwrap();
+    run_fixed(&mut plant, &inputs_at(mag, m_angle, duty, 0.0), 1e-4, 0.5);
+    let o = plant.outputs();
+    let tol = |a: f64, b: f64| assert!(rel_close(a, b, 1e-6, 1e-9), "{model:?}: {a} vs {b}");
+    tol(o.i_dc, i_dc);
+    tol(o.i_a, i_alpha);
+    tol(o.i_b, -0.5 * i_alpha + 0.75f64.sqrt() * i_beta);
+    tol(o.v_a, r * i_alpha);
+    tol(o.v_dc, 1.5 * mag * mag * r * i_dc);
+    tol(o.i_d, i_d);
+    tol(o.i_q, i_q);
+    tol(o.torque, 1.5 * 6.0 * 0.7 * i_q);
+    assert_eq!(o.speed, 0.0);
+    assert_eq!(o.theta_e, params.theta0);
+}
+
+#[test]
+fn locked_rotor_reaches_analytic_dc_steady_state_series_cable() {
+    // m along the d axis: T_e = 0, the rotor stays stuck by itself.
+    check_locked_steady_state(CableModel::Series, 0.3, 2.2);
+    // m anywhere, rotor held by a large breakaway torque.
+    check_locked_steady_state(CableModel::Series, 1.9, 1e4);
+}
+
+#[test]
+fn locked_rotor_reaches_analytic_dc_steady_state_pi_cable() {
+    check_locked_steady_state(CableModel::Pi, 0.3, 2.2);
+    check_locked_steady_state(CableModel::Pi, 1.9, 1e4);
+}
+
+#[test]
+fn breakaway_rotor_stays_put_below_t_break_and_moves_above() {
+    for model in [CableModel::Series, CableModel::Pi] {
+        let params = params_with(model);
+        let q_axis = params.theta0 + 0.5 * PI;
+        let k_i = 0.8 * v_rect(&params) / (params.r_dc + 1.5 * 0.64 * (params.r_c + params.r_s));
+        // i_q = 0.25 A → T_e = 1.575 N·m < T_break = 2.2 N·m: stuck, bit for bit.
+        let mut plant = Plant::new(params.clone()).unwrap();
+        let below = inputs_at(0.8, q_axis, 0.25 / k_i, 0.0);
+        let mut max_torque: f64 = 0.0;
+        for _ in 0..5000 {
+            plant.step(&below, 1e-4);
+            let o = plant.outputs();
+            max_torque = max_torque.max(o.torque.abs());
+            assert_eq!(o.speed, 0.0, "{model:?}");
+            assert_eq!(o.theta_e, params.theta0, "{model:?}");
+        }
+        assert!(max_torque > 1.5 && max_torque < params.t_break, "{max_torque}");
+        // i_q = 1 A → T_e = 6.3 N·m > T_break: it turns forward.
+        let mut plant = Plant::new(params.clone()).unwrap();
+        run_fixed(&mut plant, &inputs_at(0.8, q_axis, 1.0 / k_i, 0.0), 1e-4, 0.1);
+        let o = plant.outputs();
+        assert!(o.speed > 0.1, "{model:?}: {o:?}");
+        assert!(o.theta_e > params.theta0, "{model:?}");
+        // T_e = 0 (m on the d axis): load_torque 2 N·m ≤ T_break holds, 3 N·m turns it backward.
+        let mut plant = Plant::new(params.clone()).unwrap();
+        run_fixed(&mut plant, &inputs_at(0.8, 0.3, 0.1, 2.0), 1e-4, 0.2);
+        assert_eq!(plant.outputs().speed, 0.0, "{model:?}");
+        let mut plant = Plant::new(params.clone()).unwrap();
+        run_fixed(&mut plant, &inputs_at(0.0, 0.0, 0.0, 3.0), 1e-4, 0.2);
+        assert!(plant.outputs().speed < -0.1, "{model:?}");
+    }
+}
+
+#[test]
+fn spinning_rotor_coasts_down_and_sticks_at_zero_speed() {
+    let mut plant = Plant::new(PlantParams::default()).unwrap();
+    plant.state.omega_m = 5.0;
+    let mut stuck_at = None;
+    for k in 0..10_000 {
+        plant.step(&PlantInputs::default(), 1e-4);
+        let speed = plant.outputs().speed;
+        assert!(speed >= 0.0, "speed reversed: {speed}");
+        if speed == 0.0 && stuck_at.is_none() {
+            stuck_at = Some(k);
+        }
+        if stuck_at.is_some() {
+            assert_eq!(speed, 0.0, "rotor left standstill without torque");
+        }
+    }
+    // J ω / (T_break + ...) ≈ 0.08·5/2.2 ≈ 0.18 s
+    let k = stuck_at.expect("rotor never stopped");
+    assert!((1000..2000).contains(&k), "stopped after {k} steps");
+}
+
+#[test]
+fn i_dc_never_negative_under_negative_duty() {
+    for model in [CableModel::Series, CableModel::Pi] {
+        let mut plant = Plant::new(params_with(model)).unwrap();
+        let h = plant.params().h_max;
+        run_fixed(&mut plant, &inputs_at(0.8, 1.0, 0.5, 0.0), 1e-4, 0.05);
+        assert!(plant.outputs().i_dc > 10.0);
+        let reverse = inputs_at(0.8, 1.0, -1.0, 0.0);
+        let mut reached_zero = false;
+        for _ in 0..20_000 {
+            plant.step(&reverse, h);
+            let i_dc = plant.outputs().i_dc;
+            assert!(i_dc >= 0.0, "{model:?}: i_dc = {i_dc}");
+            reached_zero |= i_dc == 0.0;
+            if reached_zero {
+                assert_eq!(i_dc, 0.0, "{model:?}: diodes let current back in");
+            }
+        }
+        assert!(reached_zero, "{model:?}");
+        // duty below −1 is clamped: same as −1.
+        let mut a = plant.clone();
+        let mut b = plant.clone();
+        a.step(&inputs_at(0.8, 1.0, -7.0, 0.0), 1e-3);
+        b.step(&inputs_at(0.8, 1.0, -1.0, 0.0), 1e-3);
+        assert_eq!(a, b);
+    }
+}
+
+#[test]
+fn common_mode_of_the_modulation_is_removed() {
+    let mut base = Plant::new(PlantParams::default()).unwrap();
+    run_fixed(&mut base, &inputs_at(0.8, 1.0, 0.3, 0.0), 1e-4, 0.01);
+    let plain = inputs_at(0.6, 2.0, 0.3, 0.0);
+    let shifted = PlantInputs { m_a: plain.m_a + 0.7, m_b: plain.m_b + 0.7, m_c: plain.m_c + 0.7, ..plain };
+    let (mut a, mut b) = (base.clone(), base.clone());
+    a.step(&plain, 1e-4);
+    b.step(&shifted, 1e-4);
+    let (oa, ob) = (a.outputs(), b.outputs());
+    assert!(!ob.m_limited);
+    for (x, y) in bits(&oa).iter().zip(bits(&ob).iter()) {
+        assert!(rel_close(f64::from_bits(*x), f64::from_bits(*y), 1e-12, 1e-12));
+    }
+}
+
+#[test]
+fn modulation_above_one_is_limited_and_flagged() {
+    let mut base = Plant::new(PlantParams::default()).unwrap();
+    run_fixed(&mut base, &inputs_at(0.8, 0.0, 0.3, 0.0), 1e-4, 0.01);
+    // (2, −1, −1) is m_α = 2 (plus a common mode to remove); limited to m_α = 1.
+    let over = PlantInputs { m_a: 2.5, m_b: -0.5, m_c: -0.5, duty_dc: 0.3, load_torque: 0.0 };
+    let unit = PlantInputs { m_a: 1.0, m_b: -0.5, m_c: -0.5, ..over };
+    let (mut a, mut b) = (base.clone(), base.clone());
+    a.step(&over, 1e-4);
+    b.step(&unit, 1e-4);
+    let (oa, ob) = (a.outputs(), b.outputs());
+    assert!(oa.m_limited);
+    assert!(!ob.m_limited, "|m| = 1 exactly is not limited");
+    assert_eq!(a.limit_count(), 1);
+    assert_eq!(b.limit_count(), 0);
+    assert!(rel_close(oa.i_dc, ob.i_dc, 1e-12, 0.0));
+    assert!(rel_close(oa.v_dc, ob.v_dc, 1e-12, 0.0));
+    // v_dc = 1.5 (m_α v_α + m_β v_β) with the limited m = (1, 0).
+    assert!(rel_close(oa.v_dc, 1.5 * oa.v_a, 1e-12, 0.0));
+    // The flag is per step, the count accumulates.
+    a.step(&unit, 1e-4);
+    assert!(!a.outputs().m_limited);
+    a.step(&over, 1e-4);
+    a.step(&over, 1e-4);
+    assert_eq!(a.limit_count(), 3);
+}
+
+#[test]
+fn step_uses_ceil_h_over_h_max_equal_substeps() {
+    let mut base = Plant::new(PlantParams::default()).unwrap();
+    drag_run(&mut base, 1e-4, 0.3, 0.0, |_, _, _| {});
+    let inputs = inputs_at(0.8, 1.0, 0.2, 0.5);
+    let same = |a: &Plant, b: &Plant| {
+        let (oa, ob) = (a.outputs(), b.outputs());
+        bits(&oa)
+            .iter()
+            .zip(bits(&ob).iter())
+            .all(|(x, y)| rel_close(f64::from_bits(*x), f64::from_bits(*y), 1e-12, 1e-12))
+    };
+    // One step(1e-4) = 20 steps of 5e-6.
+    let (mut a, mut b) = (base.clone(), base.clone());
+    a.step(&inputs, 1e-4);
+    for _ in 0..20 {
+        b.step(&inputs, 5e-6);
+    }
+    assert!(same(&a, &b), "{:?}\n{:?}", a.outputs(), b.outputs());
+    // 1.2e-5 is not a multiple of 5e-6: ceil(2.4) = 3 steps of 4e-6, not 2 of 6e-6.
+    assert_eq!(substeps(1.2e-5, 5e-6), 3);
+    let (mut a, mut b) = (base.clone(), base.clone());
+    a.step(&inputs, 1.2e-5);
+    for _ in 0..3 {
+        b.step(&inputs, 4e-6);
+    }
+    assert!(same(&a, &b));
+    // Exact multiples that floating point rounds up (1e-4 / 1e-6 = 100.00000000000001) still
+    // give 100 steps, not 101.
+    let fine = PlantParams { h_max: 1e-6, ..PlantParams::default() };
+    let mut base = Plant::new(fine).unwrap();
+    run_fixed(&mut base, &inputs, 1e-4, 0.02);
+    assert_eq!(substeps(1e-4, 1e-6), 100);
+    let (mut a, mut b) = (base.clone(), base.clone());
+    a.step(&inputs, 1e-4);
+    for _ in 0..100 {
+        b.step(&inputs, 1e-6);
+    }
+    assert!(same(&a, &b));
+    // The count itself, across the range of step sizes.
+    for (h, h_max, n) in [
+        (5e-6, 5e-6, 1),
+        (1e-7, 5e-6, 1),
+        (5.000001e-6, 5e-6, 2),
+        (1e-4, 5e-6, 20),
+        (1.0000001e-4, 5e-6, 21),
+        (3e-4, 5e-6, 60),
+        (0.01, 5e-6, 2000),
+        (1.0, 5e-6, 200_000),
+        (49.0 * 5e-6, 5e-6, 49),
+        (31.0 * 1e-6, 1e-6, 31),
+    ] {
+        assert_eq!(substeps(h, h_max), n, "h = {h}, h_max = {h_max}");
+        assert!(h / n as f64 <= h_max * (1.0 + 1e-9));
+    }
+    // Very short and very long steps work.
+    let mut p = base.clone();
+    p.step(&inputs, 1e-7);
+    p.step(&inputs, 1.0);
+    assert!(p.outputs().speed.is_finite());
+}
+
+/// Instantaneous (input DC power, losses, pump shaft power) and stored energy, from the state.
+fn powers_and_energy(plant: &Plant, inputs: &PlantInputs) -> (f64, f64, f64, f64) {
+    let p = plant.params();
+    let s = &plant.state;
+    let i_s2 = s.i_s_alpha.powi(2) + s.i_s_beta.powi(2);
+    let v2 = s.v_alpha.powi(2) + s.v_beta.powi(2);
+    let w = s.omega_m;
+    let p_in = inputs.duty_dc.clamp(-1.0, 1.0) * v_rect(p) * s.i_dc;
+    let (copper, field) = match p.cable_model {
+        CableModel::Series => ((p.r_c + p.r_s) * i_s2, p.c_o * v2 + (p.l_c + p.l_s) * i_s2),
+        CableModel::Pi => {
+            let i_m2 = s.i_m_alpha.powi(2) + s.i_m_beta.powi(2);
+            let v_m2 = s.v_m_alpha.powi(2) + s.v_m_beta.powi(2);
+            (p.r_c * i_s2 + p.r_s * i_m2, (p.c_o + 0.5 * p.c_c) * v2 + p.l_c * i_s2 + 0.5 * p.c_c * v_m2 + p.l_s * i_m2)
+        }
+    };
+    let p_loss = p.r_dc * s.i_dc.powi(2) + 1.5 * copper + p.b * w * w;
+    let p_pump = (p.k_pump * w * w.abs() + p.t_break * w.signum() + inputs.load_torque) * w;
+    let p_pump = if w == 0.0 { 0.0 } else { p_pump };
+    let stored = 0.5 * p.l_dc * s.i_dc.powi(2) + 1.5 * 0.5 * field + 0.5 * p.j * w * w;
+    (p_in, p_loss, p_pump, stored)
+}
+
+#[test]
+fn energy_balance_over_a_run_within_one_percent() {
+    for model in [CableModel::Series, CableModel::Pi] {
+        let mut plant = Plant::new(params_with(model)).unwrap();
+        let h = plant.params().h_max;
+        let (mut e_in, mut e_loss, mut e_pump) = (0.0, 0.0, 0.0);
+        let (_, _, _, w0) = powers_and_energy(&plant, &PlantInputs::default());
+        let mut prev: Option<(f64, f64, f64)> = None;
+        drag_run(&mut plant, h, 0.6, 0.5, |_, plant, inputs| {
+            // Powers at the start of the step use the same held inputs (duty is constant).
+            let (p_in, p_loss, p_pump, _) = powers_and_energy(plant, inputs);
+            let (a_in, a_loss, a_pump) = prev.unwrap_or((0.0, 0.0, 0.0));
+            e_in += 0.5 * h * (a_in + p_in);
+            e_loss += 0.5 * h * (a_loss + p_loss);
+            e_pump += 0.5 * h * (a_pump + p_pump);
+            prev = Some((p_in, p_loss, p_pump));
+        });
+        let (_, _, _, w1) = powers_and_energy(&plant, &PlantInputs::default());
+        let residual = e_in - (e_loss + e_pump + (w1 - w0));
+        let rel = residual.abs() / e_in;
+        println!(
+            "{model:?}: E_in {e_in:.3} J, losses {e_loss:.3} J, pump {e_pump:.3} J, \
+             stored {:.3} J, residual {rel:.2e}",
+            w1 - w0
+        );
+        assert!(e_pump > 0.005 * e_in, "the run must do mechanical work");
+        assert!(rel < 0.01, "{model:?}: energy residual {rel}");
+        // Tight enough that the mechanical and stored terms matter, too.
+        assert!(residual.abs() < 1e-3 * (e_pump + (w1 - w0).abs()));
+    }
+}
+
+#[test]
+fn theta_e_output_is_wrapped_to_minus_pi_pi() {
+    assert_eq!(wrap_angle(PI), -PI);
+    assert_eq!(wrap_angle(-PI), -PI);
+    assert_eq!(wrap_angle(0.3), 0.3);
+    assert!((wrap_angle(3.0 * PI + 0.5) - (-PI + 0.5)).abs() < 1e-12);
+    assert!((wrap_angle(-7.0) - (-7.0 + TAU)).abs() < 1e-12);
+    for k in -1000..1000 {
+        let w = wrap_angle(k as f64 * 0.37 + 1e5 * (k % 3) as f64);
+        assert!((-PI..PI).contains(&w), "{w}");
+    }
+    let mut plant = Plant::new(PlantParams::default()).unwrap();
+    let mut crossings = 0;
+    let mut last = plant.outputs().theta_e;
+    drag_run(&mut plant, 1e-4, 1.5, 0.0, |_, plant, _| {
+        let o = plant.outputs();
+        assert!((-PI..PI).contains(&o.theta_e), "{}", o.theta_e);
+        if (o.theta_e - last).abs() > PI {
+            crossings += 1;
+        }
+        last = o.theta_e;
+    });
+    assert!(crossings >= 5, "the angle wrapped only {crossings} times");
+}
+
+#[test]
+fn identical_runs_are_bit_identical() {
+    for model in [CableModel::Series, CableModel::Pi] {
+        let trace = || {
+            let mut plant = Plant::new(params_with(model)).unwrap();
+            let mut out = Vec::new();
+            drag_run(&mut plant, 1e-4, 0.3, 0.5, |_, plant, _| {
+                out.push(bits(&plant.outputs()));
+            });
+            (out, plant)
+        };
+        let (a, pa) = trace();
+        let (b, pb) = trace();
+        assert_eq!(a, b);
+        assert_eq!(pa, pb);
+    }
+}
+
+#[test]
+fn state_survives_a_serialization_round_trip() {
+    let mut plant = Plant::new(params_with(CableModel::Pi)).unwrap();
+    drag_run(&mut plant, 1e-4, 0.2, 0.0, |_, _, _| {});
+    let bytes = postcard::to_stdvec(&plant).unwrap();
+    let mut back: Plant = postcard::from_bytes(&bytes).unwrap();
+    assert_eq!(back, plant);
+    let inputs = inputs_at(0.8, 1.0, 0.2, 0.0);
+    plant.step(&inputs, 1e-3);
+    back.step(&inputs, 1e-3);
+    assert_eq!(bits(&back.outputs()), bits(&plant.outputs()));
+}
+
+fn check_drag_to_synchronous_speed(model: CableModel) {
+    let mut plant = Plant::new(params_with(model)).unwrap();
+    let (mut sum, mut count, mut max_dev) = (0.0, 0, 0.0f64);
+    let mut at_1s = 0.0;
+    drag_run(&mut plant, 1e-4, 2.0, 0.0, |t, plant, _| {
+        let speed = plant.outputs().speed;
+        assert!(speed.is_finite());
+        if (t - 1.0).abs() < 0.5e-4 {
+            at_1s = speed;
+        }
+        if t > 1.5 {
+            sum += speed;
+            count += 1;
+            max_dev = max_dev.max((speed - 100.0).abs());
+        }
+    });
+    let mean = sum / count as f64;
+    println!("{model:?}: speed at 1 s {at_1s:.2} rpm, mean over [1.5, 2] s {mean:.3} rpm, max dev {max_dev:.2} rpm");
+    // 10 Hz electrical / 6 pole pairs = 100 rpm.
+    assert!((at_1s - 100.0).abs() < 15.0, "{model:?}: {at_1s} rpm at 1 s");
+    assert!((mean - 100.0).abs() < 0.5, "{model:?}: mean {mean} rpm");
+    assert!(max_dev < 10.0, "{model:?}: deviation {max_dev} rpm");
+}
+
+#[test]
+fn open_loop_rotating_modulation_drags_rotor_to_synchronous_speed_series_cable() {
+    check_drag_to_synchronous_speed(CableModel::Series);
+}
+
+#[test]
+fn open_loop_rotating_modulation_drags_rotor_to_synchronous_speed_pi_cable() {
+    check_drag_to_synchronous_speed(CableModel::Pi);
+}
+
+#[test]
+#[ignore = "timing; run with cargo test --release -- --ignored --nocapture"]
+fn timing_ns_per_internal_step() {
+    use std::hint::black_box;
+    use std::time::Instant;
+    for model in [CableModel::Series, CableModel::Pi] {
+        let mut plant = Plant::new(params_with(model)).unwrap();
+        let h = 1e-4;
+        let n_internal = (h / plant.params().h_max).round() as usize;
+        let calls = 50_000; // 1e6 internal steps
+        let inputs: Vec<PlantInputs> = (0..calls).map(|k| inputs_at(0.8, k as f64 * 1e-3, 0.2, 0.0)).collect();
+        let start = Instant::now();
+        for u in &inputs {
+            plant.step(black_box(u), black_box(h));
+            black_box(plant.outputs());
+        }
+        let ns = start.elapsed().as_nanos() as f64 / (calls * n_internal) as f64;
+        println!(
+            "{model:?}: {ns:.1} ns per internal step ({} internal steps, {:.1} ms)",
+            calls * n_internal,
+            ns * (calls * n_internal) as f64 * 1e-6
+        );
+    }
+}
