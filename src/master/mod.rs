@@ -4,6 +4,8 @@
 //! Owns: importer-side logic (archives, modelDescription reading, connections, stepping,
 //! recording). Must not know our models' equations; it drives FMUs only through FMI.
 
+pub mod cosim;
 pub mod fmu;
+pub mod scenario;
 
 pub use fmu::{Fmu, FmuError, ModelDescription};

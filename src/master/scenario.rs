@@ -1,0 +1,327 @@
+//! Scenario files (TOML): which FMUs, parameter overrides, time grid, timed input changes,
+//! and the variants to run side by side. A bad file fails with the line and the key.
+//!
+//! Owns: the file format ([`Scenario`]) and its translation into a [`CoSimConfig`]. Must
+//! not know model equations; parameter names are checked against the modelDescriptions
+//! when the run starts.
+//!
+//! ```toml
+//! name = "speed-steps"
+//! description = "after the startup, 300 -> 600 -> 450 rpm with a load-torque step"
+//! stop_time = 12.0          # s
+//! step = 1e-4               # communication step, s
+//! output_interval = 1e-3    # trace.csv row interval, s
+//!
+//! [fmus]                    # instance name = FMU file (relative: target/fmu/), in stepping order
+//! controller = "CsiFocController.fmu"
+//! plant = "CsiPmsmPlant.fmu"
+//!
+//! [parameters.plant]        # start values set before initialization
+//! k_pump = 0.0165
+//!
+//! [[events]]                # timed input changes
+//! time = 6.0
+//! set = "controller.speed_ref"
+//! value = 600
+//!
+//! [variants.baseline]       # extra runs beside the main one ("method"), with overrides
+//! "controller.transition" = 1
+//! ```
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use serde::Deserialize;
+
+use super::cosim::{CoSimConfig, TimedSet, Value, VarRef};
+
+/// A TOML scalar.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(untagged)]
+pub enum ScalarValue {
+    /// true/false
+    Bool(bool),
+    /// an integer
+    Int(i64),
+    /// a float
+    Float(f64),
+}
+
+impl ScalarValue {
+    /// As f64.
+    pub fn as_f64(&self) -> f64 {
+        match *self {
+            ScalarValue::Bool(b) => f64::from(u8::from(b)),
+            ScalarValue::Int(i) => i as f64,
+            ScalarValue::Float(x) => x,
+        }
+    }
+}
+
+/// One timed input change.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Event {
+    /// When [s].
+    pub time: f64,
+    /// `instance.variable`.
+    pub set: String,
+    /// New value.
+    pub value: ScalarValue,
+}
+
+fn default_step() -> f64 {
+    1e-4
+}
+fn default_output() -> f64 {
+    1e-3
+}
+
+/// A scenario file.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// Short name (output folder name).
+    pub name: String,
+    /// What the scenario shows.
+    #[serde(default)]
+    pub description: String,
+    /// Start time [s].
+    #[serde(default)]
+    pub start_time: f64,
+    /// Stop time [s].
+    pub stop_time: f64,
+    /// Communication step [s].
+    #[serde(default = "default_step")]
+    pub step: f64,
+    /// trace.csv row interval [s].
+    #[serde(default = "default_output")]
+    pub output_interval: f64,
+    /// Instance name → FMU file, in stepping order (Gauss–Seidel).
+    pub fmus: toml::Table,
+    /// Read trace rows after this instance stepped (default: the first instance).
+    #[serde(default)]
+    pub record_after: Option<String>,
+    /// Instance name → parameter/start-value overrides.
+    #[serde(default)]
+    pub parameters: BTreeMap<String, BTreeMap<String, ScalarValue>>,
+    /// Timed input changes.
+    #[serde(default)]
+    pub events: Vec<Event>,
+    /// Extra variants: name → `instance.variable` = value overrides.
+    #[serde(default)]
+    pub variants: BTreeMap<String, BTreeMap<String, ScalarValue>>,
+}
+
+/// A scenario that cannot be used, with where and why.
+#[derive(Debug)]
+pub struct ScenarioError(pub String);
+
+impl std::fmt::Display for ScenarioError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for ScenarioError {}
+
+fn line_of(text: &str, needle: &str) -> usize {
+    text.lines().position(|l| l.contains(needle)).map_or(0, |i| i + 1)
+}
+
+impl Scenario {
+    /// Parse a scenario; `origin` names the file in messages.
+    pub fn parse(text: &str, origin: &str) -> Result<Scenario, ScenarioError> {
+        let s: Scenario = toml::from_str(text).map_err(|e| {
+            let at = e.span().map(|sp| text[..sp.start.min(text.len())].matches('\n').count() + 1);
+            match at {
+                Some(line) => ScenarioError(format!("{origin}:{line}: {}", e.message())),
+                None => ScenarioError(format!("{origin}: {}", e.message())),
+            }
+        })?;
+        s.check(text, origin)?;
+        Ok(s)
+    }
+
+    /// Read and parse a scenario file.
+    pub fn load(path: &Path) -> Result<Scenario, ScenarioError> {
+        let text = std::fs::read_to_string(path).map_err(|e| ScenarioError(format!("{}: {e}", path.display())))?;
+        Self::parse(&text, &path.display().to_string())
+    }
+
+    fn check(&self, text: &str, origin: &str) -> Result<(), ScenarioError> {
+        let err = |key: &str, msg: String| ScenarioError(format!("{origin}:{}: `{key}`: {msg}", line_of(text, key)));
+        if !(self.step > 0.0 && self.step.is_finite()) {
+            return Err(err("step", format!("{} must be a positive number of seconds", self.step)));
+        }
+        if !(self.stop_time > self.start_time) {
+            return Err(err("stop_time", format!("{} must be after start_time ({})", self.stop_time, self.start_time)));
+        }
+        let ratio = self.output_interval / self.step;
+        if !(ratio >= 1.0 && (ratio - ratio.round()).abs() < 1e-6) {
+            return Err(err(
+                "output_interval",
+                format!("{} must be a whole multiple (>= 1) of step = {}", self.output_interval, self.step),
+            ));
+        }
+        if self.fmus.is_empty() {
+            return Err(err("fmus", "name at least one FMU: instance = \"File.fmu\"".into()));
+        }
+        for (name, v) in &self.fmus {
+            if !v.is_str() {
+                return Err(err(name, "the FMU must be given as a file name string, e.g. \"CsiPmsmPlant.fmu\"".into()));
+            }
+        }
+        let known = |inst: &str| self.fmus.contains_key(inst);
+        for inst in self.parameters.keys() {
+            if !known(inst) {
+                return Err(err(&format!("parameters.{inst}"), format!("`{inst}` is not an instance in [fmus]")));
+            }
+        }
+        if let Some(r) = &self.record_after
+            && !known(r)
+        {
+            return Err(err("record_after", format!("`{r}` is not an instance in [fmus]")));
+        }
+        let check_ref = |key: &str, r: &str| -> Result<(), ScenarioError> {
+            match VarRef::parse(r) {
+                Some(v) if known(&v.instance) => Ok(()),
+                Some(v) => Err(err(key, format!("`{}` is not an instance in [fmus]", v.instance))),
+                None => Err(err(key, format!("`{r}` must be written instance.variable"))),
+            }
+        };
+        for e in &self.events {
+            check_ref(&e.set, &e.set)?;
+            if !(e.time >= self.start_time && e.time <= self.stop_time) {
+                return Err(err(&e.set, format!("event time {} is outside the run", e.time)));
+            }
+        }
+        for (name, sets) in &self.variants {
+            if name == "method" {
+                return Err(err("variants.method", "`method` is the main run; name the variant differently".into()));
+            }
+            for k in sets.keys() {
+                check_ref(k, k)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// The FMU file of each instance, in stepping order, resolved against `fmu_dir`.
+    pub fn fmu_files(&self, fmu_dir: &Path) -> Vec<(String, PathBuf)> {
+        self.fmus
+            .iter()
+            .map(|(k, v)| {
+                let p = PathBuf::from(v.as_str().unwrap_or_default());
+                (k.clone(), if p.is_absolute() { p } else { fmu_dir.join(p) })
+            })
+            .collect()
+    }
+
+    /// The names of the runs: "method" then every variant.
+    pub fn run_names(&self) -> Vec<String> {
+        std::iter::once("method".to_string()).chain(self.variants.keys().cloned()).collect()
+    }
+
+    /// The co-simulation configuration of one run (`variant` = None: the main run).
+    pub fn config(&self, variant: Option<&str>, record: Vec<VarRef>, connections: Vec<(VarRef, VarRef)>) -> CoSimConfig {
+        let mut start_values = Vec::new();
+        for (inst, sets) in &self.parameters {
+            for (var, v) in sets {
+                start_values.push((VarRef { instance: inst.clone(), variable: var.clone() }, to_value(v)));
+            }
+        }
+        if let Some(sets) = variant.and_then(|v| self.variants.get(v)) {
+            for (k, v) in sets {
+                let r = VarRef::parse(k).expect("checked");
+                start_values.retain(|(x, _)| *x != r);
+                start_values.push((r, to_value(v)));
+            }
+        }
+        CoSimConfig {
+            start_time: self.start_time,
+            stop_time: self.stop_time,
+            step: self.step,
+            output_interval: self.step,
+            start_values,
+            connections,
+            events: self
+                .events
+                .iter()
+                .map(|e| TimedSet { time: e.time, target: VarRef::parse(&e.set).expect("checked"), value: to_value(&e.value) })
+                .collect(),
+            record,
+            record_after: self.record_after.clone().or_else(|| self.fmus.keys().next().cloned()),
+            debug_log: false,
+        }
+    }
+}
+
+fn to_value(v: &ScalarValue) -> Value {
+    match *v {
+        ScalarValue::Bool(b) => Value::Boolean(b),
+        ScalarValue::Int(i) => Value::Integer(i as i32),
+        ScalarValue::Float(x) => Value::Real(x),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const OK: &str = r#"
+name = "t"
+stop_time = 1.0
+[fmus]
+controller = "CsiFocController.fmu"
+plant = "CsiPmsmPlant.fmu"
+[parameters.plant]
+k_pump = 0.0165
+[[events]]
+time = 0.5
+set = "controller.speed_ref"
+value = 600
+[variants.baseline]
+"controller.transition" = 1
+"#;
+
+    #[test]
+    fn a_valid_scenario_keeps_instance_order_and_variants() {
+        let s = Scenario::parse(OK, "t.toml").unwrap();
+        let names: Vec<_> = s.fmu_files(Path::new("/x")).into_iter().map(|(n, _)| n).collect();
+        assert_eq!(names, ["controller", "plant"]);
+        assert_eq!(s.run_names(), ["method", "baseline"]);
+        let c = s.config(Some("baseline"), vec![], vec![]);
+        assert_eq!(c.record_after.as_deref(), Some("controller"));
+        assert!(c.start_values.iter().any(|(r, v)| r.variable == "transition" && *v == Value::Integer(1)));
+    }
+
+    #[test]
+    fn an_unknown_key_fails_with_its_line_and_name() {
+        let bad = OK.replace("stop_time = 1.0", "stop_time = 1.0\nstop_tme = 2.0");
+        let e = Scenario::parse(&bad, "t.toml").unwrap_err().0;
+        assert!(e.starts_with("t.toml:4:"), "{e}");
+        assert!(e.contains("stop_tme"), "{e}");
+    }
+
+    #[test]
+    fn a_wrong_type_fails_with_its_line() {
+        let bad = OK.replace("stop_time = 1.0", "stop_time = \"long\"");
+        let e = Scenario::parse(&bad, "t.toml").unwrap_err().0;
+        assert!(e.starts_with("t.toml:3:"), "{e}");
+    }
+
+    #[test]
+    fn an_event_on_an_unknown_instance_fails_naming_the_key() {
+        let bad = OK.replace("set = \"controller.speed_ref\"", "set = \"ctrl.speed_ref\"");
+        let e = Scenario::parse(&bad, "t.toml").unwrap_err().0;
+        assert!(e.contains("t.toml:11:") && e.contains("ctrl"), "{e}");
+    }
+
+    #[test]
+    fn an_output_interval_not_a_multiple_of_the_step_is_refused() {
+        let bad = OK.replace("stop_time = 1.0", "stop_time = 1.0\noutput_interval = 1.5e-4");
+        let e = Scenario::parse(&bad, "t.toml").unwrap_err().0;
+        assert!(e.contains("output_interval") && e.contains(":4:"), "{e}");
+    }
+}
