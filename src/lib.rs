@@ -10,6 +10,7 @@
 //!   plant and the controller.
 //! - `packager`: builds the FMU archives.
 
+pub mod bench;
 pub mod controller;
 pub mod fmi2;
 pub mod master;
@@ -18,3 +19,4 @@ pub mod models;
 pub mod packager;
 pub mod plant;
 pub mod sim;
+pub mod study;

@@ -1,4 +1,5 @@
-//! The `csifoc` command line: build the FMUs, regenerate the golden modelDescriptions.
+//! The `csifoc` command line: build the FMUs, run a study, benchmark, regenerate the golden
+//! modelDescriptions.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -22,6 +23,19 @@ enum Cmd {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// Run a scenario (default scenarios/paper.toml) through the Rust FMI master: builds stale
+    /// FMUs, writes target/run/<scenario>/ (trace.csv, metrics.json, figures) and prints the
+    /// metrics table.
+    Run {
+        /// Scenario file (TOML).
+        scenario: Option<PathBuf>,
+        /// Output root (default target/run).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Benchmark: controller ns per control cycle, plant and closed-loop real-time factors
+    /// (Rust master, and fmpy when the test venv .venv exists).
+    Bench,
     /// Regenerate the golden files modelDescription/<id>.xml (or --check them).
     ModelDescriptions {
         /// Only check that the golden files match; exit non-zero if not.
@@ -42,6 +56,8 @@ fn main() -> ExitCode {
             })
         }
         .map_err(Into::into),
+        Cmd::Run { scenario, out } => run(scenario, out),
+        Cmd::Bench => csifoc::bench::run().map(|table| print!("{table}")).map_err(Into::into),
         Cmd::ModelDescriptions { check } => packager::golden_model_descriptions(!check)
             .map(|paths| {
                 for p in paths {
@@ -57,4 +73,32 @@ fn main() -> ExitCode {
             ExitCode::FAILURE
         }
     }
+}
+
+fn run(scenario: Option<PathBuf>, out: Option<PathBuf>) -> Result<(), Box<dyn std::error::Error>> {
+    use csifoc::master::scenario::Scenario;
+    use csifoc::study;
+    use std::io::Write as _;
+    let path = scenario.unwrap_or_else(|| packager::repo_root().join("scenarios/paper.toml"));
+    let sc = Scenario::load(&path)?;
+    study::ensure_fmus()?;
+    let out = out.unwrap_or_else(|| packager::target_dir().join("run")).join(&sc.name);
+    eprintln!("scenario {} ({}): runs {}", sc.name, path.display(), sc.run_names().join(", "));
+    let span = sc.stop_time - sc.start_time;
+    let mut last = -1i64;
+    let results = study::run(&sc, &packager::fmu_dir(), &mut |name, t| {
+        let pct = ((t - sc.start_time) / span * 100.0) as i64;
+        if pct / 10 != last / 10 {
+            last = pct;
+            eprint!("\r  {name}: {pct:>3} % (t = {t:.2} s)   ");
+            let _ = std::io::stderr().flush();
+        }
+    })?;
+    eprintln!("\r  done.                              ");
+    let files = study::write_outputs(&sc, &results, &out)?;
+    println!("{}", study::table(&results, span));
+    for f in files {
+        println!("wrote {}", f.display());
+    }
+    Ok(())
 }

@@ -16,6 +16,7 @@ use zip::{CompressionMethod, DateTime, ZipWriter};
 
 use crate::fmi2::description::{GENERATION_TOOL, guid, model_description, real_text};
 use crate::fmi2::{LogCategory, Model, ModelInfo, VarDecl, VarType};
+use crate::models::controller::ControllerModel;
 use crate::models::plant::PlantModel;
 
 /// One FMU this project ships.
@@ -39,7 +40,7 @@ fn spec<M: Model>(package: &'static str) -> FmuSpec {
 
 /// Every FMU of the project.
 pub fn fmus() -> Vec<FmuSpec> {
-    vec![spec::<PlantModel>("csi-pmsm-plant-fmu")]
+    vec![spec::<PlantModel>("csi-pmsm-plant-fmu"), spec::<ControllerModel>("csi-foc-controller-fmu")]
 }
 
 /// The repository root (where Cargo.toml is).

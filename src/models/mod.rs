@@ -4,4 +4,5 @@
 //! Owns: the variable tables and the [`Model`](crate::fmi2::Model) implementations. Must not
 //! hold equations (those live in `plant` and `controller`) nor C-ABI code (in `fmi2::abi`).
 
+pub mod controller;
 pub mod plant;

@@ -1,0 +1,5 @@
+//! The CsiFocController FMU binary: the generic FMI 2.0 entry points bound to the controller model.
+// The library name must equal the FMU's modelIdentifier.
+#![allow(non_snake_case)]
+
+csifoc::export_fmi2!(csifoc::models::controller::ControllerModel);

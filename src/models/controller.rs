@@ -1,0 +1,329 @@
+//! The `CsiFocController` FMU: the variable table of DESIGN.md §4 and its mapping onto
+//! [`crate::controller::Controller`].
+//!
+//! Owns: names, units, defaults and bounds of the controller FMU's variables, and how
+//! controller events reach the importer's log. Must not hold control equations (they live
+//! in `crate::controller`).
+
+use serde::{Deserialize, Serialize};
+
+use crate::controller::{Controller, ControllerEvent, ControllerInputs, ControllerParams, FaultCode, Mode, Transition};
+use crate::fmi2::{DefaultExperiment, Model, ModelInfo, StepLog, Values, VarDecl};
+use crate::variables;
+
+variables! {
+    /// Variables of `CsiFocController`; the discriminant is the value reference.
+    pub enum ControllerVar {
+        Ts = real_parameter(1e-4, "s").min(1e-7).max(1e-2).display("ms").describe("Control period; one control cycle per sample instant k*Ts"),
+        pole_pairs = integer_parameter(6).min(1.0).describe("Motor pole pairs P"),
+        R_est = real_parameter(13.92, "Ohm").min(0.0).describe("Lumped resistance R_s + R_c of motor and cable (observer, u_q')"),
+        L_est = real_parameter(14.26e-3, "H").min(0.0).display("mH").describe("Lumped inductance L_s + L_c of motor and cable (> 0)"),
+        psi_f_est = real_parameter(0.7, "Wb").min(0.0).describe("PM flux linkage estimate (> 0)"),
+        C_filter = real_parameter(50e-6, "F").min(0.0).display("uF").describe("Output filter capacitance per phase (compensation i_w* = i_s* + j w C v)"),
+        v_rect_est = real_parameter(648.0, "V").min(0.0).describe("Rectifier voltage estimate 1.35 V_grid (DC-link feed-forward, > 0)"),
+        L_dc_est = real_parameter(10e-3, "H").min(0.0).display("mH").describe("DC-link inductance estimate (delay compensation, > 0)"),
+        R_dc_est = real_parameter(0.1, "Ohm").min(0.0).describe("DC-link resistance estimate (feed-forward)"),
+        i_start = real_parameter(7.0, "A").min(0.0).describe("Align current and I-f q-axis current (> 0)"),
+        t_align = real_parameter(0.5, "s").min(0.0).describe("End of the align stage, from enable"),
+        t_align_ramp = real_parameter(0.2, "s").min(0.0).describe("Duration of the align current ramp (<= t_align)"),
+        theta_align = real_parameter(0.0, "rad").display("deg").describe("Electrical angle of the align current; the virtual frame starts 90 deg behind it"),
+        ramp_rate = real_parameter(200.0, "rpm/s").min(0.0).describe("I-f speed ramp rate (> 0)"),
+        if_speed = real_parameter(300.0, "rpm").min(0.0).describe("I-f final speed (> 0)"),
+        t_compensate = real_parameter(2.5, "s").min(0.0).describe("Start of the compensator (terminal 1), from enable"),
+        t_terminal2 = real_parameter(3.0, "s").min(0.0).describe("Switch to terminal 2 (baseline: to closed-loop sensorless), from enable"),
+        t_terminal3 = real_parameter(3.5, "s").min(0.0).describe("Switch to terminal 3, from enable"),
+        transition = integer_parameter(0).min(0.0).max(1.0).describe("0: the three-terminal smooth transition; 1: baseline, direct switch at t_terminal2"),
+        computation_delay = boolean_parameter(true).describe("One-cycle computation delay: modulation computed at sample k applied from k+1 (false for masters that add one, e.g. Jacobi)"),
+        observer_bandwidth = real_parameter(1000.0, "rad/s").min(0.0).describe("Back-EMF observer low-pass corner (> 0)"),
+        pll_bandwidth = real_parameter(100.0, "rad/s").min(0.0).describe("PLL natural frequency (> 0)"),
+        pll_damping = real_parameter(1.0, "").min(0.0).describe("PLL damping ratio (> 0)"),
+        pll_e_floor = real_parameter(5.0, "V").min(0.0).describe("EMF below which the PLL phase-detector gain is reduced in proportion"),
+        speed_filter_bandwidth = real_parameter(200.0, "rad/s").min(0.0).describe("Low-pass corner of speed_est (> 0)"),
+        current_kp = real_parameter(0.0, "").min(0.0).describe("Current-loop proportional gain, control frame [A/A]"),
+        current_ki = real_parameter(100.0, "1/s").min(0.0).describe("Current-loop integral gain, control frame"),
+        dc_kp = real_parameter(20.0, "V/A").min(0.0).describe("DC-link current PI proportional gain"),
+        dc_ki = real_parameter(2000.0, "V/(A.s)").min(0.0).describe("DC-link current PI integral gain"),
+        m_target = real_parameter(0.85, "").min(0.0).max(1.0).describe("Target modulation depth: i_dc_ref = |i_w*|/m_target, in (0, 1]"),
+        i_dc_min = real_parameter(1.0, "A").min(0.0).describe("Floor of the DC-link current reference"),
+        i_dc_ramp_down = real_parameter(100.0, "A/s").min(0.0).describe("Ramp-down rate of the DC-link current on stop and fault (> 0)"),
+        i_dc_off = real_parameter(0.05, "A").min(0.0).describe("DC-link current below which a stopped drive sets duty_dc = 0"),
+        speed_kp = real_parameter(0.04, "A/rpm").min(0.0).describe("Speed PI proportional gain"),
+        speed_ki = real_parameter(0.4, "A/(rpm.s)").min(0.0).describe("Speed PI integral gain"),
+        iq_max = real_parameter(10.0, "A").min(0.0).describe("Limit of the torque current and of iq_ref (> 0)"),
+        cos_min = real_parameter(0.2, "").min(0.0).max(1.0).describe("Floor of cos(theta_comp) in iq* = i_T*/cos(theta_comp)"),
+        speed_ref_min = real_parameter(100.0, "rpm").min(0.0).describe("Lowest accepted speed reference (sensorless needs EMF; stop with enable)"),
+        speed_ref_max = real_parameter(900.0, "rpm").min(0.0).describe("Highest accepted speed reference"),
+        speed_ref_rate = real_parameter(200.0, "rpm/s").min(0.0).describe("Rate limit of the speed reference in closed loop (> 0)"),
+        comp_gain = real_parameter(20.0, "1/s").min(0.0).describe("Compensator gain: d(theta_comp)/dt = k wrap(theta* - theta_est - theta_comp)"),
+        comp_tol = real_parameter(0.017453292519943295, "rad").min(0.0).display("deg").describe("Terminal-2 guard: compensator error below this"),
+        e_min_switch = real_parameter(20.0, "V").min(0.0).describe("Terminal-switch guard: least estimated EMF magnitude"),
+        po_step = real_parameter(0.06981317007977318, "rad").min(0.0).display("deg").describe("First perturb-and-observe step on theta_comp (> 0)"),
+        po_step_min = real_parameter(0.017453292519943295, "rad").min(0.0).display("deg").describe("Smallest P&O step and probe half-width (> 0)"),
+        po_step_max = real_parameter(0.2792526803190927, "rad").min(0.0).display("deg").describe("Largest P&O step"),
+        po_grow = real_parameter(2.0, "").min(1.0).describe("P&O step growth while u_q' improves (> 1)"),
+        po_shrink = real_parameter(0.5, "").min(0.0).max(1.0).describe("P&O step factor on a reversal, in (0, 1)"),
+        po_cycles = integer_parameter(50).min(1.0).describe("Samples averaged per P&O observation of u_q'"),
+        po_settle_cycles = integer_parameter(50).min(0.0).describe("Samples waited after each P&O move (speed loop settling)"),
+        po_slew = real_parameter(10.0, "rad/s").min(0.0).describe("Slew rate of theta_comp toward the P&O target (> 0)"),
+        po_tol = real_parameter(0.003490658503988659, "rad").min(0.0).display("deg").describe("P&O converged when the probed optimum moves less than this"),
+        po_probe_rounds = integer_parameter(4).min(1.0).describe("Largest number of symmetric probe rounds"),
+        po_timeout = real_parameter(1.0, "s").min(0.0).describe("Time after t_terminal3 after which P&O stops at its best point"),
+        i_max = real_parameter(15.0, "A").min(0.0).describe("Over-current threshold on each measured phase current and on i_dc (> 0)"),
+        los_speed_error = real_parameter(150.0, "rpm").min(0.0).describe("Loss of synchronism: largest |speed_est - commanded speed|"),
+        los_emf_ratio_min = real_parameter(0.5, "").min(0.0).describe("Loss of synchronism: least |e_est|/(psi_f_est |w_e_est|)"),
+        los_emf_ratio_max = real_parameter(2.0, "").min(0.0).describe("Loss of synchronism: largest |e_est|/(psi_f_est |w_e_est|)"),
+        los_time = real_parameter(0.2, "s").min(0.0).describe("Loss of synchronism: how long a violation must last"),
+        los_min_speed = real_parameter(100.0, "rpm").min(0.0).describe("Loss-of-synchronism checks run only above this commanded speed"),
+        i_a = real_input(0.0, "A").describe("Measured line current into the cable, phase a (plant output i_a)"),
+        i_b = real_input(0.0, "A").describe("Measured line current, phase b"),
+        i_c = real_input(0.0, "A").describe("Measured line current, phase c"),
+        v_a = real_input(0.0, "V").describe("Measured filter capacitor voltage, phase a (plant output v_a)"),
+        v_b = real_input(0.0, "V").describe("Measured filter capacitor voltage, phase b"),
+        v_c = real_input(0.0, "V").describe("Measured filter capacitor voltage, phase c"),
+        i_dc = real_input(0.0, "A").describe("Measured DC-link current"),
+        speed_ref = real_input(300.0, "rpm").describe("Speed reference (closed loop)"),
+        enable = boolean_input(true).describe("Run command: rising edge starts from standstill, false stops (and clears a fault)"),
+        m_a = discrete_real_output("").describe("CSI modulation, phase a"),
+        m_b = discrete_real_output("").describe("CSI modulation, phase b"),
+        m_c = discrete_real_output("").describe("CSI modulation, phase c"),
+        duty_dc = discrete_real_output("").describe("DC-link H-bridge duty in [-1, 1]"),
+        theta_est = discrete_real_output("rad").display("deg").describe("PLL angle estimate at the last sample, wrapped"),
+        speed_est = discrete_real_output("rpm").describe("Speed estimate (mechanical)"),
+        theta_ctrl = discrete_real_output("rad").display("deg").describe("Control-frame angle used at the last sample, wrapped"),
+        theta_virtual = discrete_real_output("rad").display("deg").describe("Virtual I-f frame angle theta*, wrapped"),
+        theta_comp = discrete_real_output("rad").display("deg").describe("Compensation angle, wrapped"),
+        id_ctrl = discrete_real_output("A").describe("Measured d current in the control frame"),
+        iq_ctrl = discrete_real_output("A").describe("Measured q current in the control frame"),
+        iq_ref = discrete_real_output("A").describe("q current reference in the control frame"),
+        i_dc_ref = discrete_real_output("A").describe("DC-link current reference"),
+        mode = integer_output().describe("0 stopped, 1 align, 2 if, 3 compensate, 4 terminal2, 5 terminal3, 6 sensorless, 7 fault"),
+        fault = integer_output().describe("0 none, 1 loss of synchronism, 2 over-current, 3 invalid input (see documentation)"),
+    }
+}
+
+const INFO: ModelInfo = ModelInfo {
+    model_identifier: "CsiFocController",
+    description: "Sensorless field-oriented controller of a CSI-fed surface PMSM submersible pump: I-f startup, \
+                  compensator and three-terminal smooth transition (perturb-and-observe on theta_comp) to back-EMF \
+                  observer + PLL control, DC-link current regulation, protection.",
+    version: env!("CARGO_PKG_VERSION"),
+    default_experiment: DefaultExperiment { start_time: 0.0, stop_time: 5.0, step_size: 1e-4 },
+    notes_html: CONTROLLER_NOTES,
+};
+
+const CONTROLLER_NOTES: &str = r#"<h2>Timing</h2>
+<p>A sampled controller with period <code>Ts</code>. <code>fmi2DoStep(t, h)</code> runs every control cycle whose
+sample instant t<sub>0</sub> + k&middot;Ts falls in [t, t+h), with the inputs as set before the step (the
+measurements at t). Outputs change only at sample instants. With <code>computation_delay = true</code> (default,
+as on a DSP) the modulation computed at a sample is applied from the next sample. Angle outputs are those used
+at the last sample instant, so they compare with the plant's <code>theta_e</code> at that instant.</p>
+<h2>Connecting it</h2>
+<p>Plant outputs <code>i_a i_b i_c v_a v_b v_c i_dc</code> connect to the inputs of the same names; the outputs
+<code>m_a m_b m_c duty_dc</code> to the plant inputs of the same names. Gauss&ndash;Seidel, controller first, with
+the communication step equal to <code>Ts</code>, reproduces the DSP timing. A Jacobi master (e.g. OSP libcosim's
+fixed-step algorithm) adds one more step of delay between the FMUs: set <code>computation_delay = false</code> there
+so the total delay stays one control cycle.</p>
+<h2>Startup sequence (output <code>mode</code>)</h2>
+<p>Times from the rising edge of <code>enable</code>: 1 align (0 &rarr; t_align), 2 I-f terminal 1, 3 compensate (from
+t_compensate), 4 terminal 2 (from t_terminal2), 5 terminal 3 (from t_terminal3: speed loop closed, perturb-and-observe
+on theta_comp), 6 sensorless, 7 fault. A terminal switch whose precondition does not hold waits and says why in the
+log (category <code>logEvents</code>). <code>transition = 1</code> is the baseline: straight from terminal 1 to closed-loop
+sensorless control at t_terminal2.</p>
+<h2>Faults (output <code>fault</code>)</h2>
+{{FAULTS}}
+<p>In fault the outputs go to a safe state: zero modulation, the DC-link current ramped down. The fault stays
+latched until <code>enable</code> goes false; true again starts afresh from standstill. Each fault is logged as a
+warning (<code>logStatusWarning</code>, <code>fmi2DoStep</code> returns <code>fmi2Warning</code>). A non-finite value set
+on an input is refused with <code>fmi2Error</code> and drives the controller into fault 3 at its next sample.</p>"#;
+
+/// The controller FMU's model.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct ControllerModel {
+    controller: Controller,
+    /// An input the importer tried to set to a non-finite value: fed to the controller as
+    /// NaN at its next sample, which latches fault InvalidInput.
+    poisoned: Option<String>,
+}
+
+fn params(v: &Values) -> Result<ControllerParams, String> {
+    use ControllerVar::*;
+    let t = v.integer(transition);
+    let count = |var: ControllerVar| u32::try_from(v.integer(var)).map_err(|_| format!("{var:?} must be >= 0"));
+    Ok(ControllerParams {
+        ts: v.real(Ts),
+        pole_pairs: count(pole_pairs)?,
+        r_est: v.real(R_est),
+        l_est: v.real(L_est),
+        psi_f_est: v.real(psi_f_est),
+        c_filter: v.real(C_filter),
+        v_rect_est: v.real(v_rect_est),
+        l_dc_est: v.real(L_dc_est),
+        r_dc_est: v.real(R_dc_est),
+        i_start: v.real(i_start),
+        t_align: v.real(t_align),
+        t_align_ramp: v.real(t_align_ramp),
+        theta_align: v.real(theta_align),
+        ramp_rate: v.real(ramp_rate),
+        if_speed: v.real(if_speed),
+        t_compensate: v.real(t_compensate),
+        t_terminal2: v.real(t_terminal2),
+        t_terminal3: v.real(t_terminal3),
+        transition: Transition::from_i32(t)
+            .ok_or_else(|| format!("transition = {t}: use 0 (smooth, the method) or 1 (direct, the baseline)"))?,
+        computation_delay: v.boolean(computation_delay),
+        observer_bandwidth: v.real(observer_bandwidth),
+        pll_bandwidth: v.real(pll_bandwidth),
+        pll_damping: v.real(pll_damping),
+        pll_e_floor: v.real(pll_e_floor),
+        speed_filter_bandwidth: v.real(speed_filter_bandwidth),
+        current_kp: v.real(current_kp),
+        current_ki: v.real(current_ki),
+        dc_kp: v.real(dc_kp),
+        dc_ki: v.real(dc_ki),
+        m_target: v.real(m_target),
+        i_dc_min: v.real(i_dc_min),
+        i_dc_ramp_down: v.real(i_dc_ramp_down),
+        i_dc_off: v.real(i_dc_off),
+        speed_kp: v.real(speed_kp),
+        speed_ki: v.real(speed_ki),
+        iq_max: v.real(iq_max),
+        cos_min: v.real(cos_min),
+        speed_ref_min: v.real(speed_ref_min),
+        speed_ref_max: v.real(speed_ref_max),
+        speed_ref_rate: v.real(speed_ref_rate),
+        comp_gain: v.real(comp_gain),
+        comp_tol: v.real(comp_tol),
+        e_min_switch: v.real(e_min_switch),
+        po_step: v.real(po_step),
+        po_step_min: v.real(po_step_min),
+        po_step_max: v.real(po_step_max),
+        po_grow: v.real(po_grow),
+        po_shrink: v.real(po_shrink),
+        po_cycles: count(po_cycles)?,
+        po_settle_cycles: count(po_settle_cycles)?,
+        po_slew: v.real(po_slew),
+        po_tol: v.real(po_tol),
+        po_probe_rounds: count(po_probe_rounds)?,
+        po_timeout: v.real(po_timeout),
+        i_max: v.real(i_max),
+        los_speed_error: v.real(los_speed_error),
+        los_emf_ratio_min: v.real(los_emf_ratio_min),
+        los_emf_ratio_max: v.real(los_emf_ratio_max),
+        los_time: v.real(los_time),
+        los_min_speed: v.real(los_min_speed),
+    })
+}
+
+fn inputs(v: &Values, poisoned: Option<&str>) -> ControllerInputs {
+    use ControllerVar::*;
+    let read = |var: ControllerVar, name: &str| if poisoned == Some(name) { f64::NAN } else { v.real(var) };
+    ControllerInputs {
+        i_a: read(i_a, "i_a"),
+        i_b: read(i_b, "i_b"),
+        i_c: read(i_c, "i_c"),
+        v_a: read(v_a, "v_a"),
+        v_b: read(v_b, "v_b"),
+        v_c: read(v_c, "v_c"),
+        i_dc: read(i_dc, "i_dc"),
+        speed_ref: read(speed_ref, "speed_ref"),
+        enable: v.boolean(enable),
+    }
+}
+
+/// The documentation fragment with the fault-code table.
+fn notes() -> String {
+    let mut rows = String::from("<table>\n<tr><th>code</th><th>meaning</th></tr>\n");
+    for f in FaultCode::ALL {
+        rows.push_str(&format!("<tr><td>{}</td><td>{}</td></tr>\n", f as i32, f.describe()));
+    }
+    rows.push_str("</table>");
+    CONTROLLER_NOTES.replace("{{FAULTS}}", &rows)
+}
+
+impl Model for ControllerModel {
+    fn info() -> &'static ModelInfo {
+        static NOTES: std::sync::OnceLock<ModelInfo> = std::sync::OnceLock::new();
+        NOTES.get_or_init(|| ModelInfo { notes_html: Box::leak(notes().into_boxed_str()), ..INFO })
+    }
+
+    fn variables() -> &'static [VarDecl] {
+        ControllerVar::TABLE
+    }
+
+    fn initialize(values: &Values, start_time: f64, _log: &mut StepLog) -> Result<Self, String> {
+        let controller = Controller::new(params(values)?, start_time).map_err(|e| e.to_string())?;
+        Ok(ControllerModel { controller, poisoned: None })
+    }
+
+    fn write_outputs(&self, v: &mut Values) {
+        use ControllerVar::*;
+        let o = self.controller.outputs();
+        for (var, x) in [
+            (m_a, o.m_a),
+            (m_b, o.m_b),
+            (m_c, o.m_c),
+            (duty_dc, o.duty_dc),
+            (theta_est, o.theta_est),
+            (speed_est, o.speed_est),
+            (theta_ctrl, o.theta_ctrl),
+            (theta_virtual, o.theta_virtual),
+            (theta_comp, o.theta_comp),
+            (id_ctrl, o.id_ctrl),
+            (iq_ctrl, o.iq_ctrl),
+            (iq_ref, o.iq_ref),
+            (i_dc_ref, o.i_dc_ref),
+        ] {
+            v.set_real(var, x);
+        }
+        v.set_integer(mode, o.mode as i32);
+        v.set_integer(fault, o.fault as i32);
+    }
+
+    fn do_step(&mut self, t: f64, h: f64, values: &Values, log: &mut StepLog) -> Result<(), String> {
+        let mut events = Vec::new();
+        let inputs = inputs(values, self.poisoned.as_deref());
+        self.controller.do_step(t, h, &inputs, &mut events);
+        if self.controller.mode() == Mode::Fault {
+            self.poisoned = None;
+        }
+        for e in events {
+            match e {
+                ControllerEvent::Fault { .. } => log.warning(e.to_string()),
+                _ => log.event(e.to_string()),
+            }
+        }
+        Ok(())
+    }
+
+    fn on_invalid_input(&mut self, name: &str, value: f64) -> Option<String> {
+        if name == "enable" {
+            return None;
+        }
+        self.poisoned = Some(name.to_string());
+        Some(format!(
+            "input {name} = {value} is not finite: the controller goes to fault {} (invalid input) at its next sample",
+            FaultCode::InvalidInput as i32
+        ))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fmi2::description::validate_table;
+
+    #[test]
+    fn controller_table_is_legal_and_defaults_match_the_controller_defaults() {
+        validate_table(ControllerVar::TABLE).unwrap();
+        let p = params(&Values::from_table(ControllerVar::TABLE)).unwrap();
+        assert_eq!(p, ControllerParams::default());
+    }
+
+    #[test]
+    fn fault_codes_are_documented() {
+        let n = ControllerModel::info().notes_html;
+        for f in FaultCode::ALL {
+            assert!(n.contains(f.describe()), "{f:?}");
+        }
+    }
+}
