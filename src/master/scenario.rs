@@ -26,6 +26,10 @@
 //!
 //! [variants.baseline]       # extra runs beside the main one ("method"), with overrides
 //! "controller.transition" = 1
+//!
+//! [metrics]                 # DESIGN.md §5 startup figures over [0, until]
+//! n_ref = 300
+//! until = 5.0
 //! ```
 
 use std::collections::BTreeMap;
@@ -111,6 +115,20 @@ pub struct Scenario {
     /// Extra variants: name → `instance.variable` = value overrides.
     #[serde(default)]
     pub variants: BTreeMap<String, BTreeMap<String, ScalarValue>>,
+    /// The startup figures (DESIGN.md §5) to compute, if any.
+    #[serde(default)]
+    pub metrics: Option<MetricsSpec>,
+}
+
+/// Which startup figures a scenario reports.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MetricsSpec {
+    /// Speed reference of the startup [rpm].
+    pub n_ref: f64,
+    /// End of the startup window [s] (default: stop_time); later speed steps are outside it.
+    #[serde(default)]
+    pub until: Option<f64>,
 }
 
 /// A scenario that cannot be used, with where and why.

@@ -1,0 +1,185 @@
+//! The Rust FMI master as an importer: it refuses broken FMUs with a clear error, never
+//! crashes on an FMU that returns fmi2Error, runs the shipped scenarios, and is
+//! deterministic. Needs the FMUs from `cargo run --release -- build`.
+
+use std::io::{Read, Write};
+use std::path::{Path, PathBuf};
+
+use csifoc::master::cosim::{CoSim, CoSimConfig, TimedSet, Value, VarRef};
+use csifoc::master::scenario::Scenario;
+use csifoc::master::{Fmu, FmuError};
+use csifoc::packager;
+use csifoc::study;
+
+fn fmu_path(name: &str) -> PathBuf {
+    let dir = std::env::var_os("CSIFOC_FMU_DIR").map(PathBuf::from).unwrap_or_else(packager::fmu_dir);
+    let p = dir.join(name);
+    assert!(p.is_file(), "{name} not found in {}: run `cargo run --release -- build` first", dir.display());
+    p
+}
+
+/// Copy an FMU archive, dropping entries for which `keep` is false and rewriting
+/// modelDescription.xml with `edit`.
+fn doctored(src: &Path, dst: &Path, keep: impl Fn(&str) -> bool, edit: impl Fn(String) -> String) {
+    let mut zin = zip::ZipArchive::new(std::fs::File::open(src).unwrap()).unwrap();
+    let mut zout = zip::ZipWriter::new(std::fs::File::create(dst).unwrap());
+    for i in 0..zin.len() {
+        let mut f = zin.by_index(i).unwrap();
+        let name = f.name().to_string();
+        if !keep(&name) {
+            continue;
+        }
+        let mut data = Vec::new();
+        f.read_to_end(&mut data).unwrap();
+        if name == "modelDescription.xml" {
+            data = edit(String::from_utf8(data).unwrap()).into_bytes();
+        }
+        zout.start_file(name, zip::write::SimpleFileOptions::default()).unwrap();
+        zout.write_all(&data).unwrap();
+    }
+    zout.finish().unwrap();
+}
+
+fn open_err(p: &Path) -> String {
+    match Fmu::open(p) {
+        Ok(_) => panic!("{} opened but should have been refused", p.display()),
+        Err(e) => e.to_string(),
+    }
+}
+
+#[test]
+fn master_refuses_an_fmu_without_a_binary_for_this_platform() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("NoBinary.fmu");
+    doctored(&fmu_path("CsiPmsmPlant.fmu"), &bad, |n| !n.starts_with("binaries/"), |s| s);
+    let e = open_err(&bad);
+    assert!(e.contains("no binary for this platform") && e.contains("binaries/linux64/CsiPmsmPlant.so"), "{e}");
+}
+
+#[test]
+fn master_refuses_malformed_xml_and_a_missing_description() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("Malformed.fmu");
+    doctored(&fmu_path("CsiPmsmPlant.fmu"), &bad, |_| true, |s| s[..s.len() / 2].to_string());
+    let e = open_err(&bad);
+    assert!(e.contains("modelDescription.xml") && e.contains("malformed"), "{e}");
+
+    let none = dir.path().join("NoDescription.fmu");
+    doctored(&fmu_path("CsiPmsmPlant.fmu"), &none, |n| n != "modelDescription.xml", |s| s);
+    assert!(open_err(&none).contains("no modelDescription.xml"));
+
+    let not_zip = dir.path().join("NotZip.fmu");
+    std::fs::write(&not_zip, b"this is not an archive").unwrap();
+    assert!(open_err(&not_zip).contains("not a zip archive"));
+}
+
+#[test]
+fn master_reports_a_guid_mismatch_with_the_fmus_own_log() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("Guid.fmu");
+    doctored(&fmu_path("CsiPmsmPlant.fmu"), &bad, |_| true, |s| {
+        let i = s.find("guid=\"{").unwrap() + 7;
+        format!("{}00000000{}", &s[..i], &s[i + 8..])
+    });
+    let fmu = Fmu::open(&bad).expect("the archive itself is fine");
+    let e = fmu.instantiate("p", false, false).err().expect("instantiate must fail").to_string();
+    assert!(e.contains("fmi2Instantiate") && e.contains("GUID mismatch"), "{e}");
+}
+
+fn plant_only(stop: f64, start_values: Vec<(VarRef, Value)>, events: Vec<TimedSet>) -> CoSimConfig {
+    CoSimConfig {
+        start_time: 0.0,
+        stop_time: stop,
+        step: 1e-4,
+        output_interval: 1e-3,
+        start_values,
+        connections: vec![],
+        events,
+        record: vec![VarRef::parse("plant.speed").unwrap()],
+        record_after: None,
+        debug_log: false,
+    }
+}
+
+#[test]
+fn master_returns_an_error_with_the_log_when_initialization_fails() {
+    let fmu = Fmu::open(&fmu_path("CsiPmsmPlant.fmu")).unwrap();
+    let cfg = plant_only(0.01, vec![(VarRef::parse("plant.J").unwrap(), Value::Real(0.0))], vec![]);
+    let e = CoSim::new(&[("plant", &fmu)], cfg).unwrap().run(&mut |_| {}).unwrap_err().to_string();
+    assert!(e.contains("fmi2ExitInitializationMode returned fmi2Error") && e.contains("J = 0"), "{e}");
+}
+
+#[test]
+fn master_returns_an_error_with_the_log_when_a_set_is_refused_mid_run() {
+    let fmu = Fmu::open(&fmu_path("CsiPmsmPlant.fmu")).unwrap();
+    let ev = TimedSet { time: 0.005, target: VarRef::parse("plant.duty_dc").unwrap(), value: Value::Real(3.0) };
+    let cfg = plant_only(0.01, vec![], vec![ev]);
+    let e = CoSim::new(&[("plant", &fmu)], cfg).unwrap().run(&mut |_| {}).unwrap_err();
+    let text = e.to_string();
+    assert!(matches!(e, FmuError::Call { .. }), "{text}");
+    assert!(text.contains("plant.duty_dc") && text.contains("above its maximum"), "{text}");
+}
+
+#[test]
+fn master_names_an_unknown_variable_before_running() {
+    let fmu = Fmu::open(&fmu_path("CsiPmsmPlant.fmu")).unwrap();
+    let cfg = plant_only(0.01, vec![(VarRef::parse("plant.Rs").unwrap(), Value::Real(1.0))], vec![]);
+    let e = CoSim::new(&[("plant", &fmu)], cfg).unwrap().run(&mut |_| {}).unwrap_err().to_string();
+    assert!(e.contains("no variable named `Rs`"), "{e}");
+}
+
+#[test]
+fn shipped_scenarios_load() {
+    let dir = packager::repo_root().join("scenarios");
+    let mut names = Vec::new();
+    for e in std::fs::read_dir(&dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.extension().is_some_and(|x| x == "toml") {
+            let s = Scenario::load(&p).unwrap_or_else(|e| panic!("{e}"));
+            names.push(s.name);
+        }
+    }
+    names.sort();
+    assert_eq!(names, ["heavy-load", "paper", "speed-steps"]);
+}
+
+#[test]
+fn paper_scenario_through_the_master_beats_the_paper_and_the_baseline() {
+    let sc = Scenario::load(&packager::repo_root().join("scenarios/paper.toml")).unwrap();
+    let runs = study::run(&sc, &packager::fmu_dir(), &mut |_, _| {}).unwrap();
+    println!("{}", study::table(&runs, sc.stop_time));
+    let m = runs[0].metrics.expect("method metrics");
+    let b = runs[1].metrics.expect("baseline metrics");
+    assert_eq!(runs[1].name, "baseline");
+    assert!(m.dn_t23 <= 11.0, "dn_t23 = {}", m.dn_t23);
+    assert!(m.di_osc <= 0.09, "di_osc = {}", m.di_osc);
+    assert!(m.t_conv.is_some_and(|t| t <= 0.7), "t_conv = {:?}", m.t_conv);
+    assert!(b.dn_switch > m.dn_switch, "baseline {} vs method {}", b.dn_switch, m.dn_switch);
+    let mode = runs[0].trace.column("controller.mode").unwrap();
+    assert_eq!(*mode.last().unwrap(), 6.0, "the method ends in sensorless mode");
+}
+
+#[test]
+fn the_same_run_gives_the_same_trace() {
+    let mut sc = Scenario::load(&packager::repo_root().join("scenarios/paper.toml")).unwrap();
+    sc.variants.clear();
+    sc.stop_time = 1.0;
+    let a = study::run(&sc, &packager::fmu_dir(), &mut |_, _| {}).unwrap();
+    let b = study::run(&sc, &packager::fmu_dir(), &mut |_, _| {}).unwrap();
+    assert_eq!(a[0].trace, b[0].trace);
+}
+
+#[test]
+fn identical_sources_give_byte_identical_fmu_archives() {
+    let dir = tempfile::tempdir().unwrap();
+    for spec in packager::fmus() {
+        let lib = packager::library_path(&spec);
+        assert!(lib.is_file(), "{}: run `cargo run --release -- build` first", lib.display());
+        let (a, b) = (dir.path().join("a.fmu"), dir.path().join("b.fmu"));
+        packager::write_archive(&spec, &lib, &a).unwrap();
+        packager::write_archive(&spec, &lib, &b).unwrap();
+        assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap(), "{}", spec.info.model_identifier);
+        let shipped = packager::fmu_dir().join(format!("{}.fmu", spec.info.model_identifier));
+        assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&shipped).unwrap(), "target/fmu is stale or not deterministic");
+    }
+}
