@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="CsiFocController" guid="{e266b3cf-51ae-f1b1-c3fb-b2c7e658c543}" description="Sensorless field-oriented controller of a CSI-fed surface PMSM submersible pump: I-f startup, compensator and three-terminal smooth transition (perturb-and-observe on theta_comp) to back-EMF observer + PLL control, DC-link current regulation, protection." version="0.1.0" generationTool="csifoc 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="CsiFocController" guid="{2c7e2b7d-94c1-8b3f-d8d1-358110f15847}" description="Sensorless field-oriented controller of a CSI-fed surface PMSM submersible pump: I-f startup, compensator and three-terminal smooth transition (perturb-and-observe on theta_comp) to back-EMF observer + PLL control, DC-link current regulation, protection." version="0.1.0" generationTool="csifoc 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="CsiFocController" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="A">
@@ -140,7 +140,7 @@
       <Real unit="V" start="5" min="0"/>
     </ScalarVariable>
     <ScalarVariable name="speed_filter_bandwidth" valueReference="24" description="Low-pass corner of speed_est (&gt; 0)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="rad/s" start="200" min="0"/>
+      <Real unit="rad/s" start="100" min="0"/>
     </ScalarVariable>
     <ScalarVariable name="current_kp" valueReference="25" description="Current-loop proportional gain, control frame [A/A]" causality="parameter" variability="fixed" initial="exact">
       <Real start="0" min="0"/>
@@ -167,10 +167,10 @@
       <Real unit="A" start="0.05" min="0"/>
     </ScalarVariable>
     <ScalarVariable name="speed_kp" valueReference="33" description="Speed PI proportional gain" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="A/rpm" start="0.04" min="0"/>
+      <Real unit="A/rpm" start="0.08" min="0"/>
     </ScalarVariable>
     <ScalarVariable name="speed_ki" valueReference="34" description="Speed PI integral gain" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="A/(rpm.s)" start="0.4" min="0"/>
+      <Real unit="A/(rpm.s)" start="1" min="0"/>
     </ScalarVariable>
     <ScalarVariable name="iq_max" valueReference="35" description="Limit of the torque current and of iq_ref (&gt; 0)" causality="parameter" variability="fixed" initial="exact">
       <Real unit="A" start="10" min="0"/>
@@ -203,7 +203,7 @@
       <Real unit="rad" displayUnit="deg" start="0.017453292519943295" min="0"/>
     </ScalarVariable>
     <ScalarVariable name="po_step_max" valueReference="45" description="Largest P&amp;O step" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="rad" displayUnit="deg" start="0.2792526803190927" min="0"/>
+      <Real unit="rad" displayUnit="deg" start="0.4188790204786391" min="0"/>
     </ScalarVariable>
     <ScalarVariable name="po_grow" valueReference="46" description="P&amp;O step growth while u_q' improves (&gt; 1)" causality="parameter" variability="fixed" initial="exact">
       <Real start="2" min="1"/>
@@ -218,13 +218,13 @@
       <Integer start="50" min="0"/>
     </ScalarVariable>
     <ScalarVariable name="po_slew" valueReference="50" description="Slew rate of theta_comp toward the P&amp;O target (&gt; 0)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="rad/s" start="10" min="0"/>
+      <Real unit="rad/s" start="20" min="0"/>
     </ScalarVariable>
     <ScalarVariable name="po_tol" valueReference="51" description="P&amp;O converged when the probed optimum moves less than this" causality="parameter" variability="fixed" initial="exact">
       <Real unit="rad" displayUnit="deg" start="0.003490658503988659" min="0"/>
     </ScalarVariable>
     <ScalarVariable name="po_probe_rounds" valueReference="52" description="Largest number of symmetric probe rounds" causality="parameter" variability="fixed" initial="exact">
-      <Integer start="4" min="1"/>
+      <Integer start="8" min="1"/>
     </ScalarVariable>
     <ScalarVariable name="po_timeout" valueReference="53" description="Time after t_terminal3 after which P&amp;O stops at its best point" causality="parameter" variability="fixed" initial="exact">
       <Real unit="s" start="1" min="0"/>
@@ -271,7 +271,7 @@
     <ScalarVariable name="speed_ref" valueReference="67" description="Speed reference (closed loop)" causality="input" variability="continuous">
       <Real unit="rpm" start="300"/>
     </ScalarVariable>
-    <ScalarVariable name="enable" valueReference="68" description="Run command: rising edge starts from standstill, false stops (and clears a fault)" causality="input" variability="discrete">
+    <ScalarVariable name="enable" valueReference="68" description="Run command: a rising edge starts from standstill (also after a fault); false stops" causality="input" variability="discrete">
       <Boolean start="true"/>
     </ScalarVariable>
     <ScalarVariable name="m_a" valueReference="69" description="CSI modulation, phase a" causality="output" variability="discrete" initial="calculated">

@@ -47,7 +47,13 @@ fn columns(trace: &Trace, prefix: &str, names: &[&str]) -> Result<Vec<Vec<f64>>,
 
 /// Feed `inputs` (one column per variable, one row per step) to a lone FMU, timing the steps.
 /// Returns (seconds with the sets, seconds of the steps alone).
-fn replay(fmu: &Fmu, names: &[&str], inputs: &[Vec<f64>], h: f64, params: &[(&str, f64)]) -> Result<(f64, f64), BenchError> {
+fn replay(
+    fmu: &Fmu,
+    names: &[&str],
+    inputs: &[Vec<f64>],
+    h: f64,
+    params: &[(&str, f64)],
+) -> Result<(f64, f64), BenchError> {
     let vrs: Vec<u32> = names.iter().map(|n| fmu.vr(n)).collect::<Result<_, _>>().map_err(err)?;
     let steps = inputs.first().map_or(0, Vec::len);
     let run = |with_sets: bool| -> Result<f64, BenchError> {
@@ -140,11 +146,7 @@ pub fn run() -> Result<String, BenchError> {
             Err(e) => out.push_str(&format!("{:<58} {:>14}\n  ({e})\n", "closed loop, fmpy", "failed")),
         }
     } else {
-        out.push_str(&format!(
-            "{:<58} {:>14}\n",
-            "closed loop, fmpy",
-            "skipped (no .venv: run tools/test.sh once)"
-        ));
+        out.push_str(&format!("{:<58} {:>14}\n", "closed loop, fmpy", "skipped (no .venv: run tools/test.sh once)"));
     }
     Ok(out)
 }

@@ -158,10 +158,8 @@ pub fn documentation(spec: &FmuSpec, template: &str) -> String {
     }
     rows.push_str("</table>");
     let de = spec.info.default_experiment;
-    let cats: Vec<String> = LogCategory::ALL
-        .iter()
-        .map(|c| format!("<code>{}</code> ({})", c.name(), esc(c.description())))
-        .collect();
+    let cats: Vec<String> =
+        LogCategory::ALL.iter().map(|c| format!("<code>{}</code> ({})", c.name(), esc(c.description()))).collect();
     template
         .replace("{{MODEL}}", spec.info.model_identifier)
         .replace("{{DESCRIPTION}}", &esc(spec.info.description))

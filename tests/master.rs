@@ -25,7 +25,7 @@ fn doctored(src: &Path, dst: &Path, keep: impl Fn(&str) -> bool, edit: impl Fn(S
     let mut zout = zip::ZipWriter::new(std::fs::File::create(dst).unwrap());
     for i in 0..zin.len() {
         let mut f = zin.by_index(i).unwrap();
-        let name = f.name().to_string();
+        let name = f.name().expect("entry name").to_string();
         if !keep(&name) {
             continue;
         }
@@ -77,10 +77,15 @@ fn master_refuses_malformed_xml_and_a_missing_description() {
 fn master_reports_a_guid_mismatch_with_the_fmus_own_log() {
     let dir = tempfile::tempdir().unwrap();
     let bad = dir.path().join("Guid.fmu");
-    doctored(&fmu_path("CsiPmsmPlant.fmu"), &bad, |_| true, |s| {
-        let i = s.find("guid=\"{").unwrap() + 7;
-        format!("{}00000000{}", &s[..i], &s[i + 8..])
-    });
+    doctored(
+        &fmu_path("CsiPmsmPlant.fmu"),
+        &bad,
+        |_| true,
+        |s| {
+            let i = s.find("guid=\"{").unwrap() + 7;
+            format!("{}00000000{}", &s[..i], &s[i + 8..])
+        },
+    );
     let fmu = Fmu::open(&bad).expect("the archive itself is fine");
     let e = fmu.instantiate("p", false, false).err().expect("instantiate must fail").to_string();
     assert!(e.contains("fmi2Instantiate") && e.contains("GUID mismatch"), "{e}");
@@ -180,6 +185,10 @@ fn identical_sources_give_byte_identical_fmu_archives() {
         packager::write_archive(&spec, &lib, &b).unwrap();
         assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap(), "{}", spec.info.model_identifier);
         let shipped = packager::fmu_dir().join(format!("{}.fmu", spec.info.model_identifier));
-        assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&shipped).unwrap(), "target/fmu is stale or not deterministic");
+        assert_eq!(
+            std::fs::read(&a).unwrap(),
+            std::fs::read(&shipped).unwrap(),
+            "target/fmu is stale or not deterministic"
+        );
     }
 }

@@ -1,1 +1,966 @@
-//! The sensorless FOC controller of DESIGN.md §4 (being written).
+//! The sensorless field-oriented controller of DESIGN.md §4: I-f startup from standstill,
+//! then the paper's three-terminal transition to back-EMF observer + PLL control.
+//!
+//! This module owns the control law and its sample clock. It knows nothing of FMI (the
+//! FMU binding is built on the public API below) nor of the plant's internals: it sees
+//! only the surface measurements of [`ControllerInputs`] and produces the CSI modulation
+//! and DC-link duty of [`ControllerOutputs`].
+//!
+//! Blocks (one submodule each): [`transforms`] (Clarke/Park, DESIGN §2), [`observer`]
+//! (back-EMF on surface quantities with `R_est = R_s + R_c`, `L_est = L_s + L_c`),
+//! [`pll`] (`theta_est`, speed), [`current`] (control-frame current loop with
+//! filter-capacitor compensation `i_w* = i_s* + jω C_filter v_c`), [`dclink`] (PI on
+//! `duty_dc` with CSI DC-side voltage feed-forward and one-cycle-delay compensation,
+//! DESIGN §7), [`pi`] (speed PI with anti-windup), [`po`] (perturb and observe on
+//! `theta_comp`, design choices in its module doc), [`clock`] (sample instants), and
+//! [`params`] (every gain and limit).
+//!
+//! Sequencer (DESIGN §4; times from the rising edge of `enable`):
+//! `Stopped → Align → If → Compensate → Terminal2 → Terminal3 → Sensorless`, or with
+//! `transition = Direct`: `… → If → Sensorless` at `t_terminal2`. A terminal switch whose
+//! precondition fails (compensator not converged, EMF below `e_min_switch`) waits and
+//! emits [`ControllerEvent::GuardWaiting`] once. In terminal 3 the speed PI is closed
+//! bumplessly (integrator preset to `i_start·cos(theta_comp)`, reference preset to the
+//! estimated speed) with the torque command divided by `cos(theta_comp)` (DESIGN §7),
+//! and the P&O maximizes `u_q' = (v_q − R_est i_q)/ω̂_e − L_est i_d` in the control frame
+//! (the `L_est i_d` cross-coupling term is zero in steady state since `i_d* = 0`; it
+//! keeps the current loop's transients after each move out of the objective). Its final
+//! symmetric probe locates the maximum through the objective's slope
+//! `u_d' = (v_d − R_est i_d)/ω̂_e + L_est i_q ≈ ψ_f sin(theta_ctrl − theta_e)
+//! = −∂u_q'/∂theta_comp`, which does not depend on `R` while `i_d = 0` (DESIGN §7) and
+//! is first order in the angle error (details in [`po`]). When the search has converged
+//! the mode becomes `Sensorless` and `theta_comp` stays where it ended (the observer's
+//! `R`-induced bias vanishes with `i_d = 0`, so it needs no further tracking).
+//!
+//! Safe states: `enable = false` gives a controlled stop (zero modulation, DC-link
+//! current ramped down at `i_dc_ramp_down`, mode `Stopped`); `enable = true` again is a
+//! fresh start with all estimator and regulator states reset. A fault (loss of
+//! synchronism, over-current, non-finite input) gives the same safe outputs with mode
+//! `Fault`; it stays latched (mode 7, `fault` code kept) until `enable` goes false and
+//! then true again, which is a fresh start.
+//!
+//! Timing (DESIGN §4): [`Controller::do_step`] runs every sample instant `t0 + k·Ts` in
+//! `[t, t+h)`; with `computation_delay` the modulation and duty computed at sample k are
+//! output from sample k+1 on, so the modulation angle is advanced by 1.5 samples of the
+//! control-frame rotation and the DC-link current is predicted one sample ahead (0.5
+//! samples and no prediction without the delay). Angle outputs are those used for the
+//! measurements of the last sample instant. A Jacobi master (e.g. libcosim's fixed-step
+//! algorithm) adds one step of delay itself: set `computation_delay = false` there to
+//! keep one cycle in total (tested: the same figures as Gauss–Seidel with the delay on).
+
+pub mod clock;
+pub mod current;
+pub mod dclink;
+pub mod observer;
+pub mod params;
+pub mod pi;
+pub mod pll;
+pub mod po;
+pub mod transforms;
+
+pub use params::{ControllerError, ControllerParams, Transition};
+
+use clock::SampleClock;
+use current::{CurrentControl, CurrentGains};
+use dclink::{DcLink, DcLinkModel};
+use observer::{EmfObserver, ObserverModel};
+use pi::Pi;
+use pll::Pll;
+use po::{PerturbObserve, PoConfig, PoPhase};
+use serde::{Deserialize, Serialize};
+use std::f64::consts::{FRAC_PI_2, PI};
+use std::fmt;
+use transforms::{Cplx, clarke, inv_clarke, inv_park, park, wrap};
+
+/// Smallest DC-link current used as divisor in `m = i_w*/i_dc` (A) (numerical guard only:
+/// below it the modulation saturates at |m| = 1 anyway).
+const I_DC_DIVISOR_MIN: f64 = 1e-9;
+
+/// Seconds per minute over one revolution in radians: rpm = rad/s · 60/(2π).
+const RPM_PER_RAD_S: f64 = 60.0 / (2.0 * PI);
+
+/// Operating mode (FMU integer output `mode`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[repr(i32)]
+pub enum Mode {
+    /// 0: not running; zero modulation, DC-link current ramped down.
+    Stopped = 0,
+    /// 1: align — current ramped to `i_start` at `theta_align`, the rotor parks.
+    Align = 1,
+    /// 2: I-f — terminal 1, virtual frame with ramped speed, `iq* = i_start`.
+    If = 2,
+    /// 3: still terminal 1, compensator drives `theta_est + theta_comp → θ*`.
+    Compensate = 3,
+    /// 4: terminal 2 — control angle `theta_est + theta_comp`, `iq*` still fixed.
+    Terminal2 = 4,
+    /// 5: terminal 3 — speed PI closed, P&O correction of `theta_comp`.
+    Terminal3 = 5,
+    /// 6: sensorless FOC at `speed_ref`, correction converged.
+    Sensorless = 6,
+    /// 7: fault latched (see [`FaultCode`]); safe outputs.
+    Fault = 7,
+}
+
+impl Mode {
+    /// From the FMU integer value.
+    pub fn from_i32(v: i32) -> Option<Mode> {
+        Some(match v {
+            0 => Mode::Stopped,
+            1 => Mode::Align,
+            2 => Mode::If,
+            3 => Mode::Compensate,
+            4 => Mode::Terminal2,
+            5 => Mode::Terminal3,
+            6 => Mode::Sensorless,
+            7 => Mode::Fault,
+            _ => return None,
+        })
+    }
+
+    /// Short lower-case name as in DESIGN §4.
+    pub fn name(self) -> &'static str {
+        match self {
+            Mode::Stopped => "stopped",
+            Mode::Align => "align",
+            Mode::If => "if",
+            Mode::Compensate => "compensate",
+            Mode::Terminal2 => "terminal2",
+            Mode::Terminal3 => "terminal3",
+            Mode::Sensorless => "sensorless",
+            Mode::Fault => "fault",
+        }
+    }
+}
+
+impl fmt::Display for Mode {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// Why the controller is in [`Mode::Fault`] (FMU integer output `fault`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[repr(i32)]
+pub enum FaultCode {
+    /// 0: no fault.
+    None = 0,
+    /// 1: loss of synchronism — speed estimate or EMF inconsistent with the command.
+    LossOfSync = 1,
+    /// 2: over-current — a measured phase current or `i_dc` above `i_max`.
+    OverCurrent = 2,
+    /// 3: invalid input — a measurement or `speed_ref` is NaN or infinite.
+    InvalidInput = 3,
+}
+
+impl FaultCode {
+    /// All codes, in numeric order (for documentation generators).
+    pub const ALL: [FaultCode; 4] =
+        [FaultCode::None, FaultCode::LossOfSync, FaultCode::OverCurrent, FaultCode::InvalidInput];
+
+    /// One-sentence description used to document the codes in the FMU.
+    pub fn describe(self) -> &'static str {
+        match self {
+            FaultCode::None => "no fault",
+            FaultCode::LossOfSync => {
+                "loss of synchronism: |speed_est - commanded speed| > los_speed_error or \
+                 |EMF|/(psi_f_est*omega_est) outside [los_emf_ratio_min, los_emf_ratio_max] \
+                 for los_time, above los_min_speed"
+            }
+            FaultCode::OverCurrent => "over-current: a measured phase current or i_dc above i_max",
+            FaultCode::InvalidInput => "invalid input: a measurement or speed_ref is NaN or infinite",
+        }
+    }
+
+    /// From the FMU integer value.
+    pub fn from_i32(v: i32) -> Option<FaultCode> {
+        FaultCode::ALL.iter().copied().find(|c| *c as i32 == v)
+    }
+}
+
+/// Measurements and commands of one sample (DESIGN §4 inputs).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ControllerInputs {
+    /// Line current into the cable, phase a (A).
+    pub i_a: f64,
+    /// Line current into the cable, phase b (A).
+    pub i_b: f64,
+    /// Line current into the cable, phase c (A).
+    pub i_c: f64,
+    /// Filter-capacitor voltage, phase a (V).
+    pub v_a: f64,
+    /// Filter-capacitor voltage, phase b (V).
+    pub v_b: f64,
+    /// Filter-capacitor voltage, phase c (V).
+    pub v_c: f64,
+    /// DC-link current (A).
+    pub i_dc: f64,
+    /// Speed reference (rpm) (mechanical), used in closed loop; clamped to
+    /// [`ControllerParams::speed_ref_min`, `speed_ref_max`].
+    pub speed_ref: f64,
+    /// Run command: rising edge starts, false stops (and unlatches a fault).
+    pub enable: bool,
+}
+
+/// Outputs (DESIGN §4), valid from the last sample instant.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ControllerOutputs {
+    /// CSI modulation, phase a (–).
+    pub m_a: f64,
+    /// CSI modulation, phase b (–).
+    pub m_b: f64,
+    /// CSI modulation, phase c (–).
+    pub m_c: f64,
+    /// DC-link chopper duty (–) in [−1, 1].
+    pub duty_dc: f64,
+    /// PLL angle estimate `theta_est` (rad), wrapped.
+    pub theta_est: f64,
+    /// Filtered speed estimate (rpm).
+    pub speed_est: f64,
+    /// Control-frame angle `theta_ctrl` (rad), wrapped.
+    pub theta_ctrl: f64,
+    /// Virtual (I-f) frame angle `θ*` (rad), wrapped.
+    pub theta_virtual: f64,
+    /// Compensation angle `theta_comp` (rad), wrapped.
+    pub theta_comp: f64,
+    /// Measured d current in the control frame (A).
+    pub id_ctrl: f64,
+    /// Measured q current in the control frame (A).
+    pub iq_ctrl: f64,
+    /// q current reference in the control frame (A).
+    pub iq_ref: f64,
+    /// DC-link current reference (A).
+    pub i_dc_ref: f64,
+    /// Operating mode.
+    pub mode: Mode,
+    /// Fault code (`None` unless `mode` is `Fault`).
+    pub fault: FaultCode,
+}
+
+impl Default for ControllerOutputs {
+    fn default() -> ControllerOutputs {
+        ControllerOutputs {
+            m_a: 0.0,
+            m_b: 0.0,
+            m_c: 0.0,
+            duty_dc: 0.0,
+            theta_est: 0.0,
+            speed_est: 0.0,
+            theta_ctrl: 0.0,
+            theta_virtual: 0.0,
+            theta_comp: 0.0,
+            id_ctrl: 0.0,
+            iq_ctrl: 0.0,
+            iq_ref: 0.0,
+            i_dc_ref: 0.0,
+            mode: Mode::Stopped,
+            fault: FaultCode::None,
+        }
+    }
+}
+
+/// Something worth a log line.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ControllerEvent {
+    /// The mode changed at sample instant `time` (s).
+    ModeChange {
+        /// Sample instant (s).
+        time: f64,
+        /// Previous mode.
+        from: Mode,
+        /// New mode.
+        to: Mode,
+        /// Why.
+        reason: String,
+    },
+    /// A terminal switch is due but its precondition does not hold; emitted once per wait.
+    GuardWaiting {
+        /// Sample instant (s).
+        time: f64,
+        /// Mode that is being held.
+        mode: Mode,
+        /// What is missing.
+        what: String,
+    },
+    /// A fault was latched.
+    Fault {
+        /// Sample instant (s).
+        time: f64,
+        /// Fault code.
+        code: FaultCode,
+        /// Measured values behind it.
+        detail: String,
+    },
+}
+
+impl fmt::Display for ControllerEvent {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            ControllerEvent::ModeChange { time, from, to, reason } => {
+                write!(f, "t={time:.4} s: mode {from} -> {to} ({reason})")
+            }
+            ControllerEvent::GuardWaiting { time, mode, what } => {
+                write!(f, "t={time:.4} s: holding {mode}: {what}")
+            }
+            ControllerEvent::Fault { time, code, detail } => {
+                write!(f, "t={time:.4} s: FAULT {} ({code:?}): {detail}", *code as i32)
+            }
+        }
+    }
+}
+
+/// Constants derived once from the parameters.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+struct Derived {
+    obs_a: f64,
+    pll_kp: f64,
+    pll_ki: f64,
+    speed_a: f64,
+    /// rpm (mechanical) per rad/s (electrical).
+    rpm_per_rad: f64,
+    /// I-f final electrical speed (rad/s).
+    omega_if: f64,
+    /// I-f electrical acceleration (rad/s²).
+    accel_if: f64,
+}
+
+impl Derived {
+    fn new(p: &ControllerParams) -> Derived {
+        let (pll_kp, pll_ki) = Pll::gains(p.pll_bandwidth, p.pll_damping);
+        let rpm_per_rad = RPM_PER_RAD_S / p.pole_pairs as f64;
+        Derived {
+            obs_a: EmfObserver::coefficient(p.observer_bandwidth, p.ts),
+            pll_kp,
+            pll_ki,
+            speed_a: 1.0 - (-p.speed_filter_bandwidth * p.ts).exp(),
+            rpm_per_rad,
+            omega_if: p.if_speed / rpm_per_rad,
+            accel_if: p.ramp_rate / rpm_per_rad,
+        }
+    }
+}
+
+/// The controller: all state is serializable and cloneable (FMU get/set/serialize state).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Controller {
+    params: ControllerParams,
+    derived: Derived,
+    clock: SampleClock,
+    mode: Mode,
+    fault: FaultCode,
+    enable_prev: bool,
+    /// Sample instant of the last rising edge of `enable` (s).
+    t_start: f64,
+    obs: EmfObserver,
+    pll: Pll,
+    /// Filtered electrical speed estimate (rad/s).
+    omega_f: f64,
+    /// Virtual frame angle θ* for the next sample (rad).
+    theta_v: f64,
+    /// Virtual frame speed ω* [rad/s electrical].
+    omega_v: f64,
+    /// Compensation angle (unwrapped, small) (rad).
+    theta_comp: f64,
+    /// Compensator residual `wrap(θ* − θ_est − θ_comp)` (rad).
+    comp_err: f64,
+    speed_pi: Pi,
+    /// Rate-limited speed reference (rpm).
+    n_ref: f64,
+    cur: CurrentControl,
+    dc: DcLink,
+    po: PerturbObserve,
+    /// How long a loss-of-sync condition has lasted (s).
+    los_timer: f64,
+    /// A guard-waiting event was emitted for the present mode.
+    waiting: bool,
+    i_dc_ref: f64,
+    /// Modulation and duty computed at the last sample, output at the next (delay).
+    pending_m: Cplx,
+    pending_duty: f64,
+    out: ControllerOutputs,
+}
+
+impl Controller {
+    /// A stopped controller whose sample clock starts at `start_time` (s); the first
+    /// sample with `enable = true` starts the drive.
+    pub fn new(params: ControllerParams, start_time: f64) -> Result<Controller, ControllerError> {
+        params.validate()?;
+        if !start_time.is_finite() {
+            return Err(ControllerError {
+                parameter: "startTime",
+                message: format!("the start time must be finite; got {start_time}"),
+            });
+        }
+        Ok(Controller {
+            derived: Derived::new(&params),
+            clock: SampleClock::new(start_time, params.ts),
+            mode: Mode::Stopped,
+            fault: FaultCode::None,
+            enable_prev: false,
+            t_start: start_time,
+            obs: EmfObserver::default(),
+            pll: Pll::default(),
+            omega_f: 0.0,
+            theta_v: 0.0,
+            omega_v: 0.0,
+            theta_comp: 0.0,
+            comp_err: 0.0,
+            speed_pi: Pi::default(),
+            n_ref: 0.0,
+            cur: CurrentControl::default(),
+            dc: DcLink::default(),
+            po: PerturbObserve::default(),
+            los_timer: 0.0,
+            waiting: false,
+            i_dc_ref: 0.0,
+            pending_m: Cplx::ZERO,
+            pending_duty: 0.0,
+            out: ControllerOutputs::default(),
+            params,
+        })
+    }
+
+    /// The parameters in use.
+    pub fn params(&self) -> &ControllerParams {
+        &self.params
+    }
+
+    /// Present mode.
+    pub fn mode(&self) -> Mode {
+        self.mode
+    }
+
+    /// Present fault code.
+    pub fn fault(&self) -> FaultCode {
+        self.fault
+    }
+
+    /// Instant of the next sample that has not run yet (s).
+    pub fn next_sample_time(&self) -> f64 {
+        self.clock.instant(self.clock.next_index())
+    }
+
+    /// Runs every control cycle whose sample instant `t0 + k·Ts` falls in `[t, t+h)`
+    /// (integer counter, tolerance 1e-6·Ts), with `inputs` as the measurements; appends
+    /// what happened to `events`.
+    pub fn do_step(&mut self, t: f64, h: f64, inputs: &ControllerInputs, events: &mut Vec<ControllerEvent>) {
+        if !(t.is_finite() && h.is_finite() && h >= 0.0) {
+            return;
+        }
+        while let Some(tk) = self.clock.next_in(t, h) {
+            self.sample(tk, inputs, events);
+        }
+    }
+
+    /// Outputs of the last sample instant.
+    pub fn outputs(&self) -> ControllerOutputs {
+        self.out
+    }
+
+    // ---------------------------------------------------------------------------------
+    // One control cycle
+    // ---------------------------------------------------------------------------------
+
+    /// One control cycle at sample instant `tk`.
+    fn sample(&mut self, tk: f64, inp: &ControllerInputs, ev: &mut Vec<ControllerEvent>) {
+        // Invalid input (DESIGN §4 step 7): latch the fault, safe outputs.
+        if let Some(name) = first_non_finite(inp) {
+            if self.mode != Mode::Fault {
+                let detail = format!("input `{name}` is not finite");
+                self.enter_fault(tk, FaultCode::InvalidInput, detail, ev);
+            }
+            self.enable_prev = inp.enable;
+            self.safe_step(inp.i_dc);
+            return;
+        }
+        // Enable handling: rising edge = fresh start, false = controlled stop.
+        let rising = inp.enable && !self.enable_prev;
+        self.enable_prev = inp.enable;
+        match self.mode {
+            Mode::Fault => {
+                if rising {
+                    self.fresh_start(tk, ev);
+                }
+            }
+            Mode::Stopped => {
+                if inp.enable {
+                    self.fresh_start(tk, ev);
+                }
+            }
+            _ => {
+                if !inp.enable {
+                    self.change_mode(tk, Mode::Stopped, "enable went false: controlled stop".into(), ev);
+                }
+            }
+        }
+        // Over-current (DESIGN §4 step 7): any phase current or i_dc above i_max.
+        if self.mode != Mode::Fault {
+            let peak = [inp.i_a, inp.i_b, inp.i_c, inp.i_dc].iter().fold(0.0f64, |m, x| m.max(x.abs()));
+            if peak > self.params.i_max {
+                let detail = format!(
+                    "measured |i| = {peak:.3} A > i_max = {} A (i_a {:.3}, i_b {:.3}, i_c {:.3}, i_dc {:.3})",
+                    self.params.i_max, inp.i_a, inp.i_b, inp.i_c, inp.i_dc
+                );
+                self.enter_fault(tk, FaultCode::OverCurrent, detail, ev);
+            }
+        }
+        if matches!(self.mode, Mode::Stopped | Mode::Fault) {
+            self.safe_step(inp.i_dc);
+            return;
+        }
+        self.run(tk, inp, ev);
+    }
+
+    /// Control cycle of the running modes (Align … Sensorless).
+    fn run(&mut self, tk: f64, inp: &ControllerInputs, ev: &mut Vec<ControllerEvent>) {
+        let ts = self.params.ts;
+        // Time since the start, nudged by the clock tolerance so an instant k·Ts that is
+        // meant to equal a switch time (e.g. 3.0 s) is not lost to rounding.
+        let tau = tk - self.t_start + clock::CLOCK_TOLERANCE * ts;
+        // Clarke of the surface measurements (DESIGN §2).
+        let i = clarke(inp.i_a, inp.i_b, inp.i_c);
+        let v = clarke(inp.v_a, inp.v_b, inp.v_c);
+
+        // Back-EMF observer (DESIGN §4: e = v_c − R_est i_s − L_est di_s/dt) and PLL.
+        let p = &self.params;
+        let obs_model = ObserverModel { r: p.r_est, l: p.l_est, ts, a: self.derived.obs_a };
+        let e_hat = self.obs.update(i, v, self.pll.omega(), &obs_model);
+        let theta_est = self.pll.update(e_hat, self.derived.pll_kp, self.derived.pll_ki, ts, p.pll_e_floor);
+        if self.mode == Mode::Align {
+            // The align current holds the rotor: no speed to estimate (keeps the PLL from
+            // drifting on the vanishing EMF at standstill).
+            self.pll.hold_speed();
+        }
+        self.omega_f += self.derived.speed_a * (self.pll.omega() - self.omega_f);
+        let n_est = self.omega_f * self.derived.rpm_per_rad;
+        let e_mag = e_hat.norm();
+
+        // Sequencer (DESIGN §4 steps 1–6).
+        self.sequence(tk, tau, e_mag, n_est, ev);
+
+        // Virtual frame (DESIGN §4 step 2): θ* = ∫ω*, ω* ramped at ramp_rate to if_speed.
+        let theta_star = self.theta_v;
+        let omega_star = self.omega_v;
+        if self.mode != Mode::Align {
+            self.omega_v = (self.omega_v + self.derived.accel_if * ts).min(self.derived.omega_if);
+        }
+        self.theta_v = wrap(self.theta_v + omega_star * ts);
+
+        // Compensator (DESIGN §4 step 3): dθ_comp/dt = k·wrap(θ* − θ_est − θ_comp).
+        if self.mode == Mode::Compensate {
+            let err = wrap(theta_star - theta_est - self.theta_comp);
+            self.theta_comp = wrap(self.theta_comp + self.params.comp_gain * ts * err);
+            self.comp_err = wrap(theta_star - theta_est - self.theta_comp);
+        }
+
+        // Control angle and current reference per mode (DESIGN §4 steps 1–6).
+        let p = &self.params;
+        let (theta_ctrl, omega_base, iq_fixed) = match self.mode {
+            Mode::Align => (theta_star, 0.0, Some(p.i_start * (tau / p.t_align_ramp).clamp(0.0, 1.0))),
+            Mode::If | Mode::Compensate => (theta_star, omega_star, Some(p.i_start)),
+            Mode::Terminal2 => (theta_est + self.theta_comp, self.omega_f, Some(p.i_start)),
+            _ => (theta_est + self.theta_comp, self.omega_f, None),
+        };
+        let rot = Cplx::expj(theta_ctrl);
+        let i_dq = park(i, rot);
+        let v_dq = park(v, rot);
+
+        let mut theta_comp_rate = 0.0;
+        let iq_ref = match iq_fixed {
+            Some(iq) => iq,
+            None => {
+                if self.mode == Mode::Terminal3 {
+                    theta_comp_rate = self.po_cycle(v_dq, i_dq);
+                }
+                self.speed_cycle(inp.speed_ref, n_est)
+            }
+        };
+        let omega_ctrl = omega_base + theta_comp_rate;
+
+        // Current loop in the control frame (DESIGN §4): i_w* = i_s* + jω C_filter v_c.
+        let p = &self.params;
+        let gains = CurrentGains { kp: p.current_kp, ki: p.current_ki, integ_max: p.i_max, c_filter: p.c_filter, ts };
+        let i_ref = Cplx::new(0.0, iq_ref);
+        let i_w = self.cur.update(i_ref, i_dq, v_dq, omega_ctrl, &gains);
+
+        // DC-link reference (DESIGN §4): i_dc_ref = |i_w*|/m_target, floor i_dc_min.
+        self.i_dc_ref = (i_w.norm() / p.m_target).max(p.i_dc_min);
+        let model = self.dc_model(p.computation_delay);
+
+        // Modulation (DESIGN §4): m = i_w*/i_dc with i_dc predicted at application, |m| ≤ 1,
+        // rotated to the middle of the interval in which it is applied.
+        let i_hat = self.dc.predict(inp.i_dc, v, omega_ctrl, &model);
+        let (m_dq, limited) = i_w.scale(1.0 / i_hat.max(I_DC_DIVISOR_MIN)).limit(1.0);
+        self.cur.set_limited(limited);
+        let m_ab = inv_park(m_dq, Cplx::expj(theta_ctrl + model.lead() * omega_ctrl * ts));
+
+        // DC-link PI with v_inv feed-forward and delay compensation (DESIGN §7).
+        let duty = self.dc.duty(self.i_dc_ref, i_hat, m_ab, v, omega_ctrl, &model);
+
+        let (m_out, duty_out) = if p.computation_delay {
+            let prev = (self.pending_m, self.pending_duty);
+            self.pending_m = m_ab;
+            self.pending_duty = duty;
+            prev
+        } else {
+            (m_ab, duty)
+        };
+        let (m_a, m_b, m_c) = inv_clarke(m_out);
+        self.out = ControllerOutputs {
+            m_a,
+            m_b,
+            m_c,
+            duty_dc: duty_out,
+            theta_est: wrap(theta_est),
+            speed_est: n_est,
+            theta_ctrl: wrap(theta_ctrl),
+            theta_virtual: wrap(theta_star),
+            theta_comp: wrap(self.theta_comp),
+            id_ctrl: i_dq.re,
+            iq_ctrl: i_dq.im,
+            iq_ref,
+            i_dc_ref: self.i_dc_ref,
+            mode: self.mode,
+            fault: self.fault,
+        };
+
+        // Loss of synchronism (DESIGN §4 step 7).
+        self.check_sync(tk, e_mag, n_est, omega_star, ev);
+    }
+
+    /// Mode transitions of the startup sequence, with their guards.
+    fn sequence(&mut self, tk: f64, tau: f64, e_mag: f64, n_est: f64, ev: &mut Vec<ControllerEvent>) {
+        let p = &self.params;
+        let (t_align, t_compensate, t_terminal2, t_terminal3) =
+            (p.t_align, p.t_compensate, p.t_terminal2, p.t_terminal3);
+        let (transition, e_min, comp_tol, i_start, cos_min, po_timeout) =
+            (p.transition, p.e_min_switch, p.comp_tol, p.i_start, p.cos_min, p.po_timeout);
+        let emf_ok = e_mag >= e_min;
+        let emf_msg = move || format!("estimated EMF {e_mag:.1} V below e_min_switch {e_min} V");
+        match self.mode {
+            Mode::Align if tau >= t_align => {
+                self.change_mode(tk, Mode::If, "t_align elapsed: I-f ramp starts".into(), ev);
+            }
+            Mode::If => match transition {
+                Transition::Smooth if tau >= t_compensate => {
+                    self.theta_comp = 0.0;
+                    self.change_mode(tk, Mode::Compensate, "t_compensate reached".into(), ev);
+                }
+                Transition::Direct if tau >= t_terminal2 => {
+                    if emf_ok {
+                        self.enter_closed_loop(n_est, i_start, Transition::Direct);
+                        let why = "t_terminal2 reached: direct switch to sensorless (baseline)".into();
+                        self.change_mode(tk, Mode::Sensorless, why, ev);
+                    } else {
+                        self.wait(tk, emf_msg(), ev);
+                    }
+                }
+                _ => {}
+            },
+            Mode::Compensate if tau >= t_terminal2 => {
+                let converged = self.comp_err.abs() < comp_tol;
+                if converged && emf_ok {
+                    let why = format!(
+                        "t_terminal2 reached, compensator converged (residual {:.3} deg, theta_comp {:.2} deg)",
+                        self.comp_err.to_degrees(),
+                        self.theta_comp.to_degrees()
+                    );
+                    self.change_mode(tk, Mode::Terminal2, why, ev);
+                } else {
+                    let what = if converged {
+                        emf_msg()
+                    } else {
+                        format!(
+                            "compensator not converged (|residual| {:.3} deg >= comp_tol {:.3} deg)",
+                            self.comp_err.abs().to_degrees(),
+                            comp_tol.to_degrees()
+                        )
+                    };
+                    self.wait(tk, what, ev);
+                }
+            }
+            Mode::Terminal2 if tau >= t_terminal3 => {
+                if emf_ok {
+                    let i_t = i_start * self.theta_comp.cos().max(cos_min);
+                    self.enter_closed_loop(n_est, i_t, Transition::Smooth);
+                    let why = "t_terminal3 reached: speed loop closed, P&O on theta_comp starts".into();
+                    self.change_mode(tk, Mode::Terminal3, why, ev);
+                } else {
+                    self.wait(tk, emf_msg(), ev);
+                }
+            }
+            Mode::Terminal3 => {
+                if self.po.phase() == PoPhase::Done {
+                    if self.theta_comp == self.po.target() {
+                        // `waiting` is set here only by the timeout notice below.
+                        let how = if self.waiting { "P&O stopped at po_timeout" } else { "P&O converged" };
+                        let why = format!(
+                            "{how} after {} observations, theta_comp {:.2} deg",
+                            self.po.observations(),
+                            self.theta_comp.to_degrees()
+                        );
+                        self.change_mode(tk, Mode::Sensorless, why, ev);
+                    }
+                } else if tau >= t_terminal3 + po_timeout {
+                    self.po.finish_at_best();
+                    let what = format!(
+                        "P&O not converged within po_timeout {po_timeout} s; stopping at its best point {:.2} deg",
+                        self.po.target().to_degrees()
+                    );
+                    self.wait(tk, what, ev);
+                }
+            }
+            _ => {}
+        }
+    }
+
+    /// Presets for closing the speed loop: the reference starts at the estimated speed
+    /// and the integrator gives torque current `i_t` (bumpless).
+    fn enter_closed_loop(&mut self, n_est: f64, i_t: f64, how: Transition) {
+        let p = &self.params;
+        self.n_ref = n_est;
+        self.speed_pi.preset(i_t, 0.0, p.speed_kp, -p.iq_max, p.iq_max);
+        match how {
+            Transition::Direct => self.theta_comp = 0.0,
+            Transition::Smooth => {
+                let cfg = self.po_config();
+                self.po.start(self.theta_comp, -self.theta_comp, &cfg);
+            }
+        }
+    }
+
+    /// Speed PI (DESIGN §4, §7): torque current from the speed error, divided by
+    /// `cos(theta_comp)` because the control frame leads the rotor by `theta_comp`.
+    fn speed_cycle(&mut self, speed_ref: f64, n_est: f64) -> f64 {
+        let p = &self.params;
+        let target = speed_ref.clamp(p.speed_ref_min, p.speed_ref_max);
+        let dn = p.speed_ref_rate * p.ts;
+        self.n_ref += (target - self.n_ref).clamp(-dn, dn);
+        let i_t = self.speed_pi.update(self.n_ref - n_est, p.speed_kp, p.speed_ki, p.ts, -p.iq_max, p.iq_max);
+        (i_t / self.theta_comp.cos().max(p.cos_min)).clamp(-p.iq_max, p.iq_max)
+    }
+
+    /// P&O cycle of terminal 3 (DESIGN §4 step 5): observes
+    /// `u_q' = (v_q − R_est i_q)/ω̂_e` in the control frame and slews `theta_comp` toward
+    /// the search target. Returns the rate of `theta_comp` (rad/s).
+    fn po_cycle(&mut self, v_dq: Cplx, i_dq: Cplx) -> f64 {
+        let p = &self.params;
+        let cfg = self.po_config();
+        let at_target = self.theta_comp == self.po.target();
+        if self.omega_f.abs() > 0.0 {
+            // DESIGN §4 step 5: u_q' = (v_q − R_est i_q)/ω̂_e in the control frame, less
+            // the cross-coupling drop L_est i_d (zero in steady state, as i_d* = 0; it
+            // removes the current loop's transients from the objective). Its slope
+            // −∂u_q'/∂theta_comp is u_d' = (v_d − R_est i_d)/ω̂_e + L_est i_q ≈ ψ_f sin Δ,
+            // independent of R when i_d = 0 (DESIGN §7), used by the final probe.
+            let inv_w = 1.0 / self.omega_f;
+            let u_q = (v_dq.im - p.r_est * i_dq.im) * inv_w - p.l_est * i_dq.re;
+            let u_d = (v_dq.re - p.r_est * i_dq.re) * inv_w + p.l_est * i_dq.im;
+            self.po.sample(u_q, u_d, at_target, &cfg);
+        }
+        let max_move = p.po_slew * p.ts;
+        let target = self.po.target();
+        let old = self.theta_comp;
+        if (target - old).abs() <= max_move {
+            self.theta_comp = target;
+        } else {
+            self.theta_comp = old + (target - old).clamp(-max_move, max_move);
+        }
+        (self.theta_comp - old) / p.ts
+    }
+
+    /// P&O tuning from the parameters.
+    fn po_config(&self) -> PoConfig {
+        let p = &self.params;
+        PoConfig {
+            step: p.po_step,
+            step_min: p.po_step_min,
+            step_max: p.po_step_max,
+            grow: p.po_grow,
+            shrink: p.po_shrink,
+            tol: p.po_tol,
+            probe_rounds: p.po_probe_rounds,
+            settle: p.po_settle_cycles,
+            cycles: p.po_cycles,
+            // Second difference of u_q' ≈ ψ_f cos(Δ) at the optimum for probes ±δ.
+            curvature: 2.0 * p.psi_f_est * (1.0 - p.po_step_min.cos()),
+            // Slope of u_d' ≈ ψ_f sin Δ over the probes ±δ.
+            slope: p.psi_f_est * p.po_step_min.sin() / p.po_step_min,
+        }
+    }
+
+    /// DC-link model and gains from the parameters.
+    fn dc_model(&self, delay: bool) -> DcLinkModel {
+        let p = &self.params;
+        DcLinkModel {
+            v_rect: p.v_rect_est,
+            l_dc: p.l_dc_est,
+            r_dc: p.r_dc_est,
+            kp: p.dc_kp,
+            ki: p.dc_ki,
+            ts: p.ts,
+            delay,
+        }
+    }
+
+    /// Loss-of-synchronism supervision: speed estimate against the command, EMF
+    /// magnitude against `ψ_f_est·ω̂_e`, both only above `los_min_speed`.
+    fn check_sync(&mut self, tk: f64, e_mag: f64, n_est: f64, omega_star: f64, ev: &mut Vec<ControllerEvent>) {
+        let p = &self.params;
+        let n_cmd = match self.mode {
+            Mode::If | Mode::Compensate | Mode::Terminal2 => omega_star * self.derived.rpm_per_rad,
+            Mode::Terminal3 | Mode::Sensorless => self.n_ref,
+            _ => 0.0,
+        };
+        if n_cmd < p.los_min_speed {
+            self.los_timer = 0.0;
+            return;
+        }
+        let speed_err = n_est - n_cmd;
+        let e_expected = p.psi_f_est * self.omega_f.abs();
+        let ratio = if e_expected > 0.0 { e_mag / e_expected } else { f64::INFINITY };
+        let speed_bad = speed_err.abs() > p.los_speed_error;
+        let emf_bad = ratio < p.los_emf_ratio_min || ratio > p.los_emf_ratio_max;
+        if speed_bad || emf_bad {
+            self.los_timer += p.ts;
+        } else {
+            self.los_timer = 0.0;
+        }
+        if self.los_timer >= p.los_time {
+            let detail = format!(
+                "for {:.3} s: speed_est {n_est:.1} rpm vs command {n_cmd:.1} rpm (limit ±{} rpm), \
+                 EMF ratio {ratio:.2} (allowed [{}, {}])",
+                self.los_timer, p.los_speed_error, p.los_emf_ratio_min, p.los_emf_ratio_max
+            );
+            self.enter_fault(tk, FaultCode::LossOfSync, detail, ev);
+            self.safe_step_outputs_only();
+        }
+    }
+
+    // ---------------------------------------------------------------------------------
+    // Mode bookkeeping and safe states
+    // ---------------------------------------------------------------------------------
+
+    /// Switches mode and logs why.
+    fn change_mode(&mut self, tk: f64, to: Mode, reason: String, ev: &mut Vec<ControllerEvent>) {
+        if to != self.mode {
+            ev.push(ControllerEvent::ModeChange { time: tk, from: self.mode, to, reason });
+            self.mode = to;
+            self.waiting = false;
+            if matches!(to, Mode::Stopped | Mode::Fault) {
+                // The safe state regulates i_dc down from scratch (no running integrator).
+                self.dc.rest();
+            }
+        }
+    }
+
+    /// Emits a guard-waiting event once per wait.
+    fn wait(&mut self, tk: f64, what: String, ev: &mut Vec<ControllerEvent>) {
+        if !self.waiting {
+            ev.push(ControllerEvent::GuardWaiting { time: tk, mode: self.mode, what });
+            self.waiting = true;
+        }
+    }
+
+    /// Latches a fault.
+    fn enter_fault(&mut self, tk: f64, code: FaultCode, detail: String, ev: &mut Vec<ControllerEvent>) {
+        ev.push(ControllerEvent::Fault { time: tk, code, detail });
+        let reason = format!("fault: {}", code.describe());
+        self.change_mode(tk, Mode::Fault, reason, ev);
+        self.fault = code;
+    }
+
+    /// Fresh start at a rising edge of `enable`: all estimator and regulator states reset.
+    fn fresh_start(&mut self, tk: f64, ev: &mut Vec<ControllerEvent>) {
+        let from = self.mode;
+        let p = &self.params;
+        self.t_start = tk;
+        self.fault = FaultCode::None;
+        self.obs = EmfObserver::default();
+        self.pll = Pll::default();
+        self.omega_f = 0.0;
+        // DESIGN §4 step 2: the virtual frame starts 90° behind the parked rotor.
+        self.theta_v = wrap(p.theta_align - FRAC_PI_2);
+        self.omega_v = 0.0;
+        self.theta_comp = 0.0;
+        self.comp_err = 0.0;
+        self.speed_pi = Pi::default();
+        self.n_ref = 0.0;
+        self.cur = CurrentControl::default();
+        self.dc = DcLink::default();
+        self.po = PerturbObserve::default();
+        self.los_timer = 0.0;
+        self.pending_m = Cplx::ZERO;
+        self.pending_duty = 0.0;
+        let why = if from == Mode::Fault {
+            "enable false then true: fault cleared, fresh start"
+        } else {
+            "enable true: fresh start"
+        };
+        self.change_mode(tk, Mode::Align, why.into(), ev);
+    }
+
+    /// Safe outputs (stopped or faulted): zero modulation at once, DC-link current
+    /// reference ramped down at `i_dc_ramp_down` and regulated; duty 0 once it is off.
+    /// With an unusable `i_dc` measurement the duty is −1 (drives `i_dc` to zero).
+    fn safe_step(&mut self, i_dc: f64) {
+        let p = &self.params;
+        // Never ask for more than flows now, then ramp down.
+        let start = if i_dc.is_finite() { self.i_dc_ref.min(i_dc) } else { self.i_dc_ref };
+        self.i_dc_ref = (start - p.i_dc_ramp_down * p.ts).max(0.0);
+        let duty = if !i_dc.is_finite() {
+            self.dc.rest();
+            -1.0
+        } else if self.i_dc_ref <= 0.0 && i_dc <= p.i_dc_off {
+            self.dc.rest();
+            0.0
+        } else {
+            // Outputs of the safe state apply at once (no delay), with m = 0.
+            let model = self.dc_model(false);
+            self.dc.duty(self.i_dc_ref, i_dc, Cplx::ZERO, Cplx::ZERO, 0.0, &model)
+        };
+        self.pending_m = Cplx::ZERO;
+        self.pending_duty = 0.0;
+        self.out.m_a = 0.0;
+        self.out.m_b = 0.0;
+        self.out.m_c = 0.0;
+        self.out.duty_dc = duty;
+        self.out.iq_ref = 0.0;
+        self.out.i_dc_ref = self.i_dc_ref;
+        self.out.mode = self.mode;
+        self.out.fault = self.fault;
+    }
+
+    /// Overrides the outputs of a cycle that ended in a fault with the safe state.
+    fn safe_step_outputs_only(&mut self) {
+        self.pending_m = Cplx::ZERO;
+        self.pending_duty = 0.0;
+        self.dc.rest();
+        self.out.m_a = 0.0;
+        self.out.m_b = 0.0;
+        self.out.m_c = 0.0;
+        self.out.duty_dc = 0.0;
+        self.out.iq_ref = 0.0;
+        self.out.mode = self.mode;
+        self.out.fault = self.fault;
+    }
+}
+
+/// Name of the first non-finite input, if any.
+fn first_non_finite(inp: &ControllerInputs) -> Option<&'static str> {
+    [
+        ("i_a", inp.i_a),
+        ("i_b", inp.i_b),
+        ("i_c", inp.i_c),
+        ("v_a", inp.v_a),
+        ("v_b", inp.v_b),
+        ("v_c", inp.v_c),
+        ("i_dc", inp.i_dc),
+        ("speed_ref", inp.speed_ref),
+    ]
+    .into_iter()
+    .find(|(_, v)| !v.is_finite())
+    .map(|(n, _)| n)
+}
+
+#[cfg(test)]
+mod tests;

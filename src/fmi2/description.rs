@@ -394,7 +394,10 @@ fn build<M: Model>(guid: String) -> Result<Fmd, String> {
             step: real_text(de.step_size),
         },
         variables: ModelVars { variables },
-        structure: Structure { outputs: Unknowns { unknowns: outputs }, initial_unknowns: Unknowns { unknowns: initial_unknowns } },
+        structure: Structure {
+            outputs: Unknowns { unknowns: outputs },
+            initial_unknowns: Unknowns { unknowns: initial_unknowns },
+        },
     })
 }
 

@@ -326,10 +326,8 @@ impl<M: Model> Instance<M> {
     /// The calling-sequence check, in one place for every function.
     fn enter(&self, call: Call, function: &str) -> Res {
         if call.allowed() & self.core.state.bit() == 0 {
-            return self.fail(&format!(
-                "{function}: illegal call sequence: not allowed in state {}",
-                self.core.state.name()
-            ));
+            return self
+                .fail(&format!("{function}: illegal call sequence: not allowed in state {}", self.core.state.name()));
         }
         Ok(())
     }
@@ -512,7 +510,8 @@ impl<M: Model> Instance<M> {
             for &vr in vrs {
                 decls.push(self.lookup(function, vr, ty)?);
             }
-            if !vrs.is_empty() {
+            // outputs are computed from the parameters only when one is asked for
+            if decls.iter().any(|d| !d.is_settable()) {
                 self.refresh_initial_outputs(function)?;
             }
             for (slot, &vr) in out.iter_mut().zip(vrs) {
@@ -744,7 +743,17 @@ impl<M: Model> Instance<M> {
     pub fn deserialize(&mut self, bytes: &[u8]) -> Result<Snapshot<M>, Status> {
         self.trace(|| format!("fmi2DeSerializeFMUstate(size={})", bytes.len()));
         self.enter(Call::State, "fmi2DeSerializeFMUstate")?;
-        state::decode(&self.guid, bytes).or_else(|why| self.fail(&format!("fmi2DeSerializeFMUstate: {why}")))
+        let snapshot: Snapshot<M> =
+            state::decode(&self.guid, bytes).or_else(|why| self.fail(&format!("fmi2DeSerializeFMUstate: {why}")))?;
+        let needs_model =
+            matches!(snapshot.state, FmuState::StepComplete | FmuState::StepFailed | FmuState::Terminated);
+        if snapshot.values.len() != M::variables().len() || (needs_model && snapshot.model.is_none()) {
+            return self.fail(
+                "fmi2DeSerializeFMUstate: the serialized state is inconsistent (it does not describe an \
+                              instance of this FMU); it is corrupt",
+            );
+        }
+        Ok(snapshot)
     }
 
     /// Log and refuse a NULL or foreign pointer argument.
@@ -793,9 +802,8 @@ pub fn decode_file_uri(uri: &str) -> Result<PathBuf, String> {
     if !path.starts_with('/') {
         return Err("is not an absolute file: URI (expected file:///absolute/path)".into());
     }
-    let decoded = percent_decode_str(path)
-        .decode_utf8()
-        .map_err(|_| "is not valid UTF-8 after percent-decoding".to_string())?;
+    let decoded =
+        percent_decode_str(path).decode_utf8().map_err(|_| "is not valid UTF-8 after percent-decoding".to_string())?;
     Ok(PathBuf::from(decoded.as_ref()))
 }
 

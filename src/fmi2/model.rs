@@ -51,7 +51,8 @@ pub enum LogCategory {
 
 impl LogCategory {
     /// All categories, in declaration order.
-    pub const ALL: [LogCategory; 4] = [LogCategory::Events, LogCategory::Warning, LogCategory::Error, LogCategory::Calls];
+    pub const ALL: [LogCategory; 4] =
+        [LogCategory::Events, LogCategory::Warning, LogCategory::Error, LogCategory::Calls];
 
     /// Category name as declared in modelDescription.xml.
     pub fn name(self) -> &'static str {

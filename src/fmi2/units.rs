@@ -62,11 +62,7 @@ pub const UNITS: &[Unit] = &[
     Unit { name: "Wb", base: base(1, 2, -2, -1, 0, 1.0), display: &[] },
     Unit { name: "s", base: base(0, 0, 1, 0, 0, 1.0), display: &[DisplayUnit { name: "ms", factor: 1e3 }] },
     Unit { name: "Hz", base: base(0, 0, -1, 0, 0, 1.0), display: &[] },
-    Unit {
-        name: "rad",
-        base: base(0, 0, 0, 0, 1, 1.0),
-        display: &[DisplayUnit { name: "deg", factor: DEG_PER_RAD }],
-    },
+    Unit { name: "rad", base: base(0, 0, 0, 0, 1, 1.0), display: &[DisplayUnit { name: "deg", factor: DEG_PER_RAD }] },
     Unit {
         name: "rad/s",
         base: base(0, 0, -1, 0, 1, 1.0),

@@ -152,9 +152,7 @@ impl VarDecl {
 
     /// A fixed Real parameter with its default and unit (`""` for dimensionless).
     pub const fn real_parameter(name: &'static str, start: f64, unit: &'static str) -> Self {
-        Self::base(name, VarType::Real, Causality::Parameter, Variability::Fixed)
-            .with_start(start)
-            .with_unit(unit)
+        Self::base(name, VarType::Real, Causality::Parameter, Variability::Fixed).with_start(start).with_unit(unit)
     }
 
     /// A fixed Integer parameter with its default.
@@ -164,21 +162,25 @@ impl VarDecl {
 
     /// A fixed Boolean parameter with its default.
     pub const fn boolean_parameter(name: &'static str, start: bool) -> Self {
-        Self::base(name, VarType::Boolean, Causality::Parameter, Variability::Fixed)
-            .with_start(if start { 1.0 } else { 0.0 })
+        Self::base(name, VarType::Boolean, Causality::Parameter, Variability::Fixed).with_start(if start {
+            1.0
+        } else {
+            0.0
+        })
     }
 
     /// A continuous Real input with its start value and unit.
     pub const fn real_input(name: &'static str, start: f64, unit: &'static str) -> Self {
-        Self::base(name, VarType::Real, Causality::Input, Variability::Continuous)
-            .with_start(start)
-            .with_unit(unit)
+        Self::base(name, VarType::Real, Causality::Input, Variability::Continuous).with_start(start).with_unit(unit)
     }
 
     /// A discrete Boolean input with its start value.
     pub const fn boolean_input(name: &'static str, start: bool) -> Self {
-        Self::base(name, VarType::Boolean, Causality::Input, Variability::Discrete)
-            .with_start(if start { 1.0 } else { 0.0 })
+        Self::base(name, VarType::Boolean, Causality::Input, Variability::Discrete).with_start(if start {
+            1.0
+        } else {
+            0.0
+        })
     }
 
     /// A continuous Real output.

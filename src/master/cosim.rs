@@ -178,7 +178,10 @@ impl<'a> CoSim<'a> {
     fn slot(&self, r: &VarRef) -> Result<Slot, FmuError> {
         let inst = self.members.iter().position(|m| m.name == r.instance).ok_or_else(|| {
             FmuError::UnknownVariable(
-                format!("the scenario (instances: {})", self.members.iter().map(|m| m.name.as_str()).collect::<Vec<_>>().join(", ")),
+                format!(
+                    "the scenario (instances: {})",
+                    self.members.iter().map(|m| m.name.as_str()).collect::<Vec<_>>().join(", ")
+                ),
                 r.to_string(),
             )
         })?;
@@ -235,7 +238,14 @@ impl<'a> CoSim<'a> {
         let mut events: Vec<(f64, Slot, f64, String)> = cfg
             .events
             .iter()
-            .map(|e| Ok((e.time, self.slot(&e.target)?, e.value.as_f64(), format!("fmi2Set of {} at t = {}", e.target, e.time))))
+            .map(|e| {
+                Ok((
+                    e.time,
+                    self.slot(&e.target)?,
+                    e.value.as_f64(),
+                    format!("fmi2Set of {} at t = {}", e.target, e.time),
+                ))
+            })
             .collect::<Result<_, FmuError>>()?;
         events.sort_by(|a, b| a.0.total_cmp(&b.0));
         let record: Vec<Slot> = cfg.record.iter().map(|r| self.slot(r)).collect::<Result<_, _>>()?;

@@ -52,7 +52,11 @@ impl std::fmt::Display for FmuError {
             }
             FmuError::Call { instance, call, status, log } => {
                 write!(f, "{instance}: {call} returned {status}")?;
-                if log.is_empty() { write!(f, " (the FMU logged nothing)") } else { write!(f, "; the FMU logged:\n{log}") }
+                if log.is_empty() {
+                    write!(f, " (the FMU logged nothing)")
+                } else {
+                    write!(f, "; the FMU logged:\n{log}")
+                }
             }
         }
     }

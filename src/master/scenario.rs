@@ -172,11 +172,11 @@ impl Scenario {
         if !(self.step > 0.0 && self.step.is_finite()) {
             return Err(err("step", format!("{} must be a positive number of seconds", self.step)));
         }
-        if !(self.stop_time > self.start_time) {
+        if self.stop_time.is_nan() || self.stop_time <= self.start_time {
             return Err(err("stop_time", format!("{} must be after start_time ({})", self.stop_time, self.start_time)));
         }
         let ratio = self.output_interval / self.step;
-        if !(ratio >= 1.0 && (ratio - ratio.round()).abs() < 1e-6) {
+        if ratio.is_nan() || ratio < 1.0 || (ratio - ratio.round()).abs() >= 1e-6 {
             return Err(err(
                 "output_interval",
                 format!("{} must be a whole multiple (>= 1) of step = {}", self.output_interval, self.step),
@@ -210,7 +210,7 @@ impl Scenario {
         };
         for e in &self.events {
             check_ref(&e.set, &e.set)?;
-            if !(e.time >= self.start_time && e.time <= self.stop_time) {
+            if e.time.is_nan() || e.time < self.start_time || e.time > self.stop_time {
                 return Err(err(&e.set, format!("event time {} is outside the run", e.time)));
             }
         }
@@ -242,7 +242,12 @@ impl Scenario {
     }
 
     /// The co-simulation configuration of one run (`variant` = None: the main run).
-    pub fn config(&self, variant: Option<&str>, record: Vec<VarRef>, connections: Vec<(VarRef, VarRef)>) -> CoSimConfig {
+    pub fn config(
+        &self,
+        variant: Option<&str>,
+        record: Vec<VarRef>,
+        connections: Vec<(VarRef, VarRef)>,
+    ) -> CoSimConfig {
         let mut start_values = Vec::new();
         for (inst, sets) in &self.parameters {
             for (var, v) in sets {
@@ -266,7 +271,11 @@ impl Scenario {
             events: self
                 .events
                 .iter()
-                .map(|e| TimedSet { time: e.time, target: VarRef::parse(&e.set).expect("checked"), value: to_value(&e.value) })
+                .map(|e| TimedSet {
+                    time: e.time,
+                    target: VarRef::parse(&e.set).expect("checked"),
+                    value: to_value(&e.value),
+                })
                 .collect(),
             record,
             record_after: self.record_after.clone().or_else(|| self.fmus.keys().next().cloned()),

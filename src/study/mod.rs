@@ -164,7 +164,11 @@ fn metrics_of(s: &Scenario, fmus: &[(String, &Fmu)], variant: Option<&str>, trac
 }
 
 /// Run every variant of a scenario. `progress(run, t)` reports the simulated time.
-pub fn run(scenario: &Scenario, fmu_dir: &Path, progress: &mut dyn FnMut(&str, f64)) -> Result<Vec<RunResult>, StudyError> {
+pub fn run(
+    scenario: &Scenario,
+    fmu_dir: &Path,
+    progress: &mut dyn FnMut(&str, f64),
+) -> Result<Vec<RunResult>, StudyError> {
     let files = scenario.fmu_files(fmu_dir);
     let opened: Vec<(String, Fmu)> =
         files.iter().map(|(n, p)| Ok((n.clone(), Fmu::open(p)?))).collect::<Result<_, FmuError>>()?;
@@ -235,7 +239,12 @@ pub fn write_outputs(scenario: &Scenario, results: &[RunResult], out: &Path) -> 
         description: &scenario.description,
         runs: results
             .iter()
-            .map(|r| RunMetrics { name: &r.name, wall_time_s: r.wall, real_time_factor: span / r.wall, metrics: r.metrics })
+            .map(|r| RunMetrics {
+                name: &r.name,
+                wall_time_s: r.wall,
+                real_time_factor: span / r.wall,
+                metrics: r.metrics,
+            })
             .collect(),
         paper: PaperFigures { dn_t23: PAPER_DN_T23, di_osc: PAPER_DI_OSC, t_conv: PAPER_T_CONV },
     };
@@ -293,13 +302,15 @@ fn figures(results: &[RunResult], out: &Path) -> Result<Vec<PathBuf>, StudyError
         .iter()
         .map(|d| (deg(&d.c["th_c"], &d.c["th_e"]), deg(&d.c["th_est"], &d.c["th_e"]), deg(&d.c["th_v"], &d.c["th_e"])))
         .collect();
-    let comp_deg: Vec<Vec<f64>> = data.iter().map(|d| d.c["th_comp"].iter().map(|x| x.to_degrees()).collect()).collect();
+    let comp_deg: Vec<Vec<f64>> =
+        data.iter().map(|d| d.c["th_comp"].iter().map(|x| x.to_degrees()).collect()).collect();
     let cols = results.len();
     let mut written = Vec::new();
     // one figure: `rows(i)` gives run i's panels; the grid puts runs side by side
     let mut fig = |file: &str, title: &str, per_run: Vec<Vec<plots::Panel<'_>>>| -> Result<(), StudyError> {
         let n_rows = per_run.iter().map(Vec::len).max().unwrap_or(0);
-        let mut per_run: Vec<std::collections::VecDeque<plots::Panel<'_>>> = per_run.into_iter().map(Into::into).collect();
+        let mut per_run: Vec<std::collections::VecDeque<plots::Panel<'_>>> =
+            per_run.into_iter().map(Into::into).collect();
         let mut panels = Vec::new();
         for _ in 0..n_rows {
             for run in per_run.iter_mut() {
@@ -331,7 +342,10 @@ fn figures(results: &[RunResult], out: &Path) -> Result<Vec<PathBuf>, StudyError
                         i,
                         "electrical angles",
                         "rad",
-                        series(&data[i], &[("theta_e (true)", "th_e"), ("theta_est", "th_est"), ("theta_virtual", "th_v")]),
+                        series(
+                            &data[i],
+                            &[("theta_e (true)", "th_e"), ("theta_est", "th_est"), ("theta_virtual", "th_v")],
+                        ),
                     ),
                     panel(
                         i,
@@ -350,7 +364,15 @@ fn figures(results: &[RunResult], out: &Path) -> Result<Vec<PathBuf>, StudyError
         .collect();
     let specs_cur: Vec<Vec<(usize, Spec)>> = (0..cols)
         .map(|i| {
-            build(i, vec![panel(i, "i_a, i_b, i_c", "A", series(&data[i], &[("i_a", "i_a"), ("i_b", "i_b"), ("i_c", "i_c")]))])
+            build(
+                i,
+                vec![panel(
+                    i,
+                    "i_a, i_b, i_c",
+                    "A",
+                    series(&data[i], &[("i_a", "i_a"), ("i_b", "i_b"), ("i_c", "i_c")]),
+                )],
+            )
         })
         .collect();
     let specs_dq: Vec<Vec<(usize, Spec)>> = (0..cols)

@@ -30,8 +30,14 @@ pub struct Panel<'a> {
     pub marks: Vec<f64>,
 }
 
-const PALETTE: [RGBColor; 6] =
-    [RGBColor(31, 119, 180), RGBColor(214, 39, 40), RGBColor(44, 160, 44), RGBColor(255, 127, 14), RGBColor(148, 103, 189), RGBColor(23, 190, 207)];
+const PALETTE: [RGBColor; 6] = [
+    RGBColor(31, 119, 180),
+    RGBColor(214, 39, 40),
+    RGBColor(44, 160, 44),
+    RGBColor(255, 127, 14),
+    RGBColor(148, 103, 189),
+    RGBColor(23, 190, 207),
+];
 
 /// Keep at most about `2 * buckets` points: the min and max of each bucket, in time order.
 pub fn decimate(t: &[f64], y: &[f64], buckets: usize) -> Vec<(f64, f64)> {
@@ -97,7 +103,13 @@ pub fn draw(path: &Path, title: &str, panels: &[Panel<'_>], cols: usize) -> Resu
             .y_label_area_size(55)
             .build_cartesian_2d(t0..t1, lo..hi)
             .map_err(e)?;
-        chart.configure_mesh().x_desc("t [s]").y_desc(panel.y_label).light_line_style(WHITE.mix(0.0)).draw().map_err(e)?;
+        chart
+            .configure_mesh()
+            .x_desc("t [s]")
+            .y_desc(panel.y_label)
+            .light_line_style(WHITE.mix(0.0))
+            .draw()
+            .map_err(e)?;
         for &m in &panel.marks {
             chart.draw_series(LineSeries::new([(m, lo), (m, hi)], BLACK.mix(0.25))).map_err(e)?;
         }

@@ -48,3 +48,9 @@ class FmuFile:
 def plant_fmu() -> FmuFile:
     """The plant FMU ``CsiPmsmPlant.fmu``."""
     return FmuFile("CsiPmsmPlant")
+
+
+@pytest.fixture(scope="session")
+def controller_fmu() -> FmuFile:
+    """The controller FMU ``CsiFocController.fmu``."""
+    return FmuFile("CsiFocController")

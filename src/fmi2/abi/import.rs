@@ -58,7 +58,13 @@ impl LogBook {
 /// The logger handed to FMUs. Declared with the five fixed arguments of
 /// `fmi2CallbackLogger`; on the C calling conventions of the supported platforms a callee
 /// may ignore trailing variadic arguments, so this is sound to call as the variadic type.
-extern "C" fn logger(env: *mut c_void, instance: *const c_char, status: c_int, category: *const c_char, msg: *const c_char) {
+extern "C" fn logger(
+    env: *mut c_void,
+    instance: *const c_char,
+    status: c_int,
+    category: *const c_char,
+    msg: *const c_char,
+) {
     let text = |p: *const c_char| {
         if p.is_null() {
             String::new()
@@ -291,7 +297,11 @@ impl Slave {
         };
         if comp.is_null() {
             let text = log.text();
-            return Err(if text.is_empty() { "fmi2Instantiate returned NULL (the FMU logged nothing)".into() } else { text });
+            return Err(if text.is_empty() {
+                "fmi2Instantiate returned NULL (the FMU logged nothing)".into()
+            } else {
+                text
+            });
         }
         Ok(Slave { lib: lib.clone(), comp, log, callbacks })
     }
@@ -444,7 +454,8 @@ impl Slave {
         }
         let mut buf = vec![0u8; size];
         // SAFETY: `buf` holds `size` bytes.
-        let st = status(unsafe { (self.f().serialize_fmu_state)(self.comp, s.0, buf.as_mut_ptr() as *mut c_char, size) });
+        let st =
+            status(unsafe { (self.f().serialize_fmu_state)(self.comp, s.0, buf.as_mut_ptr() as *mut c_char, size) });
         if st <= Status::Warning { Ok(buf) } else { Err(st) }
     }
 

@@ -464,7 +464,12 @@ pub unsafe fn get_real<M: Model>(c: Fmi2Component, vr: *const Fmi2ValueReference
 ///
 /// # Safety
 /// As FMI 2.0 defines.
-pub unsafe fn get_integer<M: Model>(c: Fmi2Component, vr: *const Fmi2ValueReference, n: usize, v: *mut c_int) -> Fmi2Status {
+pub unsafe fn get_integer<M: Model>(
+    c: Fmi2Component,
+    vr: *const Fmi2ValueReference,
+    n: usize,
+    v: *mut c_int,
+) -> Fmi2Status {
     // SAFETY: forwarded contract.
     unsafe { get_values::<M, c_int>(c, VarType::Integer, "fmi2GetInteger", vr, n, v, |x| x as c_int) }
 }
@@ -473,7 +478,12 @@ pub unsafe fn get_integer<M: Model>(c: Fmi2Component, vr: *const Fmi2ValueRefere
 ///
 /// # Safety
 /// As FMI 2.0 defines.
-pub unsafe fn get_boolean<M: Model>(c: Fmi2Component, vr: *const Fmi2ValueReference, n: usize, v: *mut c_int) -> Fmi2Status {
+pub unsafe fn get_boolean<M: Model>(
+    c: Fmi2Component,
+    vr: *const Fmi2ValueReference,
+    n: usize,
+    v: *mut c_int,
+) -> Fmi2Status {
     // SAFETY: forwarded contract.
     unsafe { get_values::<M, c_int>(c, VarType::Boolean, "fmi2GetBoolean", vr, n, v, |x| c_int::from(x != 0.0)) }
 }
@@ -482,7 +492,12 @@ pub unsafe fn get_boolean<M: Model>(c: Fmi2Component, vr: *const Fmi2ValueRefere
 ///
 /// # Safety
 /// As FMI 2.0 defines.
-pub unsafe fn set_real<M: Model>(c: Fmi2Component, vr: *const Fmi2ValueReference, n: usize, v: *const f64) -> Fmi2Status {
+pub unsafe fn set_real<M: Model>(
+    c: Fmi2Component,
+    vr: *const Fmi2ValueReference,
+    n: usize,
+    v: *const f64,
+) -> Fmi2Status {
     // SAFETY: forwarded contract.
     unsafe { set_values::<M, f64>(c, VarType::Real, "fmi2SetReal", vr, n, v, |x| x) }
 }
@@ -491,7 +506,12 @@ pub unsafe fn set_real<M: Model>(c: Fmi2Component, vr: *const Fmi2ValueReference
 ///
 /// # Safety
 /// As FMI 2.0 defines.
-pub unsafe fn set_integer<M: Model>(c: Fmi2Component, vr: *const Fmi2ValueReference, n: usize, v: *const c_int) -> Fmi2Status {
+pub unsafe fn set_integer<M: Model>(
+    c: Fmi2Component,
+    vr: *const Fmi2ValueReference,
+    n: usize,
+    v: *const c_int,
+) -> Fmi2Status {
     // SAFETY: forwarded contract.
     unsafe { set_values::<M, c_int>(c, VarType::Integer, "fmi2SetInteger", vr, n, v, f64::from) }
 }
@@ -500,9 +520,16 @@ pub unsafe fn set_integer<M: Model>(c: Fmi2Component, vr: *const Fmi2ValueRefere
 ///
 /// # Safety
 /// As FMI 2.0 defines.
-pub unsafe fn set_boolean<M: Model>(c: Fmi2Component, vr: *const Fmi2ValueReference, n: usize, v: *const c_int) -> Fmi2Status {
+pub unsafe fn set_boolean<M: Model>(
+    c: Fmi2Component,
+    vr: *const Fmi2ValueReference,
+    n: usize,
+    v: *const c_int,
+) -> Fmi2Status {
     // SAFETY: forwarded contract.
-    unsafe { set_values::<M, c_int>(c, VarType::Boolean, "fmi2SetBoolean", vr, n, v, |x| if x != 0 { 1.0 } else { 0.0 }) }
+    unsafe {
+        set_values::<M, c_int>(c, VarType::Boolean, "fmi2SetBoolean", vr, n, v, |x| if x != 0 { 1.0 } else { 0.0 })
+    }
 }
 
 forward!(
@@ -604,7 +631,11 @@ pub unsafe fn free_fmu_state<M: Model>(c: Fmi2Component, state: *mut Fmi2FmuStat
 ///
 /// # Safety
 /// `state` a state of this FMU; `size` writable.
-pub unsafe fn serialized_fmu_state_size<M: Model>(c: Fmi2Component, state: Fmi2FmuState, size: *mut usize) -> Fmi2Status {
+pub unsafe fn serialized_fmu_state_size<M: Model>(
+    c: Fmi2Component,
+    state: Fmi2FmuState,
+    size: *mut usize,
+) -> Fmi2Status {
     // SAFETY: forwarded contract.
     unsafe {
         with::<M>(c, "fmi2SerializedFMUstateSize", |i| {
@@ -613,7 +644,10 @@ pub unsafe fn serialized_fmu_state_size<M: Model>(c: Fmi2Component, state: Fmi2F
                 return s;
             }
             let (Some(b), Some(size)) = (state_ref::<M>(state), size.as_mut()) else {
-                return i.bad_argument("fmi2SerializedFMUstateSize", "FMUstate is not a state of this FMU, or size is NULL");
+                return i.bad_argument(
+                    "fmi2SerializedFMUstateSize",
+                    "FMUstate is not a state of this FMU, or size is NULL",
+                );
             };
             match i.serialize(&b.snapshot) {
                 Ok(bytes) => {
@@ -630,7 +664,12 @@ pub unsafe fn serialized_fmu_state_size<M: Model>(c: Fmi2Component, state: Fmi2F
 ///
 /// # Safety
 /// `state` a state of this FMU; `bytes` writable for `size` bytes.
-pub unsafe fn serialize_fmu_state<M: Model>(c: Fmi2Component, state: Fmi2FmuState, bytes: *mut c_char, size: usize) -> Fmi2Status {
+pub unsafe fn serialize_fmu_state<M: Model>(
+    c: Fmi2Component,
+    state: Fmi2FmuState,
+    bytes: *mut c_char,
+    size: usize,
+) -> Fmi2Status {
     // SAFETY: forwarded contract.
     unsafe {
         with::<M>(c, "fmi2SerializeFMUstate", |i| {
@@ -648,7 +687,10 @@ pub unsafe fn serialize_fmu_state<M: Model>(c: Fmi2Component, state: Fmi2FmuStat
             if size < data.len() {
                 return i.bad_argument(
                     "fmi2SerializeFMUstate",
-                    &format!("the buffer has {size} bytes but the state needs {} (ask fmi2SerializedFMUstateSize)", data.len()),
+                    &format!(
+                        "the buffer has {size} bytes but the state needs {} (ask fmi2SerializedFMUstateSize)",
+                        data.len()
+                    ),
                 );
             }
             let Some(out) = slice_mut(bytes as *mut u8, data.len()) else {
@@ -698,7 +740,9 @@ macro_rules! export_fmi2 {
             #![allow(non_snake_case, unused_imports, clippy::missing_safety_doc)]
             use super::*;
             use std::ffi::{c_char, c_int};
-            use $crate::fmi2::abi::{self, Fmi2CallbackFunctions, Fmi2Component, Fmi2FmuState, Fmi2Status, Fmi2String, Fmi2ValueReference};
+            use $crate::fmi2::abi::{
+                self, Fmi2CallbackFunctions, Fmi2Component, Fmi2FmuState, Fmi2Status, Fmi2String, Fmi2ValueReference,
+            };
             type M = $model;
 
             // SAFETY (all functions below): each forwards its arguments unchanged to the generic
@@ -706,95 +750,205 @@ macro_rules! export_fmi2 {
             // the importer follows; each catches panics before returning.
 
             #[unsafe(no_mangle)]
-            pub extern "C" fn fmi2GetTypesPlatform() -> *const c_char { abi::TYPES_PLATFORM.as_ptr() }
+            pub extern "C" fn fmi2GetTypesPlatform() -> *const c_char {
+                abi::TYPES_PLATFORM.as_ptr()
+            }
             #[unsafe(no_mangle)]
-            pub extern "C" fn fmi2GetVersion() -> *const c_char { abi::VERSION.as_ptr() }
+            pub extern "C" fn fmi2GetVersion() -> *const c_char {
+                abi::VERSION.as_ptr()
+            }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2SetDebugLogging(c: Fmi2Component, on: c_int, n: usize, cats: *const Fmi2String) -> Fmi2Status {
+            pub unsafe extern "C" fn fmi2SetDebugLogging(
+                c: Fmi2Component,
+                on: c_int,
+                n: usize,
+                cats: *const Fmi2String,
+            ) -> Fmi2Status {
                 unsafe { abi::set_debug_logging::<M>(c, on, n, cats) }
             }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2Instantiate(name: Fmi2String, ty: c_int, guid: Fmi2String, res: Fmi2String,
-                f: *const Fmi2CallbackFunctions, visible: c_int, logging: c_int) -> Fmi2Component {
+            pub unsafe extern "C" fn fmi2Instantiate(
+                name: Fmi2String,
+                ty: c_int,
+                guid: Fmi2String,
+                res: Fmi2String,
+                f: *const Fmi2CallbackFunctions,
+                visible: c_int,
+                logging: c_int,
+            ) -> Fmi2Component {
                 unsafe { abi::instantiate::<M>(name, ty, guid, res, f, visible, logging) }
             }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2FreeInstance(c: Fmi2Component) { unsafe { abi::free_instance::<M>(c) } }
+            pub unsafe extern "C" fn fmi2FreeInstance(c: Fmi2Component) {
+                unsafe { abi::free_instance::<M>(c) }
+            }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2SetupExperiment(c: Fmi2Component, td: c_int, tol: f64, t0: f64, sd: c_int, t1: f64) -> Fmi2Status {
+            pub unsafe extern "C" fn fmi2SetupExperiment(
+                c: Fmi2Component,
+                td: c_int,
+                tol: f64,
+                t0: f64,
+                sd: c_int,
+                t1: f64,
+            ) -> Fmi2Status {
                 unsafe { abi::setup_experiment::<M>(c, td, tol, t0, sd, t1) }
             }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2EnterInitializationMode(c: Fmi2Component) -> Fmi2Status { unsafe { abi::enter_initialization_mode::<M>(c) } }
+            pub unsafe extern "C" fn fmi2EnterInitializationMode(c: Fmi2Component) -> Fmi2Status {
+                unsafe { abi::enter_initialization_mode::<M>(c) }
+            }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2ExitInitializationMode(c: Fmi2Component) -> Fmi2Status { unsafe { abi::exit_initialization_mode::<M>(c) } }
+            pub unsafe extern "C" fn fmi2ExitInitializationMode(c: Fmi2Component) -> Fmi2Status {
+                unsafe { abi::exit_initialization_mode::<M>(c) }
+            }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2Terminate(c: Fmi2Component) -> Fmi2Status { unsafe { abi::terminate::<M>(c) } }
+            pub unsafe extern "C" fn fmi2Terminate(c: Fmi2Component) -> Fmi2Status {
+                unsafe { abi::terminate::<M>(c) }
+            }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2Reset(c: Fmi2Component) -> Fmi2Status { unsafe { abi::reset::<M>(c) } }
+            pub unsafe extern "C" fn fmi2Reset(c: Fmi2Component) -> Fmi2Status {
+                unsafe { abi::reset::<M>(c) }
+            }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetReal(c: Fmi2Component, vr: *const Fmi2ValueReference, n: usize, v: *mut f64) -> Fmi2Status {
+            pub unsafe extern "C" fn fmi2GetReal(
+                c: Fmi2Component,
+                vr: *const Fmi2ValueReference,
+                n: usize,
+                v: *mut f64,
+            ) -> Fmi2Status {
                 unsafe { abi::get_real::<M>(c, vr, n, v) }
             }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetInteger(c: Fmi2Component, vr: *const Fmi2ValueReference, n: usize, v: *mut c_int) -> Fmi2Status {
+            pub unsafe extern "C" fn fmi2GetInteger(
+                c: Fmi2Component,
+                vr: *const Fmi2ValueReference,
+                n: usize,
+                v: *mut c_int,
+            ) -> Fmi2Status {
                 unsafe { abi::get_integer::<M>(c, vr, n, v) }
             }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetBoolean(c: Fmi2Component, vr: *const Fmi2ValueReference, n: usize, v: *mut c_int) -> Fmi2Status {
+            pub unsafe extern "C" fn fmi2GetBoolean(
+                c: Fmi2Component,
+                vr: *const Fmi2ValueReference,
+                n: usize,
+                v: *mut c_int,
+            ) -> Fmi2Status {
                 unsafe { abi::get_boolean::<M>(c, vr, n, v) }
             }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetString(c: Fmi2Component, vr: *const Fmi2ValueReference, n: usize, v: *mut Fmi2String) -> Fmi2Status {
+            pub unsafe extern "C" fn fmi2GetString(
+                c: Fmi2Component,
+                vr: *const Fmi2ValueReference,
+                n: usize,
+                v: *mut Fmi2String,
+            ) -> Fmi2Status {
                 unsafe { abi::get_string::<M>(c, vr, n, v) }
             }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2SetReal(c: Fmi2Component, vr: *const Fmi2ValueReference, n: usize, v: *const f64) -> Fmi2Status {
+            pub unsafe extern "C" fn fmi2SetReal(
+                c: Fmi2Component,
+                vr: *const Fmi2ValueReference,
+                n: usize,
+                v: *const f64,
+            ) -> Fmi2Status {
                 unsafe { abi::set_real::<M>(c, vr, n, v) }
             }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2SetInteger(c: Fmi2Component, vr: *const Fmi2ValueReference, n: usize, v: *const c_int) -> Fmi2Status {
+            pub unsafe extern "C" fn fmi2SetInteger(
+                c: Fmi2Component,
+                vr: *const Fmi2ValueReference,
+                n: usize,
+                v: *const c_int,
+            ) -> Fmi2Status {
                 unsafe { abi::set_integer::<M>(c, vr, n, v) }
             }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2SetBoolean(c: Fmi2Component, vr: *const Fmi2ValueReference, n: usize, v: *const c_int) -> Fmi2Status {
+            pub unsafe extern "C" fn fmi2SetBoolean(
+                c: Fmi2Component,
+                vr: *const Fmi2ValueReference,
+                n: usize,
+                v: *const c_int,
+            ) -> Fmi2Status {
                 unsafe { abi::set_boolean::<M>(c, vr, n, v) }
             }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2SetString(c: Fmi2Component, vr: *const Fmi2ValueReference, n: usize, v: *const Fmi2String) -> Fmi2Status {
+            pub unsafe extern "C" fn fmi2SetString(
+                c: Fmi2Component,
+                vr: *const Fmi2ValueReference,
+                n: usize,
+                v: *const Fmi2String,
+            ) -> Fmi2Status {
                 unsafe { abi::set_string::<M>(c, vr, n, v) }
             }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetFMUstate(c: Fmi2Component, s: *mut Fmi2FmuState) -> Fmi2Status { unsafe { abi::get_fmu_state::<M>(c, s) } }
+            pub unsafe extern "C" fn fmi2GetFMUstate(c: Fmi2Component, s: *mut Fmi2FmuState) -> Fmi2Status {
+                unsafe { abi::get_fmu_state::<M>(c, s) }
+            }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2SetFMUstate(c: Fmi2Component, s: Fmi2FmuState) -> Fmi2Status { unsafe { abi::set_fmu_state::<M>(c, s) } }
+            pub unsafe extern "C" fn fmi2SetFMUstate(c: Fmi2Component, s: Fmi2FmuState) -> Fmi2Status {
+                unsafe { abi::set_fmu_state::<M>(c, s) }
+            }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2FreeFMUstate(c: Fmi2Component, s: *mut Fmi2FmuState) -> Fmi2Status { unsafe { abi::free_fmu_state::<M>(c, s) } }
+            pub unsafe extern "C" fn fmi2FreeFMUstate(c: Fmi2Component, s: *mut Fmi2FmuState) -> Fmi2Status {
+                unsafe { abi::free_fmu_state::<M>(c, s) }
+            }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2SerializedFMUstateSize(c: Fmi2Component, s: Fmi2FmuState, size: *mut usize) -> Fmi2Status {
+            pub unsafe extern "C" fn fmi2SerializedFMUstateSize(
+                c: Fmi2Component,
+                s: Fmi2FmuState,
+                size: *mut usize,
+            ) -> Fmi2Status {
                 unsafe { abi::serialized_fmu_state_size::<M>(c, s, size) }
             }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2SerializeFMUstate(c: Fmi2Component, s: Fmi2FmuState, b: *mut c_char, size: usize) -> Fmi2Status {
+            pub unsafe extern "C" fn fmi2SerializeFMUstate(
+                c: Fmi2Component,
+                s: Fmi2FmuState,
+                b: *mut c_char,
+                size: usize,
+            ) -> Fmi2Status {
                 unsafe { abi::serialize_fmu_state::<M>(c, s, b, size) }
             }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2DeSerializeFMUstate(c: Fmi2Component, b: *const c_char, size: usize, s: *mut Fmi2FmuState) -> Fmi2Status {
+            pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
+                c: Fmi2Component,
+                b: *const c_char,
+                size: usize,
+                s: *mut Fmi2FmuState,
+            ) -> Fmi2Status {
                 unsafe { abi::deserialize_fmu_state::<M>(c, b, size, s) }
             }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetDirectionalDerivative(c: Fmi2Component, u: *const Fmi2ValueReference, nu: usize,
-                z: *const Fmi2ValueReference, nz: usize, dv: *const f64, dz: *mut f64) -> Fmi2Status {
+            pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
+                c: Fmi2Component,
+                u: *const Fmi2ValueReference,
+                nu: usize,
+                z: *const Fmi2ValueReference,
+                nz: usize,
+                dv: *const f64,
+                dz: *mut f64,
+            ) -> Fmi2Status {
                 unsafe { abi::get_directional_derivative::<M>(c, u, nu, z, nz, dv, dz) }
             }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2SetRealInputDerivatives(c: Fmi2Component, vr: *const Fmi2ValueReference, n: usize,
-                order: *const c_int, v: *const f64) -> Fmi2Status {
+            pub unsafe extern "C" fn fmi2SetRealInputDerivatives(
+                c: Fmi2Component,
+                vr: *const Fmi2ValueReference,
+                n: usize,
+                order: *const c_int,
+                v: *const f64,
+            ) -> Fmi2Status {
                 unsafe { abi::set_real_input_derivatives::<M>(c, vr, n, order, v) }
             }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetRealOutputDerivatives(c: Fmi2Component, vr: *const Fmi2ValueReference, n: usize,
-                order: *const c_int, v: *mut f64) -> Fmi2Status {
+            pub unsafe extern "C" fn fmi2GetRealOutputDerivatives(
+                c: Fmi2Component,
+                vr: *const Fmi2ValueReference,
+                n: usize,
+                order: *const c_int,
+                v: *mut f64,
+            ) -> Fmi2Status {
                 unsafe { abi::get_real_output_derivatives::<M>(c, vr, n, order, v) }
             }
             #[unsafe(no_mangle)]
@@ -802,17 +956,104 @@ macro_rules! export_fmi2 {
                 unsafe { abi::do_step::<M>(c, t, h, no_prior) }
             }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2CancelStep(c: Fmi2Component) -> Fmi2Status { unsafe { abi::cancel_step::<M>(c) } }
+            pub unsafe extern "C" fn fmi2CancelStep(c: Fmi2Component) -> Fmi2Status {
+                unsafe { abi::cancel_step::<M>(c) }
+            }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetStatus(c: Fmi2Component, k: c_int, v: *mut c_int) -> Fmi2Status { unsafe { abi::get_status::<M>(c, k, v) } }
+            pub unsafe extern "C" fn fmi2GetStatus(c: Fmi2Component, k: c_int, v: *mut c_int) -> Fmi2Status {
+                unsafe { abi::get_status::<M>(c, k, v) }
+            }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetRealStatus(c: Fmi2Component, k: c_int, v: *mut f64) -> Fmi2Status { unsafe { abi::get_real_status::<M>(c, k, v) } }
+            pub unsafe extern "C" fn fmi2GetRealStatus(c: Fmi2Component, k: c_int, v: *mut f64) -> Fmi2Status {
+                unsafe { abi::get_real_status::<M>(c, k, v) }
+            }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetIntegerStatus(c: Fmi2Component, k: c_int, v: *mut c_int) -> Fmi2Status { unsafe { abi::get_integer_status::<M>(c, k, v) } }
+            pub unsafe extern "C" fn fmi2GetIntegerStatus(c: Fmi2Component, k: c_int, v: *mut c_int) -> Fmi2Status {
+                unsafe { abi::get_integer_status::<M>(c, k, v) }
+            }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetBooleanStatus(c: Fmi2Component, k: c_int, v: *mut c_int) -> Fmi2Status { unsafe { abi::get_boolean_status::<M>(c, k, v) } }
+            pub unsafe extern "C" fn fmi2GetBooleanStatus(c: Fmi2Component, k: c_int, v: *mut c_int) -> Fmi2Status {
+                unsafe { abi::get_boolean_status::<M>(c, k, v) }
+            }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetStringStatus(c: Fmi2Component, k: c_int, v: *mut Fmi2String) -> Fmi2Status { unsafe { abi::get_string_status::<M>(c, k, v) } }
+            pub unsafe extern "C" fn fmi2GetStringStatus(c: Fmi2Component, k: c_int, v: *mut Fmi2String) -> Fmi2Status {
+                unsafe { abi::get_string_status::<M>(c, k, v) }
+            }
         }
     };
+}
+
+#[cfg(test)]
+mod tests {
+    use std::ffi::CString;
+
+    use serde::{Deserialize, Serialize};
+
+    use super::*;
+    use crate::fmi2::{DefaultExperiment, ModelInfo, StepLog, Values, VarDecl};
+
+    crate::variables! {
+        enum PanicVar {
+            x = real_input(0.0, ""),
+            y = real_output(""),
+        }
+    }
+
+    /// A model whose step panics when its input is positive.
+    #[derive(Clone, Serialize, Deserialize)]
+    struct PanicModel;
+
+    const INFO: ModelInfo = ModelInfo {
+        model_identifier: "PanicModel",
+        description: "test",
+        version: "0",
+        default_experiment: DefaultExperiment { start_time: 0.0, stop_time: 1.0, step_size: 0.1 },
+        notes_html: "",
+    };
+
+    impl Model for PanicModel {
+        fn info() -> &'static ModelInfo {
+            &INFO
+        }
+        fn variables() -> &'static [VarDecl] {
+            PanicVar::TABLE
+        }
+        fn initialize(_: &Values, _: f64, _: &mut StepLog) -> Result<Self, String> {
+            Ok(PanicModel)
+        }
+        fn write_outputs(&self, v: &mut Values) {
+            v.set_real(PanicVar::y, 1.0);
+        }
+        fn do_step(&mut self, _: f64, _: f64, v: &Values, _: &mut StepLog) -> Result<(), String> {
+            assert!(v.real(PanicVar::x) <= 0.0, "boom: x > 0");
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn a_panic_in_the_model_returns_error_and_leaves_a_resettable_instance() {
+        let name = CString::new("p").unwrap();
+        let guid = CString::new(crate::fmi2::description::guid::<PanicModel>()).unwrap();
+        // SAFETY: valid C strings; no callbacks (NULL) means nothing is logged.
+        let c = unsafe {
+            instantiate::<PanicModel>(name.as_ptr(), 1, guid.as_ptr(), std::ptr::null(), std::ptr::null(), 0, 0)
+        };
+        assert!(!c.is_null());
+        let vr = [PanicVar::x as u32];
+        // SAFETY: `c` is the live component made above; arrays hold one element.
+        unsafe {
+            assert_eq!(setup_experiment::<PanicModel>(c, 0, 0.0, 0.0, 0, 0.0), 0);
+            assert_eq!(enter_initialization_mode::<PanicModel>(c), 0);
+            assert_eq!(exit_initialization_mode::<PanicModel>(c), 0);
+            assert_eq!(do_step::<PanicModel>(c, 0.0, 0.1, 1), 0);
+            assert_eq!(set_real::<PanicModel>(c, vr.as_ptr(), 1, [1.0].as_ptr()), 0);
+            assert_eq!(do_step::<PanicModel>(c, 0.1, 0.1, 1), Status::Error as c_int, "the panic becomes fmi2Error");
+            assert_eq!(do_step::<PanicModel>(c, 0.1, 0.1, 1), Status::Error as c_int, "the instance is in Error");
+            assert_eq!(reset::<PanicModel>(c), 0);
+            assert_eq!(enter_initialization_mode::<PanicModel>(c), 0);
+            assert_eq!(exit_initialization_mode::<PanicModel>(c), 0);
+            assert_eq!(do_step::<PanicModel>(c, 0.0, 0.1, 1), 0, "after fmi2Reset the instance runs again");
+            free_instance::<PanicModel>(c);
+        }
+    }
 }

@@ -1,0 +1,471 @@
+//! Controller parameters (DESIGN §4): the paper's timeline and the estimates of the
+//! plant, plus every gain, limit and threshold of the controller, with their validation.
+//!
+//! Owns the parameter set and its checks only; the FMI binding exposes each field as an
+//! FMU parameter of the same name. Angles are in rad, speeds in rpm (mechanical) where
+//! the field says so, everything else SI.
+
+use serde::{Deserialize, Serialize};
+use std::fmt;
+
+/// Startup transition of DESIGN §4 (FMU integer parameter `transition`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Transition {
+    /// 0: the paper's method — compensator, terminal 2, terminal 3 with P&O correction.
+    Smooth = 0,
+    /// 1: baseline — straight from terminal 1 to closed-loop sensorless control at
+    /// `t_terminal2`, without compensator or correction.
+    Direct = 1,
+}
+
+impl Transition {
+    /// From the FMU integer value (0 or 1).
+    pub fn from_i32(v: i32) -> Option<Transition> {
+        match v {
+            0 => Some(Transition::Smooth),
+            1 => Some(Transition::Direct),
+            _ => None,
+        }
+    }
+}
+
+/// A rejected parameter set: which FMU parameter and what to fix.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ControllerError {
+    /// FMU parameter name (= field name of [`ControllerParams`]).
+    pub parameter: &'static str,
+    /// What is wrong and what to fix.
+    pub message: String,
+}
+
+impl fmt::Display for ControllerError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "parameter `{}`: {}", self.parameter, self.message)
+    }
+}
+
+impl std::error::Error for ControllerError {}
+
+/// All parameters of the controller. Field name = FMU parameter name.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ControllerParams {
+    // --- Sampling and plant estimates -------------------------------------------------
+    /// Control period `Ts` (s) (FMU name `Ts`).
+    pub ts: f64,
+    /// Motor pole pairs `P` (–).
+    pub pole_pairs: u32,
+    /// Lumped resistance `R_est = R_s + R_c` (Ω) of motor and cable.
+    pub r_est: f64,
+    /// Lumped inductance `L_est = L_s + L_c` (H) of motor and cable.
+    pub l_est: f64,
+    /// PM flux linkage estimate `ψ_f` (Wb).
+    pub psi_f_est: f64,
+    /// Output filter capacitance (Y-equivalent per phase) `C_filter` (F).
+    pub c_filter: f64,
+    /// Rectifier voltage estimate `v_rect = 1.35 V_grid` (V) (DC-link feed-forward).
+    pub v_rect_est: f64,
+    /// DC-link inductance estimate `L_dc` (H) (delay compensation).
+    pub l_dc_est: f64,
+    /// DC-link resistance estimate `R_dc` (Ω) (feed-forward).
+    pub r_dc_est: f64,
+
+    // --- Startup timeline (DESIGN §4; times from the rising edge of `enable`) ---------
+    /// Start current: align current and I-f q-axis current `i_start` (A).
+    pub i_start: f64,
+    /// End of the align stage `t_align` (s).
+    pub t_align: f64,
+    /// Duration of the align current ramp from 0 to `i_start` (s) (≤ `t_align`).
+    pub t_align_ramp: f64,
+    /// Electrical angle of the align current vector `θ_align` (rad); the virtual frame
+    /// starts at `θ_align − π/2` (90° behind the parked rotor).
+    pub theta_align: f64,
+    /// I-f speed ramp rate (rpm/s).
+    pub ramp_rate: f64,
+    /// I-f final speed (rpm).
+    pub if_speed: f64,
+    /// Start of the compensator (still terminal 1) `t_compensate` (s).
+    pub t_compensate: f64,
+    /// Switch to terminal 2 `t_terminal2` (s) (baseline: to closed-loop sensorless).
+    pub t_terminal2: f64,
+    /// Switch to terminal 3 `t_terminal3` (s).
+    pub t_terminal3: f64,
+    /// Startup transition: 0 smooth (the method), 1 direct (baseline).
+    pub transition: Transition,
+    /// One-cycle computation delay: true = the outputs computed at sample k are applied
+    /// from sample k+1 (as on the DSP); false for masters that already add a delay.
+    pub computation_delay: bool,
+
+    // --- Estimators --------------------------------------------------------------------
+    /// Back-EMF observer bandwidth: corner of its synchronous-frame low-pass (rad/s).
+    pub observer_bandwidth: f64,
+    /// PLL natural frequency `ω_n` (rad/s).
+    pub pll_bandwidth: f64,
+    /// PLL damping ratio `ζ` (–).
+    pub pll_damping: f64,
+    /// EMF magnitude below which the PLL phase-detector gain is reduced in proportion (V).
+    pub pll_e_floor: f64,
+    /// Corner of the low-pass on the PLL speed giving `speed_est` (rad/s).
+    pub speed_filter_bandwidth: f64,
+
+    // --- Current loop and DC link --------------------------------------------------------
+    /// Current-loop proportional gain (control frame) (A/A).
+    pub current_kp: f64,
+    /// Current-loop integral gain (control frame) (1/s).
+    pub current_ki: f64,
+    /// DC-link PI proportional gain (V/A).
+    pub dc_kp: f64,
+    /// DC-link PI integral gain (V/(A·s)).
+    pub dc_ki: f64,
+    /// Target modulation depth: `i_dc_ref = |i_w*|/m_target` (–), in (0, 1].
+    pub m_target: f64,
+    /// Floor of the DC-link current reference `i_dc_min` (A).
+    pub i_dc_min: f64,
+    /// Ramp-down rate of the DC-link current reference on stop and fault (A/s).
+    pub i_dc_ramp_down: f64,
+    /// DC-link current below which the stopped drive sets `duty_dc = 0` (A).
+    pub i_dc_off: f64,
+
+    // --- Speed loop ----------------------------------------------------------------------
+    /// Speed PI proportional gain (A/rpm) (torque-current per rpm of error).
+    pub speed_kp: f64,
+    /// Speed PI integral gain (A/(rpm·s)).
+    pub speed_ki: f64,
+    /// Limit of the torque current and of `iq_ref` (A).
+    pub iq_max: f64,
+    /// Floor of `cos(theta_comp)` in the torque-command division `iq* = i_T*/cos(theta_comp)` (–).
+    pub cos_min: f64,
+    /// Lowest accepted speed reference (rpm) (sensorless needs EMF; stop with `enable`).
+    pub speed_ref_min: f64,
+    /// Highest accepted speed reference (rpm).
+    pub speed_ref_max: f64,
+    /// Rate limit of the speed reference in closed loop (rpm/s).
+    pub speed_ref_rate: f64,
+
+    // --- Compensator and terminal guards ------------------------------------------------
+    /// Compensator integral gain: `dθ_comp/dt = k·wrap(θ* − θ_est − θ_comp)` (1/s).
+    pub comp_gain: f64,
+    /// Compensator converged when `|θ* − θ_est − θ_comp|` is below this (rad)
+    /// (terminal-2 guard).
+    pub comp_tol: f64,
+    /// Least estimated EMF magnitude for a terminal switch (V) (guard).
+    pub e_min_switch: f64,
+
+    // --- Perturb and observe (terminal 3) -----------------------------------------------
+    /// First P&O step on `theta_comp` (rad).
+    pub po_step: f64,
+    /// Smallest P&O step and probe half-width (rad).
+    pub po_step_min: f64,
+    /// Largest P&O step (rad).
+    pub po_step_max: f64,
+    /// Step growth factor while `u_q'` improves (before the first reversal) (–), > 1.
+    pub po_grow: f64,
+    /// Step factor on a reversal (–), in (0, 1).
+    pub po_shrink: f64,
+    /// Samples averaged per P&O observation of `u_q'` (–).
+    pub po_cycles: u32,
+    /// Samples waited after each move before averaging (speed loop settling) (–).
+    pub po_settle_cycles: u32,
+    /// Slew rate of `theta_comp` toward the P&O target (rad/s).
+    pub po_slew: f64,
+    /// Probe converged when the parabola vertex moves less than this (rad).
+    pub po_tol: f64,
+    /// Largest number of symmetric probe rounds (–).
+    pub po_probe_rounds: u32,
+    /// Time after `t_terminal3` after which the P&O stops at its best point (s).
+    pub po_timeout: f64,
+
+    // --- Protection ------------------------------------------------------------------------
+    /// Over-current threshold on every measured phase current and on `i_dc` (A).
+    pub i_max: f64,
+    /// Loss of synchronism: largest |speed_est − commanded speed| (rpm).
+    pub los_speed_error: f64,
+    /// Loss of synchronism: least `|ê|/(ψ_f_est·|ω̂_e|)` (–).
+    pub los_emf_ratio_min: f64,
+    /// Loss of synchronism: largest `|ê|/(ψ_f_est·|ω̂_e|)` (–).
+    pub los_emf_ratio_max: f64,
+    /// Loss of synchronism: how long a violation must last (s).
+    pub los_time: f64,
+    /// Loss-of-synchronism checks run only above this commanded speed (rpm).
+    pub los_min_speed: f64,
+}
+
+impl Default for ControllerParams {
+    fn default() -> ControllerParams {
+        ControllerParams {
+            ts: 1e-4,
+            pole_pairs: 6,
+            r_est: 13.92,
+            l_est: 14.26e-3,
+            psi_f_est: 0.7,
+            c_filter: 50e-6,
+            v_rect_est: 648.0,
+            l_dc_est: 10e-3,
+            r_dc_est: 0.1,
+            i_start: 7.0,
+            t_align: 0.5,
+            t_align_ramp: 0.2,
+            theta_align: 0.0,
+            ramp_rate: 200.0,
+            if_speed: 300.0,
+            t_compensate: 2.5,
+            t_terminal2: 3.0,
+            t_terminal3: 3.5,
+            transition: Transition::Smooth,
+            computation_delay: true,
+            observer_bandwidth: 1000.0,
+            pll_bandwidth: 100.0,
+            pll_damping: 1.0,
+            pll_e_floor: 5.0,
+            speed_filter_bandwidth: 100.0,
+            current_kp: 0.0,
+            current_ki: 100.0,
+            dc_kp: 20.0,
+            dc_ki: 2000.0,
+            m_target: 0.85,
+            i_dc_min: 1.0,
+            i_dc_ramp_down: 100.0,
+            i_dc_off: 0.05,
+            speed_kp: 0.08,
+            speed_ki: 1.0,
+            iq_max: 10.0,
+            cos_min: 0.2,
+            speed_ref_min: 100.0,
+            speed_ref_max: 900.0,
+            speed_ref_rate: 200.0,
+            comp_gain: 20.0,
+            comp_tol: 1f64.to_radians(),
+            e_min_switch: 20.0,
+            po_step: 4f64.to_radians(),
+            po_step_min: 1f64.to_radians(),
+            po_step_max: 24f64.to_radians(),
+            po_grow: 2.0,
+            po_shrink: 0.5,
+            po_cycles: 50,
+            po_settle_cycles: 50,
+            po_slew: 20.0,
+            po_tol: 0.2f64.to_radians(),
+            po_probe_rounds: 8,
+            po_timeout: 1.0,
+            i_max: 15.0,
+            los_speed_error: 150.0,
+            los_emf_ratio_min: 0.5,
+            los_emf_ratio_max: 2.0,
+            los_time: 0.2,
+            los_min_speed: 100.0,
+        }
+    }
+}
+
+/// Checks `v` is finite and `> 0`.
+fn positive(name: &'static str, v: f64, what: &str) -> Result<(), ControllerError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(ControllerError { parameter: name, message: format!("{what} must be a finite number > 0; got {v}") })
+    }
+}
+
+/// Checks `v` is finite and `≥ 0`.
+fn non_negative(name: &'static str, v: f64, what: &str) -> Result<(), ControllerError> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        Err(ControllerError { parameter: name, message: format!("{what} must be a finite number ≥ 0; got {v}") })
+    }
+}
+
+/// Builds an error for `name`.
+fn bad(name: &'static str, message: String) -> Result<(), ControllerError> {
+    Err(ControllerError { parameter: name, message })
+}
+
+impl ControllerParams {
+    /// Checks every parameter; the error names the FMU parameter and says what to fix.
+    pub fn validate(&self) -> Result<(), ControllerError> {
+        let p = self;
+        positive("Ts", p.ts, "the control period (s)")?;
+        if p.pole_pairs == 0 {
+            return bad("pole_pairs", "the number of pole pairs must be ≥ 1; got 0".into());
+        }
+        non_negative("R_est", p.r_est, "the lumped resistance R_s + R_c (Ω)")?;
+        positive("L_est", p.l_est, "the lumped inductance L_s + L_c (H)")?;
+        positive("psi_f_est", p.psi_f_est, "the PM flux estimate (Wb)")?;
+        non_negative("C_filter", p.c_filter, "the filter capacitance (F)")?;
+        positive("v_rect_est", p.v_rect_est, "the rectifier voltage estimate (V)")?;
+        positive("L_dc_est", p.l_dc_est, "the DC-link inductance estimate (H)")?;
+        non_negative("R_dc_est", p.r_dc_est, "the DC-link resistance estimate (Ω)")?;
+        positive("i_start", p.i_start, "the start current (A)")?;
+        if p.i_start >= p.i_max {
+            return bad(
+                "i_start",
+                format!(
+                    "the start current ({} A) must be below the over-current threshold i_max ({} A)",
+                    p.i_start, p.i_max
+                ),
+            );
+        }
+        positive("t_align", p.t_align, "the align time (s)")?;
+        positive("t_align_ramp", p.t_align_ramp, "the align current ramp time (s)")?;
+        if p.t_align_ramp > p.t_align {
+            return bad("t_align_ramp", format!("must not exceed t_align ({} s); got {} s", p.t_align, p.t_align_ramp));
+        }
+        if !p.theta_align.is_finite() {
+            return bad("theta_align", format!("must be a finite angle (rad); got {}", p.theta_align));
+        }
+        positive("ramp_rate", p.ramp_rate, "the I-f ramp rate (rpm/s)")?;
+        positive("if_speed", p.if_speed, "the I-f speed (rpm)")?;
+        non_negative("t_compensate", p.t_compensate, "the compensator start time (s)")?;
+        non_negative("t_terminal2", p.t_terminal2, "the terminal-2 time (s)")?;
+        non_negative("t_terminal3", p.t_terminal3, "the terminal-3 time (s)")?;
+        let t_ramp_end = p.t_align + p.if_speed / p.ramp_rate;
+        if p.transition == Transition::Smooth && p.t_compensate < t_ramp_end {
+            return bad(
+                "t_compensate",
+                format!(
+                    "must not come before the end of the I-f ramp (t_align + if_speed/ramp_rate = {t_ramp_end} s); got {} s",
+                    p.t_compensate
+                ),
+            );
+        }
+        if p.t_terminal2 < p.t_compensate.max(t_ramp_end) && p.transition == Transition::Smooth {
+            return bad(
+                "t_terminal2",
+                format!("must not come before t_compensate ({} s); got {} s", p.t_compensate, p.t_terminal2),
+            );
+        }
+        if p.t_terminal2 < t_ramp_end {
+            return bad(
+                "t_terminal2",
+                format!("must not come before the end of the I-f ramp ({t_ramp_end} s); got {} s", p.t_terminal2),
+            );
+        }
+        if p.t_terminal3 < p.t_terminal2 {
+            return bad(
+                "t_terminal3",
+                format!("must not come before t_terminal2 ({} s); got {} s", p.t_terminal2, p.t_terminal3),
+            );
+        }
+        let nyquist = std::f64::consts::PI / p.ts;
+        for (name, v, what) in [
+            ("observer_bandwidth", p.observer_bandwidth, "the observer bandwidth (rad/s)"),
+            ("pll_bandwidth", p.pll_bandwidth, "the PLL natural frequency (rad/s)"),
+            ("speed_filter_bandwidth", p.speed_filter_bandwidth, "the speed filter corner (rad/s)"),
+        ] {
+            positive(name, v, what)?;
+            if v >= 0.5 * nyquist {
+                return bad(
+                    name,
+                    format!(
+                        "{what} must be below half the Nyquist rate π/(2·Ts) = {:.0} rad/s; got {v}",
+                        0.5 * nyquist
+                    ),
+                );
+            }
+        }
+        positive("pll_damping", p.pll_damping, "the PLL damping ratio")?;
+        positive("pll_e_floor", p.pll_e_floor, "the PLL EMF floor (V)")?;
+        non_negative("current_kp", p.current_kp, "the current-loop proportional gain")?;
+        non_negative("current_ki", p.current_ki, "the current-loop integral gain (1/s)")?;
+        non_negative("dc_kp", p.dc_kp, "the DC-link proportional gain (V/A)")?;
+        non_negative("dc_ki", p.dc_ki, "the DC-link integral gain (V/(A·s))")?;
+        if p.dc_kp * p.ts / p.l_dc_est >= 1.0 {
+            return bad(
+                "dc_kp",
+                format!(
+                    "dc_kp·Ts/l_dc_est must be < 1 (faster than dead-beat is unstable); got {}",
+                    p.dc_kp * p.ts / p.l_dc_est
+                ),
+            );
+        }
+        if !(p.m_target.is_finite() && p.m_target > 0.0 && p.m_target <= 1.0) {
+            return bad("m_target", format!("the target modulation depth must be in (0, 1]; got {}", p.m_target));
+        }
+        positive("i_dc_min", p.i_dc_min, "the DC-link current floor (A)")?;
+        positive("i_dc_ramp_down", p.i_dc_ramp_down, "the DC-link ramp-down rate (A/s)")?;
+        non_negative("i_dc_off", p.i_dc_off, "the DC-link off threshold (A)")?;
+        non_negative("speed_kp", p.speed_kp, "the speed proportional gain (A/rpm)")?;
+        non_negative("speed_ki", p.speed_ki, "the speed integral gain (A/(rpm·s))")?;
+        positive("iq_max", p.iq_max, "the current reference limit (A)")?;
+        if !(p.cos_min.is_finite() && p.cos_min > 0.0 && p.cos_min <= 1.0) {
+            return bad("cos_min", format!("must be in (0, 1]; got {}", p.cos_min));
+        }
+        positive("speed_ref_min", p.speed_ref_min, "the lowest speed reference (rpm)")?;
+        positive("speed_ref_max", p.speed_ref_max, "the highest speed reference (rpm)")?;
+        if p.speed_ref_max < p.speed_ref_min {
+            return bad(
+                "speed_ref_max",
+                format!("must be ≥ speed_ref_min ({} rpm); got {}", p.speed_ref_min, p.speed_ref_max),
+            );
+        }
+        positive("speed_ref_rate", p.speed_ref_rate, "the speed reference rate (rpm/s)")?;
+        positive("comp_gain", p.comp_gain, "the compensator gain (1/s)")?;
+        if p.comp_gain * p.ts >= 1.0 {
+            return bad("comp_gain", format!("comp_gain·Ts must be < 1; got {}", p.comp_gain * p.ts));
+        }
+        positive("comp_tol", p.comp_tol, "the compensator tolerance (rad)")?;
+        non_negative("e_min_switch", p.e_min_switch, "the least EMF for a switch (V)")?;
+        positive("po_step_min", p.po_step_min, "the smallest P&O step (rad)")?;
+        if !(p.po_step.is_finite() && p.po_step >= p.po_step_min && p.po_step <= p.po_step_max) {
+            return bad(
+                "po_step",
+                format!(
+                    "must lie in [po_step_min, po_step_max] = [{}, {}] rad; got {}",
+                    p.po_step_min, p.po_step_max, p.po_step
+                ),
+            );
+        }
+        if !(p.po_grow.is_finite() && p.po_grow >= 1.0) {
+            return bad("po_grow", format!("must be ≥ 1; got {}", p.po_grow));
+        }
+        if !(p.po_shrink.is_finite() && p.po_shrink > 0.0 && p.po_shrink < 1.0) {
+            return bad("po_shrink", format!("must be in (0, 1); got {}", p.po_shrink));
+        }
+        if p.po_cycles == 0 {
+            return bad("po_cycles", "must be ≥ 1 sample per observation; got 0".into());
+        }
+        positive("po_slew", p.po_slew, "the theta_comp slew rate (rad/s)")?;
+        non_negative("po_tol", p.po_tol, "the P&O tolerance (rad)")?;
+        if p.po_probe_rounds == 0 {
+            return bad("po_probe_rounds", "must be ≥ 1; got 0".into());
+        }
+        positive("po_timeout", p.po_timeout, "the P&O timeout (s)")?;
+        positive("i_max", p.i_max, "the over-current threshold (A)")?;
+        positive("los_speed_error", p.los_speed_error, "the loss-of-sync speed error (rpm)")?;
+        non_negative("los_emf_ratio_min", p.los_emf_ratio_min, "the least EMF ratio")?;
+        if !(p.los_emf_ratio_max.is_finite() && p.los_emf_ratio_max > p.los_emf_ratio_min) {
+            return bad(
+                "los_emf_ratio_max",
+                format!(
+                    "must be finite and > los_emf_ratio_min ({}); got {}",
+                    p.los_emf_ratio_min, p.los_emf_ratio_max
+                ),
+            );
+        }
+        positive("los_time", p.los_time, "the loss-of-sync time (s)")?;
+        non_negative("los_min_speed", p.los_min_speed, "the loss-of-sync minimum speed (rpm)")?;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_valid() {
+        ControllerParams::default().validate().unwrap();
+    }
+
+    #[test]
+    fn invalid_parameter_is_named_in_error() {
+        let p = ControllerParams { po_step: 1.0, ..ControllerParams::default() };
+        let e = p.validate().unwrap_err();
+        assert_eq!(e.parameter, "po_step");
+        let p = ControllerParams { ts: f64::NAN, ..ControllerParams::default() };
+        assert_eq!(p.validate().unwrap_err().parameter, "Ts");
+        let p = ControllerParams { t_terminal3: 2.9, ..ControllerParams::default() };
+        let e = p.validate().unwrap_err();
+        assert_eq!(e.parameter, "t_terminal3");
+        assert!(e.to_string().contains("t_terminal2"));
+    }
+}

@@ -1,0 +1,432 @@
+//! Closed-loop tests of the controller on the plant, without FMI (DESIGN §5).
+//!
+//! Every case is simulated once (in parallel threads) and shared by the tests below.
+//! `cargo test --release --test closed_loop -- --nocapture` prints the figures table.
+
+use csifoc::controller::{
+    Controller, ControllerEvent, ControllerInputs, ControllerParams, FaultCode, Mode, Transition,
+};
+use csifoc::metrics::{StartupMetrics, Timeline};
+use csifoc::plant::{Plant, PlantInputs, PlantParams};
+use csifoc::sim::{NoiseConfig, SimConfig, Trace, simulate};
+use std::sync::OnceLock;
+
+/// A simulated case with its figures.
+struct Run {
+    name: String,
+    trace: Trace,
+    m: StartupMetrics,
+}
+
+/// Robustness variations of DESIGN/brief: plant parameters differ, the controller keeps
+/// its nominal estimates.
+fn robustness_cases() -> Vec<(String, SimConfig)> {
+    let base = SimConfig::default();
+    let mut v = Vec::new();
+    for th in [0.0, 1.0, 2.0, 3.0, -2.0] {
+        let mut c = base.clone();
+        c.plant.theta0 = th;
+        v.push((format!("theta0 = {th}"), c));
+    }
+    let scaled = |f: fn(&mut PlantParams, f64), k: f64| {
+        let mut c = base.clone();
+        f(&mut c.plant, k);
+        c
+    };
+    for k in [0.7, 1.3] {
+        v.push((format!("R_c x{k}"), scaled(|p, k| p.r_c *= k, k)));
+    }
+    for k in [0.9, 1.1] {
+        v.push((format!("psi_f x{k}"), scaled(|p, k| p.psi_f *= k, k)));
+    }
+    for k in [0.5, 2.0] {
+        v.push((format!("J x{k}"), scaled(|p, k| p.j *= k, k)));
+    }
+    for k in [0.5, 1.5] {
+        v.push((format!("k_pump x{k}"), scaled(|p, k| p.k_pump *= k, k)));
+    }
+    let mut c = base.clone();
+    c.noise = Some(NoiseConfig::default());
+    v.push(("noise 0.5 %".into(), c));
+    v
+}
+
+/// All cases: "paper" (the method), "baseline" (direct switch), then robustness.
+fn all_cases() -> Vec<(String, SimConfig)> {
+    let paper = SimConfig::default();
+    let mut baseline = paper.clone();
+    baseline.controller.transition = Transition::Direct;
+    let mut v = vec![("paper".to_string(), paper), ("baseline".to_string(), baseline)];
+    v.extend(robustness_cases());
+    v
+}
+
+/// Runs every case once.
+fn runs() -> &'static [Run] {
+    static RUNS: OnceLock<Vec<Run>> = OnceLock::new();
+    RUNS.get_or_init(|| {
+        let cases = all_cases();
+        std::thread::scope(|s| {
+            let handles: Vec<_> = cases
+                .iter()
+                .map(|(name, cfg)| {
+                    s.spawn(move || {
+                        let trace = simulate(cfg).unwrap_or_else(|e| panic!("{name}: {e}"));
+                        let m = trace.metrics(&Timeline::paper());
+                        Run { name: name.clone(), trace, m }
+                    })
+                })
+                .collect();
+            handles.into_iter().map(|h| h.join().expect("simulation thread")).collect()
+        })
+    })
+}
+
+fn run(name: &str) -> &'static Run {
+    runs().iter().find(|r| r.name == name).unwrap()
+}
+
+fn last_speed(tr: &Trace) -> f64 {
+    *tr.speed.last().unwrap()
+}
+
+fn last_mode(tr: &Trace) -> Mode {
+    Mode::from_i32(*tr.mode.last().unwrap() as i32).unwrap()
+}
+
+fn faults(tr: &Trace) -> Vec<&ControllerEvent> {
+    tr.events.iter().filter(|e| matches!(e, ControllerEvent::Fault { .. })).collect()
+}
+
+#[test]
+fn paper_scenario_follows_the_mode_sequence_at_the_design_times() {
+    let r = run("paper");
+    let seq = r.trace.mode_sequence();
+    let modes: Vec<Mode> = seq.iter().map(|(_, m)| *m).collect();
+    assert_eq!(
+        modes,
+        [Mode::Align, Mode::If, Mode::Compensate, Mode::Terminal2, Mode::Terminal3, Mode::Sensorless],
+        "events: {:#?}",
+        r.trace.events
+    );
+    let ts = ControllerParams::default().ts;
+    for ((t, m), t_expected) in seq.iter().zip([0.0, 0.5, 2.5, 3.0, 3.5]) {
+        assert!((t - t_expected).abs() < 0.5 * ts, "{m} entered at {t} s, expected {t_expected} s");
+    }
+    let t_sensorless = seq[5].0;
+    assert!(t_sensorless > 3.5 && t_sensorless < 4.5, "sensorless entered at {t_sensorless} s");
+    // No guard had to wait and nothing faulted.
+    assert!(r.trace.events.iter().all(|e| matches!(e, ControllerEvent::ModeChange { .. })));
+}
+
+#[test]
+fn paper_scenario_beats_the_paper_figures() {
+    let m = &run("paper").m;
+    assert!(m.dn_t23 <= 11.0, "dn_t23 = {} rpm (paper 11)", m.dn_t23);
+    assert!(m.di_osc <= 0.09, "di_osc = {} A (paper 0.09)", m.di_osc);
+    let t_conv = m.t_conv.expect("frames never converged");
+    assert!(t_conv <= 0.7, "t_conv = {t_conv} s (paper 0.7)");
+}
+
+#[test]
+fn paper_scenario_reaches_the_aimed_figures() {
+    let m = &run("paper").m;
+    assert!(m.dn_t23 <= 5.0, "dn_t23 = {} rpm (aim 5)", m.dn_t23);
+    assert!(m.di_osc <= 0.05, "di_osc = {} A (aim 0.05)", m.di_osc);
+    assert!(m.t_conv.unwrap() <= 0.5, "t_conv = {:?} s (aim 0.5)", m.t_conv);
+    assert!(m.angle_err_deg <= 1.0, "angle_err = {} deg (aim 1)", m.angle_err_deg);
+    // T1 → T2 with no tangible disturbance.
+    assert!(m.dn_t12 <= 1.0, "dn_t12 = {} rpm", m.dn_t12);
+}
+
+#[test]
+fn baseline_direct_switch_disturbs_speed_more_than_the_method() {
+    let b = run("baseline");
+    let modes: Vec<Mode> = b.trace.mode_sequence().iter().map(|(_, m)| *m).collect();
+    assert_eq!(modes, [Mode::Align, Mode::If, Mode::Sensorless]);
+    let t_switch = b.trace.mode_sequence()[2].0;
+    assert!((t_switch - 3.0).abs() < 1e-6, "baseline switched at {t_switch} s");
+    let method = run("paper").m.dn_switch;
+    assert!(
+        b.m.dn_switch > 5.0 * method,
+        "baseline dn_switch {} rpm is not clearly larger than the method's {method} rpm",
+        b.m.dn_switch
+    );
+    assert!(faults(&b.trace).is_empty(), "baseline must not trip: {:?}", faults(&b.trace));
+    assert_eq!(last_mode(&b.trace), Mode::Sensorless);
+}
+
+#[test]
+fn robustness_cases_reach_sensorless_at_300_rpm_with_small_angle_error() {
+    let mut failures = Vec::new();
+    for (name, _) in robustness_cases() {
+        let r = run(&name);
+        let n_end = last_speed(&r.trace);
+        let mode = last_mode(&r.trace);
+        if mode != Mode::Sensorless
+            || (n_end - 300.0).abs() >= 5.0
+            || r.m.angle_err_deg > 3.0
+            || !faults(&r.trace).is_empty()
+        {
+            failures.push(format!(
+                "{name}: mode {mode}, n(5 s) = {n_end:.2} rpm, angle_err = {:.3} deg, faults {:?}",
+                r.m.angle_err_deg,
+                faults(&r.trace)
+            ));
+        }
+    }
+    assert!(failures.is_empty(), "{failures:#?}");
+}
+
+#[test]
+fn figures_table_for_the_closing_note() {
+    println!();
+    println!(
+        "{:<13} {:>8} {:>8} {:>9} {:>8} {:>7} {:>9} {:>9} {:>11}",
+        "case", "dn_t12", "dn_t23", "dn_switch", "di_osc", "t_conv", "angle_err", "n(5 s)", "sensorless"
+    );
+    println!(
+        "{:<13} {:>8} {:>8} {:>9} {:>8} {:>7} {:>9} {:>9} {:>11}",
+        "", "rpm", "rpm", "rpm", "A", "s", "deg", "rpm", "at s"
+    );
+    for r in runs() {
+        let t_s = r
+            .trace
+            .mode_sequence()
+            .iter()
+            .find(|(_, m)| *m == Mode::Sensorless)
+            .map_or("-".to_string(), |(t, _)| format!("{t:.3}"));
+        let m = &r.m;
+        println!(
+            "{:<13} {:>8.3} {:>8.3} {:>9.3} {:>8.4} {:>7} {:>9.3} {:>9.3} {:>11}",
+            r.name,
+            m.dn_t12,
+            m.dn_t23,
+            m.dn_switch,
+            m.di_osc,
+            m.t_conv.map_or("never".into(), |t| format!("{t:.3}")),
+            m.angle_err_deg,
+            last_speed(&r.trace),
+            t_s
+        );
+    }
+    assert_eq!(runs().len(), 2 + robustness_cases().len());
+}
+
+/// Plant and controller coupled by hand, for fault injection and other master orders:
+/// Gauss–Seidel (controller first, as in `sim`) or Jacobi (each FMU gets the other's
+/// outputs from the previous communication point, as libcosim's fixed-step algorithm).
+struct Loop {
+    plant: Plant,
+    ctrl: Controller,
+    t: f64,
+    events: Vec<ControllerEvent>,
+    jacobi: bool,
+    held: csifoc::controller::ControllerOutputs,
+    trace: Vec<[f64; 6]>,
+}
+
+impl Loop {
+    fn new() -> Loop {
+        Loop::with(ControllerParams::default(), false)
+    }
+
+    fn with(params: ControllerParams, jacobi: bool) -> Loop {
+        let ctrl = Controller::new(params, 0.0).unwrap();
+        Loop {
+            plant: Plant::new(PlantParams::default()).unwrap(),
+            held: ctrl.outputs(),
+            ctrl,
+            t: 0.0,
+            events: Vec::new(),
+            jacobi,
+            trace: Vec::new(),
+        }
+    }
+
+    /// One communication step of 1e-4 s; `tamper` may alter the measurements.
+    fn step(&mut self, enable: bool, tamper: impl Fn(&mut ControllerInputs)) {
+        let h = 1e-4;
+        let o = self.plant.outputs();
+        let mut inp = ControllerInputs {
+            i_a: o.i_a,
+            i_b: o.i_b,
+            i_c: o.i_c,
+            v_a: o.v_a,
+            v_b: o.v_b,
+            v_c: o.v_c,
+            i_dc: o.i_dc,
+            speed_ref: 300.0,
+            enable,
+        };
+        tamper(&mut inp);
+        self.ctrl.do_step(self.t, h, &inp, &mut self.events);
+        let fresh = self.ctrl.outputs();
+        let c = if self.jacobi { std::mem::replace(&mut self.held, fresh) } else { fresh };
+        self.trace.push([self.t, o.speed, o.i_d, o.i_q, fresh.theta_ctrl, o.theta_e]);
+        let pi = PlantInputs { m_a: c.m_a, m_b: c.m_b, m_c: c.m_c, duty_dc: c.duty_dc, load_torque: 0.0 };
+        self.plant.step(&pi, h);
+        self.t += h;
+    }
+}
+
+#[test]
+fn nan_measurement_in_sensorless_latches_fault_with_zero_modulation_until_reenabled() {
+    let mut lp = Loop::new();
+    while lp.t < 4.2 {
+        lp.step(true, |_| {});
+    }
+    assert_eq!(lp.ctrl.outputs().mode, Mode::Sensorless);
+    lp.step(true, |inp| inp.v_b = f64::NAN);
+    let o = lp.ctrl.outputs();
+    assert_eq!((o.mode, o.fault), (Mode::Fault, FaultCode::InvalidInput));
+    assert_eq!((o.m_a, o.m_b, o.m_c), (0.0, 0.0, 0.0));
+    // Valid measurements again: the fault stays latched, the DC link is driven down.
+    for _ in 0..3000 {
+        lp.step(true, |_| {});
+        let o = lp.ctrl.outputs();
+        assert_eq!(o.mode, Mode::Fault);
+        assert_eq!((o.m_a, o.m_b, o.m_c), (0.0, 0.0, 0.0));
+    }
+    assert!(lp.plant.outputs().i_dc < 0.01, "i_dc = {}", lp.plant.outputs().i_dc);
+    // Enable false then true: a fresh start.
+    lp.step(false, |_| {});
+    lp.step(true, |_| {});
+    assert_eq!((lp.ctrl.outputs().mode, lp.ctrl.outputs().fault), (Mode::Align, FaultCode::None));
+}
+
+#[test]
+fn over_current_trips_fault_with_zero_modulation() {
+    // A 40 N·m load step in sensorless drives the speed PI to its 12 A limit; the DC-link
+    // current needed for it exceeds i_max = 9 A.
+    let cfg = SimConfig {
+        controller: ControllerParams { i_max: 9.0, iq_max: 12.0, ..ControllerParams::default() },
+        stop_time: 4.6,
+        load_torque: vec![(4.2, 40.0)],
+        ..SimConfig::default()
+    };
+    let tr = simulate(&cfg).unwrap();
+    let f = faults(&tr);
+    assert!(
+        matches!(f.first(), Some(ControllerEvent::Fault { code: FaultCode::OverCurrent, time, .. }) if *time > 4.2),
+        "{f:?}"
+    );
+    assert_eq!(last_mode(&tr), Mode::Fault);
+    assert_eq!(*tr.fault.last().unwrap(), FaultCode::OverCurrent as i32 as f64);
+    assert!(tr.i_dc.last().unwrap().abs() < 0.01, "i_dc not driven down");
+}
+
+#[test]
+fn controlled_stop_and_restart_reach_sensorless_again() {
+    let cfg = SimConfig { stop_time: 10.5, enable: vec![(4.0, false), (6.0, true)], ..SimConfig::default() };
+    let tr = simulate(&cfg).unwrap();
+    let modes: Vec<(f64, Mode)> = tr.mode_sequence();
+    let stop = modes.iter().find(|(_, m)| *m == Mode::Stopped).expect("no stop");
+    assert!((stop.0 - 4.0).abs() < 1e-6);
+    let i = tr.time.iter().position(|t| *t >= 5.9).unwrap();
+    assert!(tr.speed[i].abs() < 1e-6 && tr.i_dc[i] < 1e-3, "drive not at rest before restart");
+    let restart: Vec<Mode> = modes.iter().filter(|(t, _)| *t >= 6.0).map(|(_, m)| *m).collect();
+    assert_eq!(restart, [Mode::Align, Mode::If, Mode::Compensate, Mode::Terminal2, Mode::Terminal3, Mode::Sensorless]);
+    assert!((last_speed(&tr) - 300.0).abs() < 1.0);
+}
+
+#[test]
+fn jacobi_master_with_delay_off_reaches_the_paper_figures() {
+    // A Jacobi master adds one step of delay: with computation_delay = false the loop
+    // keeps one control cycle in total, as on the DSP (FMU documentation).
+    let params = ControllerParams { computation_delay: false, ..ControllerParams::default() };
+    let mut lp = Loop::with(params, true);
+    while lp.t < 5.0 - 0.5e-4 {
+        lp.step(true, |_| {});
+    }
+    assert_eq!(lp.ctrl.mode(), Mode::Sensorless);
+    let col = |k: usize| lp.trace.iter().map(|r| r[k]).collect::<Vec<f64>>();
+    let m = csifoc::metrics::startup_metrics(&col(0), &col(1), &col(2), &col(3), &col(4), &col(5), &Timeline::paper());
+    println!("Jacobi, computation_delay = false: {m:?}");
+    assert!(m.dn_t23 <= 5.0 && m.di_osc <= 0.05 && m.t_conv.unwrap() <= 0.5 && m.angle_err_deg <= 1.0, "{m:?}");
+}
+
+#[test]
+fn loss_of_sync_under_overload_in_if_trips_fault() {
+    // 45 N·m during the I-f plateau exceeds what 7 A can hold: the rotor pulls out.
+    let cfg = SimConfig { stop_time: 3.0, load_torque: vec![(2.2, 45.0)], ..SimConfig::default() };
+    let tr = simulate(&cfg).unwrap();
+    let f = faults(&tr);
+    assert!(
+        matches!(f.first(), Some(ControllerEvent::Fault { code: FaultCode::LossOfSync, time, .. }) if *time > 2.2 && *time < 2.7),
+        "{f:?}"
+    );
+    assert_eq!(last_mode(&tr), Mode::Fault);
+}
+
+#[test]
+fn terminal_switch_waits_and_says_why_when_emf_is_too_small() {
+    let cfg = SimConfig {
+        stop_time: 3.3,
+        controller: ControllerParams { e_min_switch: 500.0, ..ControllerParams::default() },
+        ..SimConfig::default()
+    };
+    let tr = simulate(&cfg).unwrap();
+    let waits: Vec<&ControllerEvent> =
+        tr.events.iter().filter(|e| matches!(e, ControllerEvent::GuardWaiting { .. })).collect();
+    assert_eq!(waits.len(), 1, "{waits:?}");
+    assert!(
+        matches!(waits[0], ControllerEvent::GuardWaiting { time, mode: Mode::Compensate, what } if (*time - 3.0).abs() < 1e-6 && what.contains("EMF")),
+        "{waits:?}"
+    );
+    assert_eq!(last_mode(&tr), Mode::Compensate);
+}
+
+#[test]
+fn terminal_switch_waits_while_compensator_not_converged() {
+    let cfg = SimConfig {
+        stop_time: 3.2,
+        controller: ControllerParams { comp_tol: 1e-9, ..ControllerParams::default() },
+        ..SimConfig::default()
+    };
+    let tr = simulate(&cfg).unwrap();
+    assert!(
+        tr.events.iter().any(
+            |e| matches!(e, ControllerEvent::GuardWaiting { mode: Mode::Compensate, what, .. } if what.contains("compensator not converged"))
+        ),
+        "{:?}",
+        tr.events
+    );
+    assert_eq!(last_mode(&tr), Mode::Compensate);
+}
+
+#[test]
+#[ignore = "timing measurement; run with --release --ignored --nocapture"]
+fn controller_cost_per_cycle_is_below_one_microsecond() {
+    // Replay the measurements of the paper scenario into a fresh controller.
+    let tr = &run("paper").trace;
+    let mut events = Vec::new();
+    let h = 1e-4;
+    let inputs: Vec<ControllerInputs> = (0..tr.len())
+        .map(|k| ControllerInputs {
+            i_a: tr.i_a[k],
+            i_b: tr.i_b[k],
+            i_c: tr.i_c[k],
+            v_a: tr.v_a[k],
+            v_b: tr.v_b[k],
+            v_c: tr.v_c[k],
+            i_dc: tr.i_dc[k],
+            speed_ref: 300.0,
+            enable: true,
+        })
+        .collect();
+    // Best of five passes (other tests running in parallel only ever slow a pass down).
+    let mut ns = f64::INFINITY;
+    for _ in 0..5 {
+        let mut ctrl = Controller::new(ControllerParams::default(), 0.0).unwrap();
+        let start = std::time::Instant::now();
+        for (k, inp) in inputs.iter().enumerate() {
+            ctrl.do_step(k as f64 * h, h, inp, &mut events);
+            std::hint::black_box(ctrl.outputs());
+        }
+        ns = ns.min(start.elapsed().as_nanos() as f64 / inputs.len() as f64);
+        events.clear();
+    }
+    println!("controller cost: {ns:.0} ns per control cycle ({} cycles, best of 5)", inputs.len());
+    assert!(ns <= 1000.0, "{ns} ns per cycle");
+}

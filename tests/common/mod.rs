@@ -1,0 +1,210 @@
+//! Helpers shared by the integration tests that load the built FMUs back with libloading,
+//! as an importer would: locate and open the archive, bring an instance to StepComplete,
+//! look at what the FMU logged, read and drive the plant's variables.
+#![allow(dead_code)] // each test binary uses a different subset
+
+use std::path::{Path, PathBuf};
+
+use csifoc::fmi2::Status;
+use csifoc::fmi2::abi::import::{LogLine, Slave};
+use csifoc::master::Fmu;
+
+/// File name of the plant FMU archive.
+pub const PLANT_FMU: &str = "CsiPmsmPlant.fmu";
+
+/// stopTime that [`ready`] passes to fmi2SetupExperiment.
+pub const STOP_TIME: f64 = 10.0;
+
+/// The real outputs of the plant, in modelDescription order.
+pub const REAL_OUTPUTS: [&str; 13] =
+    ["i_a", "i_b", "i_c", "v_a", "v_b", "v_c", "i_dc", "theta_e", "speed", "torque", "i_d", "i_q", "v_dc"];
+
+/// Where the FMU is: `$CSIFOC_FMU_DIR/CsiPmsmPlant.fmu`, else
+/// `<CARGO_MANIFEST_DIR>/target/fmu/CsiPmsmPlant.fmu`. Panics when it is missing.
+pub fn plant_fmu_path() -> PathBuf {
+    let dir = match std::env::var_os("CSIFOC_FMU_DIR") {
+        Some(d) => PathBuf::from(d),
+        None => Path::new(env!("CARGO_MANIFEST_DIR")).join("target").join("fmu"),
+    };
+    let path = dir.join(PLANT_FMU);
+    assert!(
+        path.is_file(),
+        "CsiPmsmPlant.fmu not found: run `cargo run --release -- build` first (looked for {})",
+        path.display()
+    );
+    path
+}
+
+/// Unpack and load the plant FMU (once per test: every call gets its own directory).
+pub fn open_plant() -> Fmu {
+    let path = plant_fmu_path();
+    Fmu::open(&path).unwrap_or_else(|e| panic!("cannot open {}: {e}", path.display()))
+}
+
+/// Whether the tests echo every FMU log line to stderr (`CSIFOC_ECHO_LOG=1`).
+pub fn echo_log() -> bool {
+    std::env::var_os("CSIFOC_ECHO_LOG").is_some()
+}
+
+/// fmi2Instantiate with the FMU's GUID and resource URI, loggingOn = false.
+pub fn instantiate(fmu: &Fmu, name: &str) -> Slave {
+    fmu.instantiate(name, false, echo_log()).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Assert a call returned fmi2OK, showing the FMU's log otherwise.
+pub fn assert_ok(slave: &Slave, status: Status, what: &str) {
+    assert_eq!(status, Status::Ok, "{what} returned {status:?}; the FMU logged:\n{}", slave.log().text());
+}
+
+/// Instantiate + fmi2SetupExperiment(start 0, stop [`STOP_TIME`]) + initialization: an
+/// instance in StepComplete at t = 0 with the default parameters.
+pub fn ready(fmu: &Fmu) -> Slave {
+    ready_named(fmu, "plant")
+}
+
+/// [`ready`] with an instance name.
+pub fn ready_named(fmu: &Fmu, name: &str) -> Slave {
+    let mut s = instantiate(fmu, name);
+    initialize(&mut s);
+    s
+}
+
+/// fmi2SetupExperiment(start 0, stop [`STOP_TIME`]), Enter- and ExitInitializationMode.
+pub fn initialize(s: &mut Slave) {
+    let st = s.setup_experiment(None, 0.0, Some(STOP_TIME));
+    assert_ok(s, st, "fmi2SetupExperiment");
+    let st = s.enter_initialization_mode();
+    assert_ok(s, st, "fmi2EnterInitializationMode");
+    let st = s.exit_initialization_mode();
+    assert_ok(s, st, "fmi2ExitInitializationMode");
+}
+
+/// Whether any line the FMU logged so far contains `text`.
+pub fn log_contains(slave: &Slave, text: &str) -> bool {
+    slave.log().lines().iter().any(|l| l.message.contains(text))
+}
+
+/// Assert `status` is fmi2Error and that a line logged since the last [`take_log`] (or
+/// `expect_error`) contains every one of `needles`; consumes those lines.
+pub fn expect_error(slave: &Slave, status: Status, needles: &[&str], what: &str) {
+    let lines = slave.log().take();
+    assert_eq!(status, Status::Error, "{what}: expected fmi2Error, got {status:?}; log:\n{}", render(&lines));
+    assert!(
+        lines.iter().any(|l| needles.iter().all(|n| l.message.contains(n))),
+        "{what}: no log line contains all of {needles:?}; log:\n{}",
+        render(&lines)
+    );
+}
+
+/// Drop the lines logged so far and return them.
+pub fn take_log(slave: &Slave) -> Vec<LogLine> {
+    slave.log().take()
+}
+
+/// Lines as text, for assertion messages.
+pub fn render(lines: &[LogLine]) -> String {
+    if lines.is_empty() {
+        return "(nothing logged)".into();
+    }
+    lines.iter().map(|l| format!("  [{} status {}] {}", l.category, l.status, l.message)).collect::<Vec<_>>().join("\n")
+}
+
+/// Value reference by name.
+pub fn vr(fmu: &Fmu, name: &str) -> u32 {
+    fmu.vr(name).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Value references of [`REAL_OUTPUTS`].
+pub fn output_vrs(fmu: &Fmu) -> Vec<u32> {
+    REAL_OUTPUTS.iter().map(|n| vr(fmu, n)).collect()
+}
+
+/// One real value.
+pub fn get_real(slave: &mut Slave, vr: u32) -> f64 {
+    let mut v = [f64::NAN];
+    let st = slave.get_real(&[vr], &mut v);
+    assert_ok(slave, st, "fmi2GetReal");
+    v[0]
+}
+
+/// One integer value.
+pub fn get_integer(slave: &mut Slave, vr: u32) -> i32 {
+    let mut v = [i32::MIN];
+    let st = slave.get_integer(&[vr], &mut v);
+    assert_ok(slave, st, "fmi2GetInteger");
+    v[0]
+}
+
+/// Several real values.
+pub fn get_reals(slave: &mut Slave, vrs: &[u32]) -> Vec<f64> {
+    let mut v = vec![f64::NAN; vrs.len()];
+    let st = slave.get_real(vrs, &mut v);
+    assert_ok(slave, st, "fmi2GetReal");
+    v
+}
+
+/// Set real values, asserting fmi2OK.
+pub fn set_reals(slave: &mut Slave, vrs: &[u32], values: &[f64]) {
+    let st = slave.set_real(vrs, values);
+    assert_ok(slave, st, "fmi2SetReal");
+}
+
+/// Value references of the plant's inputs.
+#[derive(Clone, Copy, Debug)]
+pub struct Inputs {
+    /// m_a, m_b, m_c.
+    pub m: [u32; 3],
+    /// duty_dc.
+    pub duty_dc: u32,
+    /// load_torque.
+    pub load_torque: u32,
+}
+
+impl Inputs {
+    /// Look the inputs up in the modelDescription.
+    pub fn of(fmu: &Fmu) -> Inputs {
+        Inputs {
+            m: [vr(fmu, "m_a"), vr(fmu, "m_b"), vr(fmu, "m_c")],
+            duty_dc: vr(fmu, "duty_dc"),
+            load_torque: vr(fmu, "load_torque"),
+        }
+    }
+
+    /// Set the modulation vector and the duty.
+    pub fn set(&self, slave: &mut Slave, m: [f64; 3], duty: f64) {
+        set_reals(slave, &[self.m[0], self.m[1], self.m[2], self.duty_dc], &[m[0], m[1], m[2], duty]);
+    }
+}
+
+/// A balanced three-phase modulation vector of amplitude `amp` (|m_αβ| = amp with the
+/// amplitude-invariant Clarke transform) at `f_e` Hz electrical, at time `t`.
+pub fn rotating_m(t: f64, amp: f64, f_e: f64) -> [f64; 3] {
+    use std::f64::consts::{PI, TAU};
+    let a = TAU * f_e * t;
+    [amp * a.cos(), amp * (a - 2.0 * PI / 3.0).cos(), amp * (a + 2.0 * PI / 3.0).cos()]
+}
+
+/// Step `n` times by `h` from `t`, calling `before(slave, t)` ahead of each step (to set
+/// inputs) and `after(slave, t_new)` after it; returns the time reached. Asserts fmi2OK.
+pub fn run(
+    slave: &mut Slave,
+    mut t: f64,
+    h: f64,
+    n: usize,
+    mut before: impl FnMut(&mut Slave, f64),
+    mut after: impl FnMut(&mut Slave, f64),
+) -> f64 {
+    for _ in 0..n {
+        before(slave, t);
+        let st = slave.do_step(t, h);
+        assert_ok(slave, st, &format!("fmi2DoStep(t = {t}, h = {h})"));
+        t += h;
+        after(slave, t);
+    }
+    t
+}
+
+/// Bit patterns of values, for bit-identical comparisons (NaN-safe, −0 ≠ +0).
+pub fn bits(values: &[f64]) -> Vec<u64> {
+    values.iter().map(|v| v.to_bits()).collect()
+}
