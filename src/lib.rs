@@ -10,6 +10,7 @@
 //!   plant and the controller.
 //! - `packager`: builds the FMU archives.
 
+pub mod angle;
 pub mod bench;
 pub mod controller;
 pub mod fmi2;

@@ -5,7 +5,6 @@
 //! co-simulation or a CSV) and must not depend on the plant or the controller.
 
 use serde::Serialize;
-use std::f64::consts::{PI, TAU};
 
 /// Threshold of the convergence time `t_conv` (deg) (DESIGN §5).
 pub const T_CONV_TOL_DEG: f64 = 2.0;
@@ -51,16 +50,7 @@ pub struct StartupMetrics {
 }
 
 /// Wraps an angle to [−π, π).
-pub fn wrap(x: f64) -> f64 {
-    let r = x - TAU * ((x + PI) / TAU).floor();
-    if r >= PI {
-        r - TAU
-    } else if r < -PI {
-        r + TAU
-    } else {
-        r
-    }
-}
+pub use crate::angle::wrap;
 
 /// Indices whose time lies in `[t0, t1)` (or `[t0, t1]` when `closed`).
 fn window(time: &[f64], t0: f64, t1: f64, closed: bool) -> impl Iterator<Item = usize> + '_ {

@@ -4,7 +4,7 @@
 //! must not depend on any other controller block.
 
 use serde::{Deserialize, Serialize};
-use std::f64::consts::{PI, TAU};
+
 use std::ops::{Add, AddAssign, Mul, Neg, Sub};
 
 /// √3, used by the Clarke transform (DESIGN §2).
@@ -148,24 +148,13 @@ pub fn inv_park(x: Cplx, rot: Cplx) -> Cplx {
     x * rot
 }
 
-/// Wraps an angle to [−π, π) (DESIGN §2 output convention). NaN stays NaN.
-pub fn wrap(theta: f64) -> f64 {
-    if (-PI..PI).contains(&theta) {
-        return theta;
-    }
-    let w = theta - TAU * ((theta + PI) / TAU).floor();
-    if w >= PI {
-        w - TAU
-    } else if w < -PI {
-        w + TAU
-    } else {
-        w
-    }
-}
+/// Wraps an angle to [−π, π) (DESIGN §2 output convention).
+pub use crate::angle::wrap;
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::f64::consts::{PI, TAU};
 
     fn close(a: f64, b: f64) -> bool {
         (a - b).abs() < 1e-12

@@ -10,7 +10,7 @@ use super::state::{
     I_DC, IM_A, IM_B, IS_A, IS_B, N_PI, N_SERIES, PSI_A, PSI_B, PlantState, THETA, V_A, V_B, VM_A, VM_B, W_M,
 };
 use serde::{Deserialize, Serialize};
-use std::f64::consts::{PI, TAU};
+use std::f64::consts::TAU;
 
 /// Ideal 6-pulse diode rectifier: v_rect = 1.35 V_grid (3√2/π of the line rms voltage).
 const RECTIFIER_GAIN: f64 = 1.35;
@@ -25,18 +25,7 @@ const SECONDS_PER_MINUTE: f64 = 60.0;
 /// may therefore exceed h_max by at most this fraction.
 const SUBSTEP_SLACK: f64 = 1e-9;
 
-/// Wrap an angle to [−π, π): x − 2π·floor((x + π)/(2π)).
-pub(super) fn wrap_angle(x: f64) -> f64 {
-    let r = x - TAU * ((x + PI) / TAU).floor();
-    // Guard the interval ends against rounding.
-    if r >= PI {
-        r - TAU
-    } else if r < -PI {
-        r + TAU
-    } else {
-        r
-    }
-}
+pub(super) use crate::angle::wrap as wrap_angle;
 
 /// Number of equal internal steps for a step h: n = ceil(h / h_max) (at least 1), with
 /// h / h_max reduced by [`SUBSTEP_SLACK`] so rounding cannot add a step.
