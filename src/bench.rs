@@ -3,7 +3,7 @@
 //! 1. the closed loop of scenario "paper" through the Rust master (real-time factor), which
 //!    also records the signals the next two rows replay;
 //! 2. the controller FMU alone, `fmi2DoStep` with h = Ts, fed the recorded plant outputs
-//!    (ns per control cycle, with and without the seven fmi2SetReal calls);
+//!    (ns per control cycle: set + step, and the step alone = set + step − set);
 //! 3. the plant FMU alone, fed the recorded modulation and duty (real-time factor);
 //! 4. the same closed loop in fmpy, when the test venv `.venv` exists.
 //!
@@ -45,47 +45,45 @@ fn columns(trace: &Trace, prefix: &str, names: &[&str]) -> Result<Vec<Vec<f64>>,
         .collect()
 }
 
-/// Feed `inputs` (one column per variable, one row per step) to a lone FMU, timing the steps.
-/// Returns (seconds with the sets, seconds of the steps alone).
-fn replay(
-    fmu: &Fmu,
-    names: &[&str],
-    inputs: &[Vec<f64>],
-    h: f64,
-    params: &[(&str, f64)],
-) -> Result<(f64, f64), BenchError> {
+/// Feed `inputs` (one column per variable, one row per step) to a lone FMU. Returns
+/// (seconds for fmi2SetReal + fmi2DoStep over all steps, seconds for the fmi2SetReal
+/// calls alone on a second instance).
+fn replay(fmu: &Fmu, names: &[&str], inputs: &[Vec<f64>], h: f64) -> Result<(f64, f64), BenchError> {
     let vrs: Vec<u32> = names.iter().map(|n| fmu.vr(n)).collect::<Result<_, _>>().map_err(err)?;
     let steps = inputs.first().map_or(0, Vec::len);
-    let run = |with_sets: bool| -> Result<f64, BenchError> {
+    let run = |with_steps: bool| -> Result<f64, BenchError> {
         let mut s = fmu.instantiate("bench", false, false).map_err(err)?;
-        for (n, v) in params {
-            s.set_real(&[fmu.vr(n).map_err(err)?], &[*v]);
-        }
         s.setup_experiment(None, 0.0, None);
         s.enter_initialization_mode();
         s.exit_initialization_mode();
         let mut row = vec![0.0; names.len()];
-        // without the sets, the inputs are set once at the operating point of mid-run
-        for (j, c) in inputs.iter().enumerate() {
-            row[j] = c[steps / 2];
-        }
-        s.set_real(&vrs, &row);
         let t0 = Instant::now();
         for k in 0..steps {
-            if with_sets {
-                for (j, c) in inputs.iter().enumerate() {
-                    row[j] = c[k];
-                }
-                s.set_real(&vrs, &row);
+            for (j, c) in inputs.iter().enumerate() {
+                row[j] = c[k];
             }
-            let st = s.do_step(k as f64 * h, h);
-            if st > crate::fmi2::Status::Warning {
-                return Err(BenchError(format!("fmi2DoStep failed at step {k}: {}", s.log().text())));
+            s.set_real(&vrs, &row);
+            if with_steps {
+                let st = s.do_step(k as f64 * h, h);
+                if st > crate::fmi2::Status::Warning {
+                    return Err(BenchError(format!("fmi2DoStep failed at step {k}: {}", s.log().text())));
+                }
             }
         }
         Ok(t0.elapsed().as_secs_f64())
     };
-    Ok((run(true)?, run(false)?))
+    Ok((best_of(REPEATS, || run(true))?, best_of(REPEATS, || run(false))?))
+}
+
+/// Each figure is the best of this many repetitions (the least disturbed by the machine).
+const REPEATS: usize = 3;
+
+fn best_of(n: usize, mut f: impl FnMut() -> Result<f64, BenchError>) -> Result<f64, BenchError> {
+    let mut best = f64::INFINITY;
+    for _ in 0..n {
+        best = best.min(f()?);
+    }
+    Ok(best)
 }
 
 /// Run every benchmark; returns the table.
@@ -97,12 +95,15 @@ pub fn run() -> Result<String, BenchError> {
     let fmu_dir = packager::fmu_dir();
     let mut only_method = sc.clone();
     only_method.variants.clear();
-    let results = study::run(&only_method, &fmu_dir, &mut |_, _| {}).map_err(err)?;
-    let method = &results[0];
+    let mut runs = Vec::new();
+    for _ in 0..REPEATS {
+        runs.push(study::run(&only_method, &fmu_dir, &mut |_, _| {}).map_err(err)?.remove(0));
+    }
+    let method = runs.iter().min_by(|a, b| a.wall.total_cmp(&b.wall)).expect("REPEATS > 0");
     let steps = method.trace.rows.len();
     let mut out = String::new();
     out.push_str(&format!("csifoc bench — scenario paper, {span} s at h = {} s ({steps} steps)\n\n", sc.step));
-    out.push_str(&format!("{:<58} {:>14}\n", "what", "figure"));
+    out.push_str(&format!("{:<58} {:>14}   (best of {REPEATS})\n", "what", "figure"));
     out.push_str(&format!(
         "{:<58} {:>12.1} x  ({:.3} s wall)\n",
         "closed loop, Rust master (both FMUs, Gauss-Seidel)",
@@ -113,19 +114,19 @@ pub fn run() -> Result<String, BenchError> {
     let ctrl = Fmu::open(&fmu_dir.join("CsiFocController.fmu")).map_err(err)?;
     let plant = Fmu::open(&fmu_dir.join("CsiPmsmPlant.fmu")).map_err(err)?;
     let c_in = columns(&method.trace, "plant", &CONTROLLER_INPUTS)?;
-    let (with_sets, steps_only) = replay(&ctrl, &CONTROLLER_INPUTS, &c_in, sc.step, &[])?;
+    let (with_sets, sets_only) = replay(&ctrl, &CONTROLLER_INPUTS, &c_in, sc.step)?;
     out.push_str(&format!(
         "{:<58} {:>11.0} ns\n",
-        "controller FMU: fmi2DoStep(h = Ts) per control cycle",
-        steps_only / steps as f64 * 1e9
-    ));
-    out.push_str(&format!(
-        "{:<58} {:>11.0} ns\n",
-        "controller FMU: 7 x fmi2SetReal + fmi2DoStep per cycle",
+        "controller FMU: fmi2SetReal(7 inputs) + fmi2DoStep(h = Ts)",
         with_sets / steps as f64 * 1e9
     ));
+    out.push_str(&format!(
+        "{:<58} {:>11.0} ns\n",
+        "  of which fmi2DoStep, i.e. one control cycle",
+        (with_sets - sets_only) / steps as f64 * 1e9
+    ));
     let p_in = columns(&method.trace, "controller", &PLANT_INPUTS)?;
-    let (p_with, _) = replay(&plant, &PLANT_INPUTS, &p_in, sc.step, &[])?;
+    let (p_with, _) = replay(&plant, &PLANT_INPUTS, &p_in, sc.step)?;
     out.push_str(&format!(
         "{:<58} {:>12.1} x  ({:.3} s wall; {:.0} ns per internal step)\n",
         "plant FMU alone (h_max = 5 us, recorded inputs)",
@@ -136,7 +137,13 @@ pub fn run() -> Result<String, BenchError> {
 
     let venv = root.join(".venv/bin/python");
     if venv.is_file() {
-        match fmpy_closed_loop(&venv, &fmu_dir, &root.join("tools/bench_fmpy.py")) {
+        let script = root.join("tools/bench_fmpy.py");
+        let best = (0..REPEATS).map(|_| fmpy_closed_loop(&venv, &fmu_dir, &script)).min_by(|a, b| match (a, b) {
+            (Ok(x), Ok(y)) => x.total_cmp(y),
+            (Ok(_), Err(_)) => std::cmp::Ordering::Less,
+            _ => std::cmp::Ordering::Greater,
+        });
+        match best.expect("REPEATS > 0") {
             Ok(wall) => out.push_str(&format!(
                 "{:<58} {:>12.1} x  ({:.3} s wall)\n",
                 "closed loop, fmpy (both FMUs, same order)",

@@ -12,8 +12,6 @@
 //! Owns: [`CoSim`], [`Trace`], the start-value/connection/event plumbing. Must not know
 //! any model: everything goes through variable names of the modelDescriptions.
 
-use std::collections::HashMap;
-
 use crate::fmi2::Status;
 use crate::fmi2::abi::import::Slave;
 
@@ -135,6 +133,36 @@ struct Slot {
     ty: ScalarType,
 }
 
+/// Values of one type moved in one FMI call: from `vrs` of instance `inst` to `cols`.
+struct Batch {
+    inst: usize,
+    ty: ScalarType,
+    vrs: Vec<u32>,
+    cols: Vec<usize>,
+}
+
+/// Group slots by (instance, type), remembering each slot's position.
+fn batches(slots: impl IntoIterator<Item = (usize, Slot)>) -> Vec<Batch> {
+    let mut out: Vec<Batch> = Vec::new();
+    for (col, s) in slots {
+        match out.iter_mut().find(|b| b.inst == s.inst && b.ty == s.ty) {
+            Some(b) => {
+                b.vrs.push(s.vr);
+                b.cols.push(col);
+            }
+            None => out.push(Batch { inst: s.inst, ty: s.ty, vrs: vec![s.vr], cols: vec![col] }),
+        }
+    }
+    out
+}
+
+/// The connections into one instance: read `from` batches into a buffer, write `to` batches.
+struct Transfer {
+    from: Vec<Batch>,
+    to: Vec<Batch>,
+    len: usize,
+}
+
 struct Member<'a> {
     name: String,
     fmu: &'a Fmu,
@@ -190,35 +218,60 @@ impl<'a> CoSim<'a> {
     }
 
     fn set(&mut self, s: Slot, v: f64, what: &str) -> Result<(), FmuError> {
-        let m = &mut self.members[s.inst];
-        let st = match s.ty {
-            ScalarType::Real => m.slave.set_real(&[s.vr], &[v]),
-            ScalarType::Integer => m.slave.set_integer(&[s.vr], &[v as i32]),
-            ScalarType::Boolean => m.slave.set_boolean(&[s.vr], &[v != 0.0]),
-            ScalarType::String => Status::Error,
-        };
-        check(m, what, st)
+        let b = Batch { inst: s.inst, ty: s.ty, vrs: vec![s.vr], cols: vec![0] };
+        self.write(&b, &[v], || what.to_string())
     }
 
-    fn get(&mut self, s: Slot) -> Result<f64, FmuError> {
-        let m = &mut self.members[s.inst];
-        let (st, v) = match s.ty {
+    /// Write `buf[b.cols[j]]` to `b.vrs[j]` in one call.
+    fn write(&mut self, b: &Batch, buf: &[f64], what: impl FnOnce() -> String) -> Result<(), FmuError> {
+        let m = &mut self.members[b.inst];
+        let st = match b.ty {
             ScalarType::Real => {
-                let mut x = [0.0];
-                (m.slave.get_real(&[s.vr], &mut x), x[0])
+                let v: Vec<f64> = b.cols.iter().map(|&c| buf[c]).collect();
+                m.slave.set_real(&b.vrs, &v)
             }
             ScalarType::Integer => {
-                let mut x = [0];
-                (m.slave.get_integer(&[s.vr], &mut x), f64::from(x[0]))
+                let v: Vec<i32> = b.cols.iter().map(|&c| buf[c] as i32).collect();
+                m.slave.set_integer(&b.vrs, &v)
             }
             ScalarType::Boolean => {
-                let mut x = [false];
-                (m.slave.get_boolean(&[s.vr], &mut x), f64::from(u8::from(x[0])))
+                let v: Vec<bool> = b.cols.iter().map(|&c| buf[c] != 0.0).collect();
+                m.slave.set_boolean(&b.vrs, &v)
             }
-            ScalarType::String => (Status::Error, 0.0),
+            ScalarType::String => Status::Error,
+        };
+        if st > Status::Warning {
+            return Err(call_err(m, &what(), st));
+        }
+        Ok(())
+    }
+
+    /// Read `b.vrs` in one call into `buf[b.cols[j]]`.
+    fn read(&mut self, b: &Batch, buf: &mut [f64], scratch: &mut Vec<f64>) -> Result<(), FmuError> {
+        let m = &mut self.members[b.inst];
+        let n = b.vrs.len();
+        scratch.resize(n, 0.0);
+        let st = match b.ty {
+            ScalarType::Real => m.slave.get_real(&b.vrs, &mut scratch[..n]),
+            ScalarType::Integer => {
+                let mut x = vec![0; n];
+                let st = m.slave.get_integer(&b.vrs, &mut x);
+                scratch.iter_mut().zip(x).for_each(|(s, v)| *s = f64::from(v));
+                st
+            }
+            ScalarType::Boolean => {
+                let mut x = vec![false; n];
+                let st = m.slave.get_boolean(&b.vrs, &mut x);
+                scratch.iter_mut().zip(x).for_each(|(s, v)| *s = f64::from(u8::from(v)));
+                st
+            }
+            ScalarType::String => Status::Error,
         };
         check(m, "fmi2Get", st)?;
-        Ok(v)
+        for (j, &c) in b.cols.iter().enumerate() {
+            buf[c] = scratch[j];
+        }
+        Ok(())
     }
 
     /// Run from start to stop; `progress(t)` is called about every 1 % of the run.
@@ -230,10 +283,20 @@ impl<'a> CoSim<'a> {
             .iter()
             .map(|(r, v)| Ok((self.slot(r)?, v.as_f64(), r.to_string())))
             .collect::<Result<_, FmuError>>()?;
-        let mut inputs_of: HashMap<usize, Vec<(Slot, Slot, String)>> = HashMap::new();
-        for (from, to) in &cfg.connections {
-            let (f, t) = (self.slot(from)?, self.slot(to)?);
-            inputs_of.entry(t.inst).or_default().push((f, t, format!("fmi2Set of {to} from {from}")));
+        let mut transfers: Vec<Option<Transfer>> = (0..self.members.len()).map(|_| None).collect();
+        for (i, slot) in transfers.iter_mut().enumerate() {
+            let mut pairs = Vec::new();
+            for (from, to) in &cfg.connections {
+                let t = self.slot(to)?;
+                if t.inst == i {
+                    pairs.push((self.slot(from)?, t));
+                }
+            }
+            if !pairs.is_empty() {
+                let from = batches(pairs.iter().enumerate().map(|(c, p)| (c, p.0)));
+                let to = batches(pairs.iter().enumerate().map(|(c, p)| (c, p.1)));
+                *slot = Some(Transfer { from, to, len: pairs.len() });
+            }
         }
         let mut events: Vec<(f64, Slot, f64, String)> = cfg
             .events
@@ -249,6 +312,7 @@ impl<'a> CoSim<'a> {
             .collect::<Result<_, FmuError>>()?;
         events.sort_by(|a, b| a.0.total_cmp(&b.0));
         let record: Vec<Slot> = cfg.record.iter().map(|r| self.slot(r)).collect::<Result<_, _>>()?;
+        let record = batches(record.into_iter().enumerate().map(|(c, s)| (c + 1, s)));
         let record_after = match &cfg.record_after {
             None => None,
             Some(n) => Some(self.members.iter().position(|m| &m.name == n).ok_or_else(|| {
@@ -277,7 +341,8 @@ impl<'a> CoSim<'a> {
         let mut trace = Trace { names, rows: Vec::with_capacity((n_steps / every + 2) as usize) };
         let mut next_event = 0;
         let progress_every = (n_steps / 100).max(1);
-        let mut row = vec![0.0; record.len() + 1];
+        let mut row = vec![0.0; cfg.record.len() + 1];
+        let (mut buf, mut scratch) = (Vec::new(), Vec::new());
 
         for k in 0..=n_steps {
             let t = cfg.start_time + k as f64 * cfg.step;
@@ -290,17 +355,20 @@ impl<'a> CoSim<'a> {
             // a row read after an instance stepped exists only for t < stop
             let recording = (k % every == 0 || last) && !(last && record_after.is_some());
             if recording && record_after.is_none() {
-                self.read_row(t, &record, &mut row)?;
+                self.read_row(t, &record, &mut row, &mut scratch)?;
                 trace.rows.push(row.clone());
             }
             if last {
                 break;
             }
-            for i in 0..self.members.len() {
-                if let Some(conns) = inputs_of.get(&i) {
-                    for (from, to, what) in conns.clone() {
-                        let v = self.get(from)?;
-                        self.set(to, v, &what)?;
+            for (i, transfer) in transfers.iter().enumerate() {
+                if let Some(tr) = transfer {
+                    buf.resize(tr.len, 0.0);
+                    for b in &tr.from {
+                        self.read(b, &mut buf, &mut scratch)?;
+                    }
+                    for b in &tr.to {
+                        self.write(b, &buf, || format!("fmi2Set of the connected inputs at t = {t}"))?;
                     }
                 }
                 let m = &mut self.members[i];
@@ -309,7 +377,7 @@ impl<'a> CoSim<'a> {
                     return Err(call_err(m, &format!("fmi2DoStep(t = {t}, h = {})", cfg.step), s));
                 }
                 if recording && record_after == Some(i) {
-                    self.read_row(t, &record, &mut row)?;
+                    self.read_row(t, &record, &mut row, &mut scratch)?;
                     trace.rows.push(row.clone());
                 }
             }
@@ -324,10 +392,10 @@ impl<'a> CoSim<'a> {
         Ok(trace)
     }
 
-    fn read_row(&mut self, t: f64, record: &[Slot], row: &mut [f64]) -> Result<(), FmuError> {
+    fn read_row(&mut self, t: f64, record: &[Batch], row: &mut [f64], scratch: &mut Vec<f64>) -> Result<(), FmuError> {
         row[0] = t;
-        for (j, s) in record.iter().enumerate() {
-            row[j + 1] = self.get(*s)?;
+        for b in record {
+            self.read(b, row, scratch)?;
         }
         Ok(())
     }
