@@ -171,7 +171,7 @@ pub fn documentation(spec: &FmuSpec, template: &str) -> String {
             &format!("{} s to {} s, step {} s", de.start_time, de.stop_time, real_text(de.step_size)),
         )
         .replace("{{CATEGORIES}}", &cats.join(", "))
-        .replace("{{NOTES}}", spec.info.notes_html)
+        .replace("{{NOTES}}", &(spec.info.notes_html)())
         .replace("{{VARIABLES}}", &rows)
 }
 

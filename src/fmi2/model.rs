@@ -21,7 +21,7 @@ pub struct DefaultExperiment {
 }
 
 /// Static facts about a model.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug)]
 pub struct ModelInfo {
     /// `modelName` and `modelIdentifier` (also the shared library's file name).
     pub model_identifier: &'static str,
@@ -33,7 +33,7 @@ pub struct ModelInfo {
     pub default_experiment: DefaultExperiment,
     /// Extra documentation (an HTML fragment) for documentation/index.html: what a user
     /// must know beyond the variable table (conventions, codes, how to connect it).
-    pub notes_html: &'static str,
+    pub notes_html: fn() -> String,
 }
 
 /// A log category an FMU declares in its modelDescription.xml.

@@ -108,7 +108,7 @@ const INFO: ModelInfo = ModelInfo {
                   observer + PLL control, DC-link current regulation, protection.",
     version: env!("CARGO_PKG_VERSION"),
     default_experiment: DefaultExperiment { start_time: 0.0, stop_time: 5.0, step_size: 1e-4 },
-    notes_html: CONTROLLER_NOTES,
+    notes_html: notes,
 };
 
 const CONTROLLER_NOTES: &str = r#"<h2>Timing</h2>
@@ -242,8 +242,7 @@ fn notes() -> String {
 
 impl Model for ControllerModel {
     fn info() -> &'static ModelInfo {
-        static NOTES: std::sync::OnceLock<ModelInfo> = std::sync::OnceLock::new();
-        NOTES.get_or_init(|| ModelInfo { notes_html: Box::leak(notes().into_boxed_str()), ..INFO })
+        &INFO
     }
 
     fn variables() -> &'static [VarDecl] {
@@ -321,7 +320,7 @@ mod tests {
 
     #[test]
     fn fault_codes_are_documented() {
-        let n = ControllerModel::info().notes_html;
+        let n = (ControllerModel::info().notes_html)();
         for f in FaultCode::ALL {
             assert!(n.contains(f.describe()), "{f:?}");
         }

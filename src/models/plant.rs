@@ -61,7 +61,7 @@ const INFO: ModelInfo = ModelInfo {
                   one pi section), SPMSM and pump load with breakaway friction.",
     version: env!("CARGO_PKG_VERSION"),
     default_experiment: DefaultExperiment { start_time: 0.0, stop_time: 5.0, step_size: 1e-4 },
-    notes_html: PLANT_NOTES,
+    notes_html: || PLANT_NOTES.to_string(),
 };
 
 const PLANT_NOTES: &str = r#"<h2>Conventions</h2>

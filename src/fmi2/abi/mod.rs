@@ -1008,7 +1008,7 @@ mod tests {
         description: "test",
         version: "0",
         default_experiment: DefaultExperiment { start_time: 0.0, stop_time: 1.0, step_size: 0.1 },
-        notes_html: "",
+        notes_html: String::new,
     };
 
     impl Model for PanicModel {
