@@ -19,26 +19,39 @@ pub const STOP_TIME: f64 = 10.0;
 pub const REAL_OUTPUTS: [&str; 13] =
     ["i_a", "i_b", "i_c", "v_a", "v_b", "v_c", "i_dc", "theta_e", "speed", "torque", "i_d", "i_q", "v_dc"];
 
-/// Where the FMU is: `$CSIFOC_FMU_DIR/CsiPmsmPlant.fmu`, else
-/// `<CARGO_MANIFEST_DIR>/target/fmu/CsiPmsmPlant.fmu`. Panics when it is missing.
-pub fn plant_fmu_path() -> PathBuf {
+/// File name of the controller FMU archive.
+pub const CONTROLLER_FMU: &str = "CsiFocController.fmu";
+
+/// Where an FMU archive is: `$CSIFOC_FMU_DIR/<file>`, else
+/// `<CARGO_MANIFEST_DIR>/target/fmu/<file>`. Panics when it is missing.
+pub fn fmu_path(file: &str) -> PathBuf {
     let dir = match std::env::var_os("CSIFOC_FMU_DIR") {
         Some(d) => PathBuf::from(d),
         None => Path::new(env!("CARGO_MANIFEST_DIR")).join("target").join("fmu"),
     };
-    let path = dir.join(PLANT_FMU);
+    let path = dir.join(file);
     assert!(
         path.is_file(),
-        "CsiPmsmPlant.fmu not found: run `cargo run --release -- build` first (looked for {})",
+        "{file} not found: run `cargo run --release -- build` first (looked for {})",
         path.display()
     );
     path
 }
 
+/// Where the plant FMU is (see [`fmu_path`]).
+pub fn plant_fmu_path() -> PathBuf {
+    fmu_path(PLANT_FMU)
+}
+
+/// Unpack and load an FMU (every call gets its own directory).
+pub fn open(file: &str) -> Fmu {
+    let path = fmu_path(file);
+    Fmu::open(&path).unwrap_or_else(|e| panic!("cannot open {}: {e}", path.display()))
+}
+
 /// Unpack and load the plant FMU (once per test: every call gets its own directory).
 pub fn open_plant() -> Fmu {
-    let path = plant_fmu_path();
-    Fmu::open(&path).unwrap_or_else(|e| panic!("cannot open {}: {e}", path.display()))
+    open(PLANT_FMU)
 }
 
 /// Whether the tests echo every FMU log line to stderr (`CSIFOC_ECHO_LOG=1`).

@@ -1,0 +1,155 @@
+//! The controller FMU through FMI, as an importer sees it: its state survives a
+//! serialization round trip mid-startup, a plant's serialized state is refused as foreign,
+//! a communication step of Ts/2 gives the same closed loop as Ts, outputs change only at
+//! sample instants, and its parameters follow the generic rules. Needs the FMUs from
+//! `cargo run --release -- build`.
+
+mod common;
+
+use common::*;
+use csifoc::fmi2::Status;
+use csifoc::fmi2::abi::import::Slave;
+use csifoc::master::Fmu;
+
+const TS: f64 = 1e-4;
+const MEASURED: [&str; 7] = ["i_a", "i_b", "i_c", "v_a", "v_b", "v_c", "i_dc"];
+const MODULATION: [&str; 4] = ["m_a", "m_b", "m_c", "duty_dc"];
+const WATCHED: [&str; 8] = ["m_a", "m_b", "duty_dc", "theta_ctrl", "theta_est", "speed_est", "iq_ref", "i_dc_ref"];
+
+struct Loop {
+    ctrl: Slave,
+    plant: Slave,
+    measured: (Vec<u32>, Vec<u32>),
+    modulation: (Vec<u32>, Vec<u32>),
+    t: f64,
+}
+
+fn vrs(fmu: &Fmu, names: &[&str]) -> Vec<u32> {
+    names.iter().map(|n| vr(fmu, n)).collect()
+}
+
+impl Loop {
+    fn new(cf: &Fmu, pf: &Fmu) -> Loop {
+        let (mut ctrl, mut plant) = (instantiate(cf, "controller"), instantiate(pf, "plant"));
+        initialize(&mut ctrl);
+        initialize(&mut plant);
+        Loop {
+            ctrl,
+            plant,
+            measured: (vrs(pf, &MEASURED), vrs(cf, &MEASURED)),
+            modulation: (vrs(cf, &MODULATION), vrs(pf, &MODULATION)),
+            t: 0.0,
+        }
+    }
+
+    /// Gauss–Seidel, controller first, `n` communication steps of `h`.
+    fn run(&mut self, h: f64, n: usize) {
+        for _ in 0..n {
+            let y = get_reals(&mut self.plant, &self.measured.0);
+            set_reals(&mut self.ctrl, &self.measured.1, &y);
+            let st = self.ctrl.do_step(self.t, h);
+            assert_ok(&self.ctrl, st, "controller fmi2DoStep");
+            let u = get_reals(&mut self.ctrl, &self.modulation.0);
+            set_reals(&mut self.plant, &self.modulation.1, &u);
+            let st = self.plant.do_step(self.t, h);
+            assert_ok(&self.plant, st, "plant fmi2DoStep");
+            self.t += h;
+        }
+    }
+}
+
+fn watched(s: &mut Slave, fmu: &Fmu) -> Vec<u64> {
+    bits(&get_reals(s, &vrs(fmu, &WATCHED)))
+}
+
+#[test]
+fn a_serialized_controller_state_continues_bit_identically_in_a_fresh_instance() {
+    let (cf, pf) = (open(CONTROLLER_FMU), open_plant());
+    let mut a = Loop::new(&cf, &pf);
+    a.run(TS, 6_000); // 0.6 s: in I-f, observer and PLL running
+    let (cs, ps) = (a.ctrl.get_state().unwrap(), a.plant.get_state().unwrap());
+    let (cb, pb) = (a.ctrl.serialize_state(&cs).unwrap(), a.plant.serialize_state(&ps).unwrap());
+    let t_saved = a.t;
+    a.run(TS, 2_000);
+    let expect = watched(&mut a.ctrl, &cf);
+
+    let mut b = Loop::new(&cf, &pf);
+    let (cs2, ps2) = (b.ctrl.deserialize_state(&cb).unwrap(), b.plant.deserialize_state(&pb).unwrap());
+    let st = b.ctrl.set_state(&cs2);
+    assert_ok(&b.ctrl, st, "controller fmi2SetFMUstate");
+    let st = b.plant.set_state(&ps2);
+    assert_ok(&b.plant, st, "plant fmi2SetFMUstate");
+    b.t = t_saved;
+    b.run(TS, 2_000);
+    assert_eq!(watched(&mut b.ctrl, &cf), expect);
+    for (s, st) in [(&mut a.ctrl, cs), (&mut b.ctrl, cs2)] {
+        let r = s.free_state(st);
+        assert_ok(s, r, "fmi2FreeFMUstate");
+    }
+}
+
+#[test]
+fn a_plant_state_is_refused_by_the_controller_as_belonging_to_another_fmu() {
+    let (cf, pf) = (open(CONTROLLER_FMU), open_plant());
+    let mut plant = ready(&pf);
+    let st = plant.get_state().unwrap();
+    let bytes = plant.serialize_state(&st).unwrap();
+    let mut ctrl = instantiate(&cf, "controller");
+    initialize(&mut ctrl);
+    assert_eq!(ctrl.deserialize_state(&bytes).err(), Some(Status::Error));
+    assert!(log_contains(&ctrl, "belongs to another FMU"), "{}", ctrl.log().text());
+}
+
+#[test]
+fn a_communication_step_of_half_the_sample_period_gives_the_same_closed_loop() {
+    let (cf, pf) = (open(CONTROLLER_FMU), open_plant());
+    let (mut a, mut b) = (Loop::new(&cf, &pf), Loop::new(&cf, &pf));
+    a.run(TS, 8_000);
+    b.run(TS / 2.0, 16_000);
+    assert_eq!(watched(&mut a.ctrl, &cf), watched(&mut b.ctrl, &cf));
+    let speed = vr(&pf, "speed");
+    assert_eq!(get_real(&mut a.plant, speed).to_bits(), get_real(&mut b.plant, speed).to_bits());
+}
+
+#[test]
+fn outputs_change_only_at_sample_instants() {
+    let (cf, pf) = (open(CONTROLLER_FMU), open_plant());
+    let mut l = Loop::new(&cf, &pf);
+    l.run(TS, 7_000); // in I-f at 0.7 s
+    for _ in 0..20 {
+        l.run(TS / 4.0, 1); // contains the sample instant
+        let at_sample = watched(&mut l.ctrl, &cf);
+        l.run(TS / 4.0, 3); // no sample instant in these
+        assert_eq!(watched(&mut l.ctrl, &cf), at_sample);
+    }
+}
+
+#[test]
+fn controller_parameters_follow_the_generic_rules() {
+    let cf = open(CONTROLLER_FMU);
+    let mut s = instantiate(&cf, "controller");
+    // out of its declared range: refused at the set, nothing changed
+    let m_target = vr(&cf, "m_target");
+    let st = s.set_real(&[m_target], &[1.5]);
+    expect_error(&s, st, &["m_target", "above its maximum"], "m_target = 1.5");
+    // inconsistent but individually valid: refused at initialization, naming the parameter
+    set_reals(&mut s, &[vr(&cf, "t_terminal3")], &[2.0]);
+    let st = s.setup_experiment(None, 0.0, None);
+    assert_ok(&s, st, "fmi2SetupExperiment");
+    let st = s.enter_initialization_mode();
+    assert_ok(&s, st, "fmi2EnterInitializationMode");
+    let st = s.exit_initialization_mode();
+    expect_error(&s, st, &["fmi2ExitInitializationMode", "t_terminal3"], "t_terminal3 before t_terminal2");
+    // a fixed parameter after initialization
+    let mut s = instantiate(&cf, "controller");
+    initialize(&mut s);
+    let st = s.set_real(&[vr(&cf, "R_est")], &[10.0]);
+    expect_error(&s, st, &["R_est", "fixed parameter"], "R_est after initialization");
+    // inputs may be set between steps: speed_ref and enable
+    set_reals(&mut s, &[vr(&cf, "speed_ref")], &[450.0]);
+    let st = s.set_boolean(&[vr(&cf, "enable")], &[false]);
+    assert_ok(&s, st, "fmi2SetBoolean(enable)");
+    let st = s.do_step(0.0, TS);
+    assert_ok(&s, st, "fmi2DoStep");
+    assert_eq!(get_integer(&mut s, vr(&cf, "mode")), 0, "enable = false keeps the drive stopped");
+}
