@@ -326,83 +326,67 @@ fn figures(results: &[RunResult], out: &Path) -> Result<Vec<PathBuf>, StudyError
         list.iter().map(|(label, key)| (*label, d.c[key].clone())).collect()
     };
     let panel = |i: usize, what: &str, y_label: &'static str, lines: Vec<(&'static str, Vec<f64>)>| {
-        (format!("{}: {what}", results[i].name), y_label, lines, data[i].marks.clone())
+        (format!("{}: {what}", results[i].name), y_label, lines)
     };
-    type Spec = (String, &'static str, Vec<(&'static str, Vec<f64>)>, Vec<f64>);
-    let build = |i: usize, specs: Vec<Spec>| -> Vec<(usize, Spec)> { specs.into_iter().map(|s| (i, s)).collect() };
-    let specs_speed: Vec<Vec<(usize, Spec)>> = (0..cols)
-        .map(|i| build(i, vec![panel(i, "speed", "rpm", series(&data[i], &[("n (true)", "n"), ("n_est", "n_est")]))]))
+    // (title, y label, lines) of one panel; the outer Vec is indexed by run
+    type Spec = (String, &'static str, Vec<(&'static str, Vec<f64>)>);
+    let specs_speed: Vec<Vec<Spec>> = (0..cols)
+        .map(|i| vec![panel(i, "speed", "rpm", series(&data[i], &[("n (true)", "n"), ("n_est", "n_est")]))])
         .collect();
-    let specs_pos: Vec<Vec<(usize, Spec)>> = (0..cols)
+    let specs_pos: Vec<Vec<Spec>> = (0..cols)
         .map(|i| {
-            build(
-                i,
-                vec![
-                    panel(
-                        i,
-                        "electrical angles",
-                        "rad",
-                        series(
-                            &data[i],
-                            &[("theta_e (true)", "th_e"), ("theta_est", "th_est"), ("theta_virtual", "th_v")],
-                        ),
-                    ),
-                    panel(
-                        i,
-                        "angle errors against theta_e, and theta_comp",
-                        "deg",
-                        vec![
-                            ("theta_ctrl - theta_e", errs[i].0.clone()),
-                            ("theta_est - theta_e", errs[i].1.clone()),
-                            ("theta_virtual - theta_e", errs[i].2.clone()),
-                            ("theta_comp", comp_deg[i].clone()),
-                        ],
-                    ),
-                ],
-            )
-        })
-        .collect();
-    let specs_cur: Vec<Vec<(usize, Spec)>> = (0..cols)
-        .map(|i| {
-            build(
-                i,
-                vec![panel(
+            vec![
+                panel(
                     i,
-                    "i_a, i_b, i_c",
-                    "A",
-                    series(&data[i], &[("i_a", "i_a"), ("i_b", "i_b"), ("i_c", "i_c")]),
-                )],
-            )
+                    "electrical angles",
+                    "rad",
+                    series(&data[i], &[("theta_e (true)", "th_e"), ("theta_est", "th_est"), ("theta_virtual", "th_v")]),
+                ),
+                panel(
+                    i,
+                    "angle errors against theta_e, and theta_comp",
+                    "deg",
+                    vec![
+                        ("theta_ctrl - theta_e", errs[i].0.clone()),
+                        ("theta_est - theta_e", errs[i].1.clone()),
+                        ("theta_virtual - theta_e", errs[i].2.clone()),
+                        ("theta_comp", comp_deg[i].clone()),
+                    ],
+                ),
+            ]
         })
         .collect();
-    let specs_dq: Vec<Vec<(usize, Spec)>> = (0..cols)
+    let specs_cur: Vec<Vec<Spec>> = (0..cols)
         .map(|i| {
-            build(
-                i,
-                vec![
-                    panel(i, "true motor i_d, i_q", "A", series(&data[i], &[("i_d", "i_d"), ("i_q", "i_q")])),
-                    panel(
-                        i,
-                        "control frame id_ctrl, iq_ctrl, iq_ref",
-                        "A",
-                        series(&data[i], &[("id_ctrl", "id_c"), ("iq_ctrl", "iq_c"), ("iq_ref", "iq_ref")]),
-                    ),
-                    panel(i, "DC link", "A", series(&data[i], &[("i_dc", "i_dc"), ("i_dc_ref", "i_dc_ref")])),
-                ],
-            )
+            vec![panel(i, "i_a, i_b, i_c", "A", series(&data[i], &[("i_a", "i_a"), ("i_b", "i_b"), ("i_c", "i_c")]))]
         })
         .collect();
-    fn to_panels<'a>(specs: &'a [Vec<(usize, Spec)>], data: &'a [Cols]) -> Vec<Vec<plots::Panel<'a>>> {
+    let specs_dq: Vec<Vec<Spec>> = (0..cols)
+        .map(|i| {
+            vec![
+                panel(i, "true motor i_d, i_q", "A", series(&data[i], &[("i_d", "i_d"), ("i_q", "i_q")])),
+                panel(
+                    i,
+                    "control frame id_ctrl, iq_ctrl, iq_ref",
+                    "A",
+                    series(&data[i], &[("id_ctrl", "id_c"), ("iq_ctrl", "iq_c"), ("iq_ref", "iq_ref")]),
+                ),
+                panel(i, "DC link", "A", series(&data[i], &[("i_dc", "i_dc"), ("i_dc_ref", "i_dc_ref")])),
+            ]
+        })
+        .collect();
+    fn to_panels<'a>(specs: &'a [Vec<Spec>], data: &'a [Cols]) -> Vec<Vec<plots::Panel<'a>>> {
         specs
             .iter()
-            .map(|run| {
+            .zip(data)
+            .map(|(run, d)| {
                 run.iter()
-                    .map(|(i, (title, y_label, lines, marks))| plots::Panel {
+                    .map(|(title, y_label, lines)| plots::Panel {
                         title: title.clone(),
                         y_label,
-                        t: &data[*i].t,
+                        t: &d.t,
                         series: lines.iter().map(|(label, y)| plots::Series { label, y }).collect(),
-                        marks: marks.clone(),
+                        marks: d.marks.clone(),
                     })
                     .collect()
             })
