@@ -203,6 +203,28 @@ class ReferencePlant:
         Vd = duty * v_rect
         sin, cos = math.sin, math.cos
 
+        def common(idc, va, vb, ima, imb, th, w):
+            """DC link, back-EMF and mechanics, shared by both cable models.
+
+            Returns (di_dc/dt, i_dc as used, e_alpha, e_beta, dtheta_e/dt, dw_m/dt);
+            (ima, imb) is the motor current."""
+            if idc_on:
+                didc = (Vd - 1.5 * (m_al * va + m_be * vb) - R_dc * idc) / L_dc
+            else:
+                didc = 0.0
+                idc = 0.0
+            s, c = sin(th), cos(th)
+            we = P * w
+            ea = -we * psi * s
+            eb = we * psi * c
+            if mech:
+                Te = Kt * (-ima * s + imb * c)
+                dw = (Te - kp * w * abs(w) - Tfric - load - Bv * w) / J
+            else:
+                dw = 0.0
+                we = 0.0
+            return didc, idc, ea, eb, we, dw
+
         if self.cable_model == 0:
             C_o = p["C_o"]
             Lt = p["L_c"] + p["L_s"]
@@ -210,21 +232,7 @@ class ReferencePlant:
 
             def rhs(t, y):
                 idc, va, vb, isa, isb, th, w = y.tolist()
-                if idc_on:
-                    didc = (Vd - 1.5 * (m_al * va + m_be * vb) - R_dc * idc) / L_dc
-                else:
-                    didc = 0.0
-                    idc = 0.0
-                s, c = sin(th), cos(th)
-                we = P * w
-                ea = -we * psi * s
-                eb = we * psi * c
-                if mech:
-                    Te = Kt * (-isa * s + isb * c)
-                    dw = (Te - kp * w * abs(w) - Tfric - load - Bv * w) / J
-                else:
-                    dw = 0.0
-                    we = 0.0
+                didc, idc, ea, eb, we, dw = common(idc, va, vb, isa, isb, th, w)
                 return np.array([
                     didc,
                     (m_al * idc - isa) / C_o,
@@ -241,21 +249,7 @@ class ReferencePlant:
 
             def rhs(t, y):
                 idc, va, vb, isa, isb, vma, vmb, ima, imb, th, w = y.tolist()
-                if idc_on:
-                    didc = (Vd - 1.5 * (m_al * va + m_be * vb) - R_dc * idc) / L_dc
-                else:
-                    didc = 0.0
-                    idc = 0.0
-                s, c = sin(th), cos(th)
-                we = P * w
-                ea = -we * psi * s
-                eb = we * psi * c
-                if mech:
-                    Te = Kt * (-ima * s + imb * c)
-                    dw = (Te - kp * w * abs(w) - Tfric - load - Bv * w) / J
-                else:
-                    dw = 0.0
-                    we = 0.0
+                didc, idc, ea, eb, we, dw = common(idc, va, vb, ima, imb, th, w)
                 return np.array([
                     didc,
                     (m_al * idc - isa) / C1,
