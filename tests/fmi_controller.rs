@@ -8,7 +8,7 @@ mod common;
 
 use common::*;
 use csifoc::fmi2::Status;
-use csifoc::fmi2::abi::import::Slave;
+use csifoc::fmi2_import::Slave;
 use csifoc::master::Fmu;
 
 const TS: f64 = 1e-4;

@@ -13,7 +13,7 @@ use std::ptr;
 
 use common::*;
 use csifoc::fmi2::Status;
-use csifoc::fmi2::abi::import::{Slave, status};
+use csifoc::fmi2_import::{Slave, status};
 use csifoc::master::Fmu;
 
 const H: f64 = 1e-4;

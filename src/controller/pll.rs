@@ -63,7 +63,7 @@ impl Pll {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::controller::transforms::wrap;
+    use crate::transforms::wrap;
 
     #[test]
     fn pll_locks_onto_synthetic_emf() {

@@ -149,7 +149,7 @@ pub fn inv_park(x: Cplx, rot: Cplx) -> Cplx {
 }
 
 /// Wraps an angle to [−π, π) (DESIGN §2 output convention).
-pub use crate::angle::wrap;
+pub use csifoc_angle::wrap;
 
 #[cfg(test)]
 mod tests {

@@ -356,8 +356,8 @@ macro_rules! variables {
 
         impl $name {
             /// The variable table, in value-reference order.
-            pub const TABLE: &'static [$crate::fmi2::VarDecl] = &[
-                $( $crate::fmi2::VarDecl::$ctor(stringify!($var), $($arg),*) $( .$method($($marg),*) )* ),+
+            pub const TABLE: &'static [$crate::VarDecl] = &[
+                $( $crate::VarDecl::$ctor(stringify!($var), $($arg),*) $( .$method($($marg),*) )* ),+
             ];
         }
 

@@ -13,7 +13,7 @@
 //! any model: everything goes through variable names of the modelDescriptions.
 
 use crate::fmi2::Status;
-use crate::fmi2::abi::import::Slave;
+use csifoc_fmi2_import::Slave;
 
 use super::fmu::{Fmu, FmuError, ScalarType};
 

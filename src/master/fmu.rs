@@ -12,7 +12,7 @@ use std::sync::Arc;
 
 use serde::Deserialize;
 
-use crate::fmi2::abi::import::{Library, Slave};
+use csifoc_fmi2_import::{Library, Slave};
 
 /// What went wrong opening or using an FMU, phrased for the person who has to fix it.
 #[derive(Debug)]

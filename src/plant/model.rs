@@ -25,7 +25,7 @@ const SECONDS_PER_MINUTE: f64 = 60.0;
 /// may therefore exceed h_max by at most this fraction.
 const SUBSTEP_SLACK: f64 = 1e-9;
 
-pub(super) use crate::angle::wrap as wrap_angle;
+pub(super) use csifoc_angle::wrap as wrap_angle;
 
 /// Number of equal internal steps for a step h: n = ceil(h / h_max) (at least 1), with
 /// h / h_max reduced by [`SUBSTEP_SLACK`] so rounding cannot add a step.

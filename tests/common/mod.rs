@@ -6,7 +6,7 @@
 use std::path::{Path, PathBuf};
 
 use csifoc::fmi2::Status;
-use csifoc::fmi2::abi::import::{LogLine, Slave};
+use csifoc::fmi2_import::{LogLine, Slave};
 use csifoc::master::Fmu;
 
 /// File name of the plant FMU archive.

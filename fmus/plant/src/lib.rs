@@ -2,4 +2,4 @@
 // The library name must equal the FMU's modelIdentifier.
 #![allow(non_snake_case)]
 
-csifoc::export_fmi2!(csifoc::models::plant::PlantModel);
+csifoc_fmi2::export_fmi2!(csifoc_model_plant::PlantModel);

@@ -1,13 +1,11 @@
-//! The FMI 2.0 C ABI, both directions. Export: one generic set of `fmi2*` entry points,
-//! instantiated for a model by [`export_fmi2!`](crate::export_fmi2) in that model's cdylib
-//! crate. Import ([`import`]): loading a foreign FMU binary for the master and the tests.
+//! The exporter's FMI 2.0 C ABI: one generic set of `fmi2*` entry points, instantiated for a
+//! model by [`export_fmi2!`](crate::export_fmi2) in that model's cdylib crate. (The importer
+//! side, used by the master and the tests, is the crate `csifoc-fmi2-import`.)
 //!
-//! Owns: every `unsafe` block of the project — converting raw pointers and C strings to
-//! Rust values, the component and FMU-state boxes, the importer's variadic logger — and
+//! Owns: every `unsafe` block of the FMU side — converting raw pointers and C strings to
+//! Rust values, the component and FMU-state boxes, the C types shared with the importer — and
 //! the `catch_unwind` that keeps panics from crossing into the importer. Must not hold
 //! any logic of its own: the calling sequence and all checks live in `instance.rs`.
-
-pub mod import;
 
 use std::ffi::{CStr, CString, c_char, c_int, c_uint, c_void};
 use std::panic::{AssertUnwindSafe, catch_unwind};
@@ -732,7 +730,7 @@ pub unsafe fn deserialize_fmu_state<M: Model>(
 }
 
 /// Export the FMI 2.0 Co-Simulation entry points of one model from a cdylib crate:
-/// `csifoc::export_fmi2!(csifoc::models::plant::PlantModel);`
+/// `csifoc_fmi2::export_fmi2!(csifoc_models::plant::PlantModel);`
 #[macro_export]
 macro_rules! export_fmi2 {
     ($model:ty) => {
@@ -740,13 +738,13 @@ macro_rules! export_fmi2 {
             #![allow(non_snake_case, unused_imports, clippy::missing_safety_doc)]
             use super::*;
             use std::ffi::{c_char, c_int};
-            use $crate::fmi2::abi::{
+            use $crate::abi::{
                 self, Fmi2CallbackFunctions, Fmi2Component, Fmi2FmuState, Fmi2Status, Fmi2String, Fmi2ValueReference,
             };
             type M = $model;
 
             // SAFETY (all functions below): each forwards its arguments unchanged to the generic
-            // implementation in csifoc::fmi2::abi, whose contract is the FMI 2.0 standard that
+            // implementation in csifoc_fmi2::abi, whose contract is the FMI 2.0 standard that
             // the importer follows; each catches panics before returning.
 
             #[unsafe(no_mangle)]
@@ -990,7 +988,7 @@ mod tests {
     use serde::{Deserialize, Serialize};
 
     use super::*;
-    use crate::fmi2::{DefaultExperiment, ModelInfo, StepLog, Values, VarDecl};
+    use crate::{DefaultExperiment, ModelInfo, StepLog, Values, VarDecl};
 
     crate::variables! {
         enum PanicVar {
@@ -1033,7 +1031,7 @@ mod tests {
     #[test]
     fn a_panic_in_the_model_returns_error_and_leaves_a_resettable_instance() {
         let name = CString::new("p").unwrap();
-        let guid = CString::new(crate::fmi2::description::guid::<PanicModel>()).unwrap();
+        let guid = CString::new(crate::description::guid::<PanicModel>()).unwrap();
         // SAFETY: valid C strings; no callbacks (NULL) means nothing is logged.
         let c = unsafe {
             instantiate::<PanicModel>(name.as_ptr(), 1, guid.as_ptr(), std::ptr::null(), std::ptr::null(), 0, 0)

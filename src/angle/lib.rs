@@ -2,6 +2,8 @@
 //!
 //! Owns: the one wrap to [−π, π) of DESIGN.md §2. Must not depend on any other module.
 
+#![forbid(unsafe_code)]
+
 use std::f64::consts::{PI, TAU};
 
 /// Wrap an angle to [−π, π): x − 2π·floor((x + π)/(2π)), with the interval ends guarded

@@ -12,8 +12,8 @@ use std::sync::{Arc, Mutex};
 
 use libloading::Library as DynLib;
 
-use super::Fmi2CallbackFunctions;
-use crate::fmi2::Status;
+use csifoc_fmi2::Status;
+use csifoc_fmi2::abi::Fmi2CallbackFunctions;
 
 type Comp = *mut c_void;
 type Vr = c_uint;
@@ -271,7 +271,7 @@ impl Slave {
         let logger_fn: unsafe extern "C" fn(*mut c_void, *const c_char, c_int, *const c_char, *const c_char) = logger;
         // SAFETY: see `logger`: the fixed-argument function is called as the variadic
         // fmi2CallbackLogger; extra variadic arguments are ignored by the callee.
-        let logger_variadic: super::Fmi2CallbackLogger = unsafe { std::mem::transmute(logger_fn) };
+        let logger_variadic: csifoc_fmi2::abi::Fmi2CallbackLogger = unsafe { std::mem::transmute(logger_fn) };
         let callbacks = Box::new(Fmi2CallbackFunctions {
             logger: Some(logger_variadic),
             allocate_memory: Some(alloc_zeroed),

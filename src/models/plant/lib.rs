@@ -1,14 +1,17 @@
 //! The `CsiPmsmPlant` FMU: the variable table of DESIGN.md §3 and its mapping onto
-//! [`crate::plant::Plant`].
+//! [`csifoc_plant::Plant`].
 //!
 //! Owns: names, units, defaults and bounds of the plant FMU's variables. Must not hold
-//! plant equations (they live in `crate::plant`).
+//! plant equations (they live in `csifoc_plant`).
+//! This crate is what the `CsiPmsmPlant` FMU binary and the packager share; it knows nothing of
+//! the controller and holds no C-ABI code (that is `csifoc_fmi2::abi`).
+
+#![forbid(unsafe_code)]
 
 use serde::{Deserialize, Serialize};
 
-use crate::fmi2::{DefaultExperiment, Model, ModelInfo, StepLog, Values, VarDecl};
-use crate::plant::{CableModel, Plant, PlantInputs, PlantParams};
-use crate::variables;
+use csifoc_fmi2::{DefaultExperiment, Model, ModelInfo, StepLog, Values, VarDecl, variables};
+use csifoc_plant::{CableModel, Plant, PlantInputs, PlantParams};
 
 variables! {
     /// Variables of `CsiPmsmPlant`; the discriminant is the value reference.
@@ -189,7 +192,7 @@ impl Model for PlantModel {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::fmi2::description::validate_table;
+    use csifoc_fmi2::description::validate_table;
 
     #[test]
     fn plant_table_is_legal_and_defaults_match_the_plant_defaults() {

@@ -11,6 +11,8 @@
 //! Internally everything is in the stationary αβ frame (amplitude-invariant Clarke);
 //! three-phase outputs are phase values obtained by the inverse Clarke transform.
 
+#![forbid(unsafe_code)]
+
 mod model;
 mod params;
 mod state;

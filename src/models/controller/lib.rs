@@ -1,15 +1,18 @@
 //! The `CsiFocController` FMU: the variable table of DESIGN.md §4 and its mapping onto
-//! [`crate::controller::Controller`].
+//! [`csifoc_controller::Controller`].
 //!
 //! Owns: names, units, defaults and bounds of the controller FMU's variables, and how
 //! controller events reach the importer's log. Must not hold control equations (they live
-//! in `crate::controller`).
+//! in `csifoc_controller`).
+//! This crate is what the `CsiFocController` FMU binary and the packager share; it knows nothing of
+//! the plant and holds no C-ABI code (that is `csifoc_fmi2::abi`).
+
+#![forbid(unsafe_code)]
 
 use serde::{Deserialize, Serialize};
 
-use crate::controller::{Controller, ControllerEvent, ControllerInputs, ControllerParams, FaultCode, Mode, Transition};
-use crate::fmi2::{DefaultExperiment, Model, ModelInfo, StepLog, Values, VarDecl};
-use crate::variables;
+use csifoc_controller::{Controller, ControllerEvent, ControllerInputs, ControllerParams, FaultCode, Mode, Transition};
+use csifoc_fmi2::{DefaultExperiment, Model, ModelInfo, StepLog, Values, VarDecl, variables};
 
 variables! {
     /// Variables of `CsiFocController`; the discriminant is the value reference.
@@ -309,7 +312,7 @@ impl Model for ControllerModel {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::fmi2::description::validate_table;
+    use csifoc_fmi2::description::validate_table;
 
     #[test]
     fn controller_table_is_legal_and_defaults_match_the_controller_defaults() {

@@ -48,6 +48,8 @@
 //! algorithm) adds one step of delay itself: set `computation_delay = false` there to
 //! keep one cycle in total (tested: the same figures as Gauss–Seidel with the delay on).
 
+#![forbid(unsafe_code)]
+
 pub mod clock;
 pub mod current;
 pub mod dclink;
