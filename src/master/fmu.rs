@@ -269,15 +269,12 @@ impl Fmu {
                 format!("fmiVersion is \"{}\"; this master runs FMI 2.0 FMUs", md.fmi_version),
             ));
         }
-        let bin = dir.path().join("binaries").join(platform_dir()).join(format!("{}.so", md.model_identifier));
+        let rel = format!("binaries/{}/{}{}", platform_dir(), md.model_identifier, std::env::consts::DLL_SUFFIX);
+        let bin = dir.path().join(&rel);
         if !bin.is_file() {
             return Err(FmuError::Unsupported(
                 path.to_path_buf(),
-                format!(
-                    "no binary for this platform: expected binaries/{}/{}.so in the archive",
-                    platform_dir(),
-                    md.model_identifier
-                ),
+                format!("no binary for this platform: expected {rel} in the archive"),
             ));
         }
         let lib = Library::load(&bin).map_err(|e| FmuError::Binary(path.to_path_buf(), e))?;
@@ -305,10 +302,7 @@ impl Fmu {
 
     /// The `file:` URI of the unpacked resources directory.
     pub fn resource_uri(&self) -> String {
-        let p = self.dir.path().join("resources");
-        let s = p.to_string_lossy();
-        let enc = percent_encoding::utf8_percent_encode(&s, PATH_SET);
-        format!("file://{enc}")
+        file_uri(&self.dir.path().join("resources"))
     }
 
     /// Instantiate one Co-Simulation instance with the FMU's own GUID.
@@ -322,9 +316,19 @@ impl Fmu {
 const PATH_SET: &percent_encoding::AsciiSet =
     &percent_encoding::CONTROLS.add(b' ').add(b'%').add(b'#').add(b'?').add(b'"').add(b'<').add(b'>');
 
-/// The FMI 2.0 platform directory of this build.
+/// The `file:` URI of an absolute path: `file:///abs/path` on Unix, `file:///C:/dir` on
+/// Windows (RFC 8089), percent-encoded.
+pub fn file_uri(path: &Path) -> String {
+    let s = path.to_string_lossy().replace('\\', "/");
+    let s = if s.starts_with('/') { s } else { format!("/{s}") };
+    format!("file://{}", percent_encoding::utf8_percent_encode(&s, PATH_SET))
+}
+
+/// The FMI 2.0 platform directory of this build (aarch64 Linux too looks in `linux64`,
+/// as fmpy and the Reference-FMUs' fmusim do).
 pub fn platform_dir() -> &'static str {
     if cfg!(all(target_os = "linux", target_pointer_width = "64")) {
+        // x86_64 and aarch64 alike
         "linux64"
     } else if cfg!(all(target_os = "windows", target_pointer_width = "64")) {
         "win64"

@@ -94,7 +94,7 @@ pub fn ensure_fmus() -> Result<bool, StudyError> {
     };
     if stale {
         eprintln!("building the FMUs into {} ...", dir.display());
-        packager::build_all(&dir).map_err(|e| StudyError::Build(e.to_string()))?;
+        packager::build_host(&dir).map_err(|e| StudyError::Build(e.to_string()))?;
     }
     Ok(stale)
 }

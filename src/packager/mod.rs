@@ -1,15 +1,18 @@
-//! The FMU packager: builds each model's cdylib with cargo and writes a deterministic
-//! `.fmu` archive (modelDescription.xml, binaries/linux64/<id>.so, documentation generated
+//! The FMU packager: builds each model's cdylib for the requested platforms ([`platform`]),
+//! checks every binary ([`binary`]) and writes deterministic `.fmu` archives
+//! (modelDescription.xml, `binaries/<platform>/<id>.{so,dll,dylib}`, documentation generated
 //! from the variable table, resources with the parameter defaults).
 //!
 //! Owns: the list of FMUs this project ships, archive layout, the golden modelDescription
 //! files. Must not know model equations; it only reads each model's table and info.
 
+pub mod binary;
+pub mod platform;
+
 use std::fmt::Write as _;
 use std::fs;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 use zip::write::SimpleFileOptions;
 use zip::{CompressionMethod, DateTime, ZipWriter};
@@ -18,6 +21,7 @@ use crate::fmi2::description::{GENERATION_TOOL, guid, model_description, real_te
 use crate::fmi2::{LogCategory, Model, ModelInfo, VarDecl, VarType};
 use crate::models::controller::ControllerModel;
 use crate::models::plant::PlantModel;
+pub use platform::Platform;
 
 /// One FMU this project ships.
 #[derive(Clone, Copy)]
@@ -71,6 +75,12 @@ pub enum PackError {
     Zip(String),
     /// A golden modelDescription differs from the generated one.
     GoldenDiffers(Vec<PathBuf>),
+    /// A `--platforms` value is not understood.
+    Platform(String),
+    /// A cross toolchain is missing.
+    Toolchain(String),
+    /// A built binary is not what its platform needs.
+    Binary(PathBuf, String),
 }
 
 impl std::fmt::Display for PackError {
@@ -80,6 +90,8 @@ impl std::fmt::Display for PackError {
             PackError::Io(p, e) => write!(f, "{}: {e}", p.display()),
             PackError::Description(m) => write!(f, "invalid model description: {m}"),
             PackError::Zip(m) => write!(f, "writing the FMU archive failed: {m}"),
+            PackError::Platform(m) | PackError::Toolchain(m) => f.write_str(m),
+            PackError::Binary(p, m) => write!(f, "{} {m}", p.display()),
             PackError::GoldenDiffers(p) => write!(
                 f,
                 "the checked-in modelDescription differs from the generated one for {}; review the interface change \
@@ -96,26 +108,6 @@ fn io<T>(path: &Path, r: std::io::Result<T>) -> Result<T, PackError> {
     r.map_err(|e| PackError::Io(path.to_path_buf(), e))
 }
 
-/// Build the cdylibs of the given FMUs in release mode.
-pub fn cargo_build(specs: &[FmuSpec]) -> Result<(), PackError> {
-    let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
-    let mut cmd = Command::new(cargo);
-    cmd.current_dir(repo_root()).args(["build", "--release", "--quiet"]);
-    for s in specs {
-        cmd.args(["-p", s.package]);
-    }
-    let status = cmd.status().map_err(|e| PackError::Cargo(format!("could not run cargo: {e}")))?;
-    if !status.success() {
-        return Err(PackError::Cargo(format!("cargo build exited with {status}")));
-    }
-    Ok(())
-}
-
-/// The cdylib cargo produced for a model.
-pub fn library_path(spec: &FmuSpec) -> PathBuf {
-    target_dir().join("release").join(format!("lib{}.so", spec.info.model_identifier))
-}
-
 fn esc(s: &str) -> String {
     s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
 }
@@ -129,8 +121,9 @@ fn value_text(v: &VarDecl, x: Option<f64>) -> String {
     }
 }
 
-/// documentation/index.html from the template and the variable table.
-pub fn documentation(spec: &FmuSpec, template: &str) -> String {
+/// documentation/index.html from the template, the variable table and the platforms the
+/// archive carries.
+pub fn documentation(spec: &FmuSpec, template: &str, platforms: &[Platform]) -> String {
     let mut rows = String::from(
         "<table>\n<tr><th>name</th><th>vr</th><th>causality</th><th>variability</th><th>type</th><th>unit</th>\
          <th>start</th><th>min</th><th>max</th><th>description</th></tr>\n",
@@ -172,6 +165,10 @@ pub fn documentation(spec: &FmuSpec, template: &str) -> String {
         )
         .replace("{{CATEGORIES}}", &cats.join(", "))
         .replace("{{NOTES}}", &(spec.info.notes_html)())
+        .replace(
+            "{{PLATFORMS}}",
+            &platforms.iter().map(|p| format!("<li>{}</li>", p.describe())).collect::<Vec<_>>().join("\n"),
+        )
         .replace("{{VARIABLES}}", &rows)
 }
 
@@ -195,26 +192,34 @@ pub fn parameter_csv(spec: &FmuSpec) -> Result<String, PackError> {
     Ok(String::from_utf8(bytes).expect("csv of UTF-8 strings"))
 }
 
-/// Write one FMU archive. Entries are sorted, timestamps fixed to 1980-01-01 and
-/// permissions fixed, so identical inputs give byte-identical archives.
-pub fn write_archive(spec: &FmuSpec, library: &Path, out: &Path) -> Result<(), PackError> {
+/// Write one FMU archive holding the given binaries (each checked against its platform).
+/// Entries are sorted, timestamps fixed to 1980-01-01 and permissions fixed, so identical
+/// inputs give byte-identical archives.
+pub fn write_archive(spec: &FmuSpec, binaries: &[(Platform, PathBuf)], out: &Path) -> Result<(), PackError> {
     let root = repo_root().join("fmu-template");
     let template_path = root.join("documentation/index.html");
     let template = io(&template_path, fs::read_to_string(&template_path))?;
     let licence_path = root.join("documentation/LICENSE.txt");
     let licence = io(&licence_path, fs::read(&licence_path))?;
-    let binary = io(library, fs::read(library))?;
     let md = (spec.description)().map_err(PackError::Description)?;
     let id = spec.info.model_identifier;
+    let platforms: Vec<Platform> = binaries.iter().map(|(p, _)| *p).collect();
 
     let mut entries: Vec<(String, Vec<u8>)> = vec![
         ("modelDescription.xml".into(), md.into_bytes()),
-        (format!("binaries/linux64/{id}.so"), binary),
-        ("documentation/index.html".into(), documentation(spec, &template).into_bytes()),
+        ("documentation/index.html".into(), documentation(spec, &template, &platforms).into_bytes()),
         ("documentation/LICENSE.txt".into(), licence),
         ("resources/parameters.csv".into(), parameter_csv(spec)?.into_bytes()),
     ];
+    for (platform, library) in binaries {
+        let data = io(library, fs::read(library))?;
+        binary::check(&data, platform.kind()).map_err(|m| PackError::Binary(library.clone(), m))?;
+        entries.push((format!("binaries/{}/{}", platform.fmi_dir(), platform.archived_name(id)), data));
+    }
     entries.sort_by(|a, b| a.0.cmp(&b.0));
+    if let Some(dup) = entries.windows(2).find(|w| w[0].0 == w[1].0) {
+        return Err(PackError::Platform(format!("two binaries for {} in one archive", dup[0].0)));
+    }
 
     if let Some(dir) = out.parent() {
         io(dir, fs::create_dir_all(dir))?;
@@ -236,17 +241,46 @@ pub fn write_archive(spec: &FmuSpec, library: &Path, out: &Path) -> Result<(), P
     Ok(())
 }
 
-/// Build every FMU into `out_dir` (default `target/fmu/`); returns the archive paths.
-pub fn build_all(out_dir: &Path) -> Result<Vec<PathBuf>, PackError> {
+/// The archives one build writes, each with the platforms it carries: the platforms that
+/// share the FMI folders go into `<out_dir>/<id>.fmu`, each separate one into
+/// `<out_dir>/<folder>/<id>.fmu`.
+pub fn archive_plan(out_dir: &Path, platforms: &[Platform]) -> Vec<(PathBuf, Vec<Platform>)> {
+    let mut plan: Vec<(PathBuf, Vec<Platform>)> = Vec::new();
+    for &p in platforms {
+        let dir = match p.separate_folder() {
+            Some(f) => out_dir.join(f),
+            None => out_dir.to_path_buf(),
+        };
+        match plan.iter_mut().find(|(d, _)| *d == dir) {
+            Some((_, ps)) => ps.push(p),
+            None => plan.push((dir, vec![p])),
+        }
+    }
+    plan
+}
+
+/// Build every FMU for the given platforms into `out_dir` (default `target/fmu/`);
+/// returns the archive paths.
+pub fn build(out_dir: &Path, platforms: &[Platform]) -> Result<Vec<PathBuf>, PackError> {
     let specs = fmus();
-    cargo_build(&specs)?;
+    let packages: Vec<&str> = specs.iter().map(|s| s.package).collect();
+    platform::cargo_build(&packages, platforms)?;
     let mut written = Vec::new();
-    for s in &specs {
-        let out = out_dir.join(format!("{}.fmu", s.info.model_identifier));
-        write_archive(s, &library_path(s), &out)?;
-        written.push(out);
+    for (dir, ps) in archive_plan(out_dir, platforms) {
+        for s in &specs {
+            let id = s.info.model_identifier;
+            let out = dir.join(format!("{id}.fmu"));
+            let binaries: Vec<(Platform, PathBuf)> = ps.iter().map(|&p| (p, p.built_library(id))).collect();
+            write_archive(s, &binaries, &out)?;
+            written.push(out);
+        }
     }
     Ok(written)
+}
+
+/// Build every FMU for this machine only (plain cargo, no cross toolchain) into `out_dir`.
+pub fn build_host(out_dir: &Path) -> Result<Vec<PathBuf>, PackError> {
+    build(out_dir, &[Platform::Host])
 }
 
 /// Path of a model's golden modelDescription.
@@ -290,7 +324,7 @@ mod tests {
     fn documentation_lists_every_variable_of_the_table() {
         let template = fs::read_to_string(repo_root().join("fmu-template/documentation/index.html")).unwrap();
         for s in fmus() {
-            let html = documentation(&s, &template);
+            let html = documentation(&s, &template, &Platform::ALL);
             assert!(!html.contains("{{"), "unfilled placeholder");
             for v in s.table {
                 assert!(html.contains(&format!("<code>{}</code>", v.name)), "{} missing", v.name);

@@ -1,0 +1,339 @@
+//! The platforms an FMU binary is built for, and how each is built.
+//!
+//! Owns: the platform names of `build --platforms`, their Rust targets, the folder and file
+//! name each binary has inside an archive, and the cross-build through `cargo-zigbuild`
+//! (with the glibc 2.17 floor for the Linux ones). Must not know model equations or archive
+//! contents beyond the binary's place.
+
+use std::ffi::OsString;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use super::{PackError, repo_root, target_dir};
+
+/// The oldest glibc the Linux binaries may need (RHEL/CentOS 7, Ubuntu 14.04 and newer).
+pub const GLIBC_FLOOR: (u32, u32) = (2, 17);
+
+/// A platform an FMU binary is built for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Platform {
+    /// The machine running this command, built by plain cargo (no glibc floor): for local
+    /// runs on a machine with only Rust. Its binary goes where the host's FMI folder is.
+    Host,
+    /// x86_64 Linux, glibc ≥ 2.17.
+    Linux64,
+    /// x86_64 Windows 10 and newer.
+    Win64,
+    /// x86_64 and arm64 macOS in one universal binary.
+    Darwin64,
+    /// aarch64 Linux, glibc ≥ 2.17. FMI 2.0 has no folder for it and importers look in
+    /// `binaries/linux64` there, so it ships as a separate FMU.
+    LinuxAarch64,
+}
+
+impl Platform {
+    /// Every platform `--platforms all` builds.
+    pub const ALL: [Platform; 4] = [Platform::Linux64, Platform::Win64, Platform::Darwin64, Platform::LinuxAarch64];
+
+    /// The name on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Platform::Host => "host",
+            Platform::Linux64 => "linux64",
+            Platform::Win64 => "win64",
+            Platform::Darwin64 => "darwin64",
+            Platform::LinuxAarch64 => "linux-aarch64",
+        }
+    }
+
+    /// Parse `--platforms`: `all`, `host`, or a comma-separated list of names.
+    pub fn parse_list(text: &str) -> Result<Vec<Platform>, PackError> {
+        let mut out = Vec::new();
+        for word in text.split(',').map(str::trim) {
+            let add: Vec<Platform> = match word {
+                "all" => Platform::ALL.to_vec(),
+                _ => match Platform::ALL.iter().chain([&Platform::Host]).find(|p| p.name() == word) {
+                    Some(&p) => vec![p],
+                    None => {
+                        return Err(PackError::Platform(format!(
+                            "unknown platform \"{word}\" in --platforms; use all, host or a comma-separated list of {}",
+                            Platform::ALL.map(Platform::name).join(", ")
+                        )));
+                    }
+                },
+            };
+            for p in add {
+                if !out.contains(&p) {
+                    out.push(p);
+                }
+            }
+        }
+        if out.contains(&Platform::Host) && out.contains(&Platform::host_equivalent()) {
+            return Err(PackError::Platform(format!(
+                "--platforms names both host and {}, which go into the same folder; keep one",
+                Platform::host_equivalent().name()
+            )));
+        }
+        out.sort();
+        Ok(out)
+    }
+
+    /// The cross platform whose folder the host build fills.
+    pub fn host_equivalent() -> Platform {
+        if cfg!(target_os = "windows") {
+            Platform::Win64
+        } else if cfg!(target_os = "macos") {
+            Platform::Darwin64
+        } else if cfg!(target_arch = "aarch64") {
+            Platform::LinuxAarch64
+        } else {
+            Platform::Linux64
+        }
+    }
+
+    /// The target triple cargo-zigbuild is given (with the glibc floor for Linux), or None
+    /// for the host build.
+    pub fn zig_target(self) -> Option<&'static str> {
+        match self {
+            Platform::Host => None,
+            Platform::Linux64 => Some("x86_64-unknown-linux-gnu.2.17"),
+            Platform::Win64 => Some("x86_64-pc-windows-gnu"),
+            Platform::Darwin64 => Some("universal2-apple-darwin"),
+            Platform::LinuxAarch64 => Some("aarch64-unknown-linux-gnu.2.17"),
+        }
+    }
+
+    /// The Rust standard libraries the build needs (`rustup target add …`).
+    pub fn rust_targets(self) -> &'static [&'static str] {
+        match self {
+            Platform::Host => &[],
+            Platform::Linux64 => &["x86_64-unknown-linux-gnu"],
+            Platform::Win64 => &["x86_64-pc-windows-gnu"],
+            Platform::Darwin64 => &["x86_64-apple-darwin", "aarch64-apple-darwin"],
+            Platform::LinuxAarch64 => &["aarch64-unknown-linux-gnu"],
+        }
+    }
+
+    /// The FMI 2.0 folder under `binaries/` in the archive.
+    pub fn fmi_dir(self) -> &'static str {
+        match self {
+            Platform::Host => Platform::host_equivalent().fmi_dir(),
+            Platform::Linux64 | Platform::LinuxAarch64 => "linux64",
+            Platform::Win64 => "win64",
+            Platform::Darwin64 => "darwin64",
+        }
+    }
+
+    /// The binary format of the platform.
+    pub fn kind(self) -> BinaryKind {
+        match self {
+            Platform::Host => Platform::host_equivalent().kind(),
+            Platform::Linux64 => BinaryKind::Elf { machine: "x86_64", glibc_floor: Some(GLIBC_FLOOR) },
+            Platform::LinuxAarch64 => BinaryKind::Elf { machine: "aarch64", glibc_floor: Some(GLIBC_FLOOR) },
+            Platform::Win64 => BinaryKind::Pe,
+            Platform::Darwin64 => BinaryKind::MachO,
+        }
+    }
+
+    /// The file name inside `binaries/<fmi_dir>/`.
+    pub fn archived_name(self, id: &str) -> String {
+        match self.kind() {
+            BinaryKind::Elf { .. } => format!("{id}.so"),
+            BinaryKind::Pe => format!("{id}.dll"),
+            BinaryKind::MachO => format!("{id}.dylib"),
+        }
+    }
+
+    /// The sub-folder of the FMU directory for platforms that ship as their own FMU.
+    pub fn separate_folder(self) -> Option<&'static str> {
+        match self {
+            Platform::LinuxAarch64 => Some("linux-aarch64"),
+            _ => None,
+        }
+    }
+
+    /// Where cargo writes the cdylib of a model for this platform.
+    pub fn built_library(self, id: &str) -> PathBuf {
+        let (dir, file) = match self {
+            Platform::Host => ("release".to_string(), format!("{}{id}{}", std::env::consts::DLL_PREFIX, std::env::consts::DLL_SUFFIX)),
+            Platform::Linux64 => ("x86_64-unknown-linux-gnu/release".into(), format!("lib{id}.so")),
+            Platform::LinuxAarch64 => ("aarch64-unknown-linux-gnu/release".into(), format!("lib{id}.so")),
+            Platform::Win64 => ("x86_64-pc-windows-gnu/release".into(), format!("{id}.dll")),
+            Platform::Darwin64 => ("universal2-apple-darwin/release".into(), format!("lib{id}.dylib")),
+        };
+        target_dir().join(dir).join(file)
+    }
+
+    /// One line for the FMU's documentation page.
+    pub fn describe(self) -> String {
+        match self {
+            Platform::Host => format!(
+                "<code>binaries/{}</code>: built for the machine that ran the build, with its own C library \
+                 (a local build; use <code>build --platforms all</code> for FMUs to hand out)",
+                self.fmi_dir()
+            ),
+            Platform::Linux64 => format!(
+                "<code>binaries/linux64</code>: x86_64 Linux with glibc ≥ {}.{} (RHEL/CentOS 7, Ubuntu 14.04, \
+                 Debian 8 and newer)",
+                GLIBC_FLOOR.0, GLIBC_FLOOR.1
+            ),
+            Platform::Win64 => "<code>binaries/win64</code>: x86_64 Windows 10 or newer (the Rust standard library \
+                                uses <code>ProcessPrng</code> of <code>bcryptprimitives.dll</code>, which Windows 10 \
+                                introduced); no runtime DLLs to install"
+                .into(),
+            Platform::Darwin64 => "<code>binaries/darwin64</code>: macOS 10.12 or newer, x86_64 and Apple silicon \
+                                   (one universal binary); linked and checked here, not run"
+                .into(),
+            Platform::LinuxAarch64 => format!(
+                "<code>binaries/linux64</code> of this separate FMU holds an <b>aarch64</b> Linux binary \
+                 (glibc ≥ {}.{}): FMI 2.0 has no folder name for aarch64 Linux, and importers on such machines \
+                 look in <code>linux64</code>",
+                GLIBC_FLOOR.0, GLIBC_FLOOR.1
+            ),
+        }
+    }
+}
+
+/// What a binary of a platform must look like.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BinaryKind {
+    /// A Linux shared object for a machine, with a glibc floor.
+    Elf {
+        /// The ELF machine name (`x86_64`, `aarch64`).
+        machine: &'static str,
+        /// The newest `GLIBC_x.y` symbol version it may need.
+        glibc_floor: Option<(u32, u32)>,
+    },
+    /// A Windows DLL (x86_64).
+    Pe,
+    /// A macOS dylib, universal (x86_64 and arm64).
+    MachO,
+}
+
+/// The `cargo-zigbuild` to use: `$CSIFOC_ZIGBUILD`, else the one in the project's `.venv`,
+/// else one on `PATH`.
+fn zigbuild() -> Option<PathBuf> {
+    if let Some(p) = std::env::var_os("CSIFOC_ZIGBUILD") {
+        return Some(PathBuf::from(p));
+    }
+    let venv = repo_root().join(".venv/bin/cargo-zigbuild");
+    if venv.is_file() {
+        return Some(venv);
+    }
+    std::env::var_os("PATH")
+        .and_then(|path| std::env::split_paths(&path).map(|d| d.join("cargo-zigbuild")).find(|p| p.is_file()))
+}
+
+/// The installed Rust standard libraries.
+fn rust_sysroot() -> Option<PathBuf> {
+    let out = Command::new("rustc").args(["--print", "sysroot"]).output().ok()?;
+    out.status.success().then(|| PathBuf::from(String::from_utf8_lossy(&out.stdout).trim()))
+}
+
+const INSTALL_HINT: &str = "bash tools/install-toolchains.sh";
+
+/// Check that every toolchain the cross platforms need is installed; the error names the
+/// platform and the command that installs what is missing.
+pub fn check_toolchains(platforms: &[Platform]) -> Result<Option<PathBuf>, PackError> {
+    let cross: Vec<Platform> = platforms.iter().copied().filter(|p| *p != Platform::Host).collect();
+    if cross.is_empty() {
+        return Ok(None);
+    }
+    let sysroot = rust_sysroot();
+    for p in &cross {
+        for t in p.rust_targets() {
+            let present = sysroot.as_ref().is_some_and(|s| s.join("lib/rustlib").join(t).join("lib").is_dir());
+            if !present {
+                return Err(PackError::Toolchain(format!(
+                    "platform {} needs the Rust standard library for {t}: run `rustup target add {t}` \
+                     (or `{INSTALL_HINT}`, which installs every cross toolchain)",
+                    p.name()
+                )));
+            }
+        }
+    }
+    let Some(zb) = zigbuild() else {
+        return Err(PackError::Toolchain(format!(
+            "platform {} is linked with cargo-zigbuild and zig, which are not installed: run `{INSTALL_HINT}` \
+             (it puts the pinned ziglang and cargo-zigbuild into .venv)",
+            cross[0].name()
+        )));
+    };
+    Ok(Some(zb))
+}
+
+/// Build the given cargo packages for the given platforms, in release mode: the host with
+/// plain cargo, every other platform in one `cargo zigbuild` call.
+pub fn cargo_build(packages: &[&str], platforms: &[Platform]) -> Result<(), PackError> {
+    let zb = check_toolchains(platforms)?;
+    let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
+    if platforms.contains(&Platform::Host) {
+        let mut cmd = Command::new(&cargo);
+        cmd.current_dir(repo_root()).args(["build", "--release", "--quiet"]);
+        for p in packages {
+            cmd.args(["-p", p]);
+        }
+        run(cmd, "cargo build")?;
+    }
+    if let Some(zb) = zb {
+        let mut cmd = Command::new(&zb);
+        cmd.current_dir(repo_root()).args(["zigbuild", "--release", "--quiet"]);
+        for p in packages {
+            cmd.args(["-p", p]);
+        }
+        for p in platforms.iter().filter_map(|p| p.zig_target()) {
+            cmd.args(["--target", p]);
+        }
+        // cargo-zigbuild finds zig as `python3 -m ziglang` of the venv it lives in.
+        if let Some(bin) = zb.parent() {
+            cmd.env("PATH", prepend_path(bin));
+        }
+        cmd.env("CARGO", &cargo);
+        run(cmd, "cargo zigbuild")?;
+    }
+    Ok(())
+}
+
+fn prepend_path(dir: &Path) -> OsString {
+    let mut dirs = vec![dir.to_path_buf()];
+    if let Some(p) = std::env::var_os("PATH") {
+        dirs.extend(std::env::split_paths(&p));
+    }
+    std::env::join_paths(dirs).unwrap_or_default()
+}
+
+fn run(mut cmd: Command, what: &str) -> Result<(), PackError> {
+    let status = cmd.status().map_err(|e| PackError::Cargo(format!("could not run {what}: {e}")))?;
+    if !status.success() {
+        return Err(PackError::Cargo(format!("{what} exited with {status}")));
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn platform_lists_parse_all_host_and_names() {
+        assert_eq!(Platform::parse_list("all").unwrap(), Platform::ALL.to_vec());
+        assert_eq!(Platform::parse_list("win64,linux64").unwrap(), vec![Platform::Linux64, Platform::Win64]);
+        assert_eq!(Platform::parse_list("host").unwrap(), vec![Platform::Host]);
+    }
+
+    #[test]
+    fn a_bad_platform_name_is_refused_with_the_valid_names() {
+        let e = Platform::parse_list("linux64,win32").unwrap_err().to_string();
+        assert!(e.contains("\"win32\"") && e.contains("linux64, win64, darwin64, linux-aarch64"), "{e}");
+        let e = Platform::parse_list("host,linux64").unwrap_err().to_string();
+        assert!(e.contains("same folder"), "{e}");
+    }
+
+    #[test]
+    fn aarch64_ships_separately_in_the_linux64_folder() {
+        assert_eq!(Platform::LinuxAarch64.fmi_dir(), "linux64");
+        assert_eq!(Platform::LinuxAarch64.separate_folder(), Some("linux-aarch64"));
+        assert_eq!(Platform::Win64.archived_name("X"), "X.dll");
+        assert_eq!(Platform::Darwin64.archived_name("X"), "X.dylib");
+    }
+}

@@ -1,0 +1,37 @@
+#!/usr/bin/env bash
+# Installs what `build --platforms all` and the foreign-platform tests need, and nothing
+# when it is already there:
+#   - the Rust standard libraries of the cross targets (rustup target add),
+#   - ziglang and cargo-zigbuild (pinned, into .venv, through tools/venv.sh),
+#   - Debian's wine (runs the win64 binaries), qemu-user (runs the aarch64 ones) and the
+#     aarch64 C library that qemu-aarch64 loads them with (apt-get; needs root).
+# `cargo run --release -- run` needs none of this: it builds for the host with plain cargo.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+targets=(x86_64-unknown-linux-gnu x86_64-pc-windows-gnu aarch64-unknown-linux-gnu x86_64-apple-darwin aarch64-apple-darwin)
+installed=$(rustup target list --installed)
+missing=()
+for t in "${targets[@]}"; do
+    grep -qx "$t" <<<"$installed" || missing+=("$t")
+done
+if [ ${#missing[@]} -gt 0 ]; then
+    rustup target add "${missing[@]}"
+fi
+
+bash tools/venv.sh
+
+packages=(wine wine64 qemu-user libc6-arm64-cross libgcc-s1-arm64-cross)
+need=()
+for p in "${packages[@]}"; do
+    dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || need+=("$p")
+done
+if [ ${#need[@]} -gt 0 ]; then
+    if [ "$(id -u)" != 0 ]; then
+        echo "install-toolchains: these Debian packages are missing and installing them needs root: ${need[*]}" >&2
+        echo "  run: sudo apt-get update && sudo apt-get install -y ${need[*]}" >&2
+        exit 1
+    fi
+    apt-get update -q
+    DEBIAN_FRONTEND=noninteractive apt-get install -y -q "${need[@]}"
+fi
