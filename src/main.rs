@@ -23,8 +23,8 @@ enum Cmd {
         #[arg(long)]
         out: Option<PathBuf>,
         /// `host` (this machine, plain cargo), `all`, or a comma-separated list of linux64
-        /// (x86_64, glibc ≥ 2.17), win64, darwin64 (universal x86_64 + arm64) and
-        /// linux-aarch64 (a separate FMU in <out>/linux-aarch64/). Every platform but host is
+        /// (x86_64, glibc ≥ 2.17), win64 (Windows 10 and newer) and linux-aarch64 (aarch64,
+        /// glibc ≥ 2.17, a separate FMU in <out>/linux-aarch64/). Every platform but host is
         /// linked with cargo-zigbuild: `bash tools/install-toolchains.sh` installs it.
         #[arg(long, default_value = "host")]
         platforms: String,

@@ -176,19 +176,36 @@ fn the_same_run_gives_the_same_trace() {
 
 #[test]
 fn identical_sources_give_byte_identical_fmu_archives() {
+    use packager::Platform;
     let dir = tempfile::tempdir().unwrap();
     for spec in packager::fmus() {
-        let lib = packager::library_path(&spec);
-        assert!(lib.is_file(), "{}: run `cargo run --release -- build` first", lib.display());
+        let id = spec.info.model_identifier;
+        let shipped = fmu_path(&format!("{id}.fmu"));
+        // The platforms the shipped archive was built for: those whose freshly built binary
+        // is the one in the archive (host and linux64 share a folder).
+        let mut zip = zip::ZipArchive::new(std::fs::File::open(&shipped).unwrap()).unwrap();
+        let mut binaries = Vec::new();
+        for p in [Platform::Host, Platform::Linux64, Platform::Win64] {
+            let lib = p.built_library(id);
+            let Ok(mut entry) = zip.by_name(&format!("binaries/{}/{}", p.fmi_dir(), p.archived_name(id))) else {
+                continue;
+            };
+            let mut inside = Vec::new();
+            entry.read_to_end(&mut inside).unwrap();
+            if std::fs::read(&lib).ok().as_deref() == Some(inside.as_slice()) {
+                binaries.push((p, lib));
+            }
+        }
+        assert!(!binaries.is_empty(), "{}: no built binary matches the archive; it is stale", shipped.display());
         let (a, b) = (dir.path().join("a.fmu"), dir.path().join("b.fmu"));
-        packager::write_archive(&spec, &lib, &a).unwrap();
-        packager::write_archive(&spec, &lib, &b).unwrap();
-        assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap(), "{}", spec.info.model_identifier);
-        let shipped = packager::fmu_dir().join(format!("{}.fmu", spec.info.model_identifier));
+        packager::write_archive(&spec, &binaries, &a).unwrap();
+        packager::write_archive(&spec, &binaries, &b).unwrap();
+        assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap(), "{id}");
         assert_eq!(
             std::fs::read(&a).unwrap(),
             std::fs::read(&shipped).unwrap(),
-            "target/fmu is stale or not deterministic"
+            "{} is stale or not deterministic",
+            shipped.display()
         );
     }
 }

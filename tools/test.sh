@@ -1,31 +1,33 @@
 #!/usr/bin/env bash
 # The one command that runs every test (README: "Run all tests"; .ci/run calls it).
-# Installs what it needs: the Rust toolchain is the machine's; Python packages go into a
-# venv at .venv from the pinned tools/requirements.txt.
+# Installs what it needs first (tools/install-toolchains.sh): the Rust cross targets, the
+# Python venv at .venv from the pinned tools/requirements.txt (fmpy, libcosimpy, ziglang,
+# cargo-zigbuild, ...), and Debian's wine, qemu-user and aarch64 C library.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
 step() { printf '\n=== %s\n' "$*"; }
 
+step "toolchains (rustup targets, .venv, wine, qemu-user)"
+bash tools/install-toolchains.sh
+
 step "format and lints"
 cargo fmt --all -- --check
 cargo clippy --workspace --all-targets --release -- -D warnings
 
-step "build the FMUs (target/fmu/)"
-cargo run --release --quiet -- build
+step "build the FMUs for every platform (target/fmu/, target/fmu/linux-aarch64/)"
+cargo run --release --quiet -- build --platforms all
 
 step "golden modelDescriptions"
 cargo run --release --quiet -- model-descriptions --check
 
-step "Rust tests (unit, FMI conformance through libloading, closed loop)"
-cargo test --workspace --release
+step "cross-build the master for Windows and aarch64 Linux, and the Wine prefix"
+PATH="$PWD/.venv/bin:$PATH" cargo zigbuild --release --quiet --bin csifoc \
+    --target x86_64-pc-windows-gnu --target aarch64-unknown-linux-gnu.2.17
+bash tools/wine-prefix.sh target/wine-prefix
 
-step "Python venv (tools/requirements.txt)"
-if [ ! -x .venv/bin/python ] || ! cmp -s tools/requirements.txt .venv/.requirements 2>/dev/null; then
-    python3 -m venv .venv
-    .venv/bin/pip install --quiet --disable-pip-version-check -r tools/requirements.txt
-    cp tools/requirements.txt .venv/.requirements
-fi
+step "Rust tests (unit, FMI conformance on the linux64 binaries, closed loop, master, platforms under wine and qemu)"
+cargo test --workspace --release
 
 step "Python tests (fmpy, libcosimpy, reference plant)"
 .venv/bin/python -m pytest -q tests/python

@@ -1,12 +1,10 @@
-//! Checks on a built FMU binary, read from the file itself: its format and machine, that it
+//! Checks on a built FMU binary (ELF or PE), read from the file itself: its format and machine, that it
 //! exports exactly the FMI 2.0 Co-Simulation functions, and for Linux the newest glibc
 //! symbol version it needs.
 //!
-//! Owns: reading ELF, PE and (universal) Mach-O files with the `object` crate. Must not
-//! load or run the binary.
+//! Owns: reading ELF and PE files with the `object` crate. Must not load or run the binary.
 
 use object::read::elf::{ElfFile64, FileHeader};
-use object::read::macho::{FatArch, MachOFatFile32, MachOFile64};
 use object::{Endianness, FileKind, Object};
 
 use super::platform::BinaryKind;
@@ -53,9 +51,9 @@ pub const FMI2_CS_EXPORTS: [&str; 34] = [
 /// What was read from a binary.
 #[derive(Debug, Clone, PartialEq)]
 pub struct BinaryFacts {
-    /// File format and machine(s), e.g. `ELF x86_64`, `PE x86_64`, `Mach-O x86_64+arm64`.
+    /// File format and machine, e.g. `ELF x86_64`, `PE x86_64`.
     pub format: String,
-    /// Exported function names, sorted (Mach-O's leading underscore removed).
+    /// Exported function names, sorted.
     pub exports: Vec<String>,
     /// The newest `GLIBC_x.y` version the binary needs (ELF only).
     pub newest_glibc: Option<(u32, u32)>,
@@ -69,29 +67,6 @@ pub fn inspect(data: &[u8]) -> Result<BinaryFacts, String> {
     match kind {
         FileKind::Elf64 => elf(data),
         FileKind::Pe64 => pe(data),
-        FileKind::MachOFat32 => {
-            let fat = MachOFatFile32::parse(data).map_err(|e| format!("bad universal Mach-O: {e}"))?;
-            let mut machines = Vec::new();
-            let mut exports: Option<Vec<String>> = None;
-            for arch in fat.arches() {
-                let slice = arch.data(data).map_err(|e| format!("bad universal Mach-O slice: {e}"))?;
-                let one = macho(slice)?;
-                machines.push(one.format.trim_start_matches("Mach-O ").to_string());
-                match &exports {
-                    Some(e) if *e != one.exports => {
-                        return Err("the slices of the universal binary export different functions".into());
-                    }
-                    _ => exports = Some(one.exports),
-                }
-            }
-            Ok(BinaryFacts {
-                format: format!("Mach-O {}", machines.join("+")),
-                exports: exports.unwrap_or_default(),
-                newest_glibc: None,
-                needs: Vec::new(),
-            })
-        }
-        FileKind::MachO64 => macho(data),
         other => Err(format!("unexpected object file kind {other:?}")),
     }
 }
@@ -137,7 +112,8 @@ fn elf(data: &[u8]) -> Result<BinaryFacts, String> {
     let endian = file.endian();
     let sections = file.elf_header().sections(endian, data).map_err(|e| format!("bad ELF sections: {e}"))?;
     let mut newest: Option<(u32, u32)> = None;
-    if let Some((mut needs, link)) = sections.gnu_verneed(endian, data).map_err(|e| format!("bad .gnu.version_r: {e}"))?
+    if let Some((mut needs, link)) =
+        sections.gnu_verneed(endian, data).map_err(|e| format!("bad .gnu.version_r: {e}"))?
     {
         let strings = sections.strings(endian, data, link).map_err(|e| format!("bad version strings: {e}"))?;
         while let Some((_, mut aux)) = needs.next().map_err(|e| format!("bad .gnu.version_r: {e}"))? {
@@ -166,26 +142,13 @@ fn elf(data: &[u8]) -> Result<BinaryFacts, String> {
 fn pe(data: &[u8]) -> Result<BinaryFacts, String> {
     let file = object::read::pe::PeFile64::parse(data).map_err(|e| format!("bad PE file: {e}"))?;
     let exports = names("PE export table", file.exports(), export_name)?;
-    let needs = names("PE import table", file.imports(), |i| String::from_utf8_lossy(i.library()).to_ascii_lowercase())?;
+    let needs =
+        names("PE import table", file.imports(), |i| String::from_utf8_lossy(i.library()).to_ascii_lowercase())?;
     Ok(BinaryFacts {
         format: format!("PE {}", machine_name(file.architecture())),
         exports: sorted(exports),
         newest_glibc: None,
         needs: sorted(needs),
-    })
-}
-
-fn macho(data: &[u8]) -> Result<BinaryFacts, String> {
-    let file = MachOFile64::<Endianness>::parse(data).map_err(|e| format!("bad Mach-O file: {e}"))?;
-    let exports = names("Mach-O exports", file.exports(), |e| {
-        let n = export_name(e);
-        n.strip_prefix('_').map(str::to_string).unwrap_or(n)
-    })?;
-    Ok(BinaryFacts {
-        format: format!("Mach-O {}", machine_name(file.architecture())),
-        exports: sorted(exports),
-        newest_glibc: None,
-        needs: Vec::new(),
     })
 }
 
@@ -196,7 +159,6 @@ pub fn check(data: &[u8], kind: BinaryKind) -> Result<BinaryFacts, String> {
     let want_format = match kind {
         BinaryKind::Elf { machine, .. } => format!("ELF {machine}"),
         BinaryKind::Pe => "PE x86_64".into(),
-        BinaryKind::MachO => "Mach-O x86_64+aarch64".into(),
     };
     if facts.format != want_format {
         return Err(format!("is {} where {want_format} was expected", facts.format));

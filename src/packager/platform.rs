@@ -24,8 +24,6 @@ pub enum Platform {
     Linux64,
     /// x86_64 Windows 10 and newer.
     Win64,
-    /// x86_64 and arm64 macOS in one universal binary.
-    Darwin64,
     /// aarch64 Linux, glibc ≥ 2.17. FMI 2.0 has no folder for it and importers look in
     /// `binaries/linux64` there, so it ships as a separate FMU.
     LinuxAarch64,
@@ -33,7 +31,7 @@ pub enum Platform {
 
 impl Platform {
     /// Every platform `--platforms all` builds.
-    pub const ALL: [Platform; 4] = [Platform::Linux64, Platform::Win64, Platform::Darwin64, Platform::LinuxAarch64];
+    pub const ALL: [Platform; 3] = [Platform::Linux64, Platform::Win64, Platform::LinuxAarch64];
 
     /// The name on the command line.
     pub fn name(self) -> &'static str {
@@ -41,7 +39,6 @@ impl Platform {
             Platform::Host => "host",
             Platform::Linux64 => "linux64",
             Platform::Win64 => "win64",
-            Platform::Darwin64 => "darwin64",
             Platform::LinuxAarch64 => "linux-aarch64",
         }
     }
@@ -82,8 +79,6 @@ impl Platform {
     pub fn host_equivalent() -> Platform {
         if cfg!(target_os = "windows") {
             Platform::Win64
-        } else if cfg!(target_os = "macos") {
-            Platform::Darwin64
         } else if cfg!(target_arch = "aarch64") {
             Platform::LinuxAarch64
         } else {
@@ -98,7 +93,6 @@ impl Platform {
             Platform::Host => None,
             Platform::Linux64 => Some("x86_64-unknown-linux-gnu.2.17"),
             Platform::Win64 => Some("x86_64-pc-windows-gnu"),
-            Platform::Darwin64 => Some("universal2-apple-darwin"),
             Platform::LinuxAarch64 => Some("aarch64-unknown-linux-gnu.2.17"),
         }
     }
@@ -109,7 +103,6 @@ impl Platform {
             Platform::Host => &[],
             Platform::Linux64 => &["x86_64-unknown-linux-gnu"],
             Platform::Win64 => &["x86_64-pc-windows-gnu"],
-            Platform::Darwin64 => &["x86_64-apple-darwin", "aarch64-apple-darwin"],
             Platform::LinuxAarch64 => &["aarch64-unknown-linux-gnu"],
         }
     }
@@ -120,7 +113,6 @@ impl Platform {
             Platform::Host => Platform::host_equivalent().fmi_dir(),
             Platform::Linux64 | Platform::LinuxAarch64 => "linux64",
             Platform::Win64 => "win64",
-            Platform::Darwin64 => "darwin64",
         }
     }
 
@@ -131,7 +123,6 @@ impl Platform {
             Platform::Linux64 => BinaryKind::Elf { machine: "x86_64", glibc_floor: Some(GLIBC_FLOOR) },
             Platform::LinuxAarch64 => BinaryKind::Elf { machine: "aarch64", glibc_floor: Some(GLIBC_FLOOR) },
             Platform::Win64 => BinaryKind::Pe,
-            Platform::Darwin64 => BinaryKind::MachO,
         }
     }
 
@@ -140,7 +131,6 @@ impl Platform {
         match self.kind() {
             BinaryKind::Elf { .. } => format!("{id}.so"),
             BinaryKind::Pe => format!("{id}.dll"),
-            BinaryKind::MachO => format!("{id}.dylib"),
         }
     }
 
@@ -155,11 +145,12 @@ impl Platform {
     /// Where cargo writes the cdylib of a model for this platform.
     pub fn built_library(self, id: &str) -> PathBuf {
         let (dir, file) = match self {
-            Platform::Host => ("release".to_string(), format!("{}{id}{}", std::env::consts::DLL_PREFIX, std::env::consts::DLL_SUFFIX)),
+            Platform::Host => {
+                ("release".to_string(), format!("{}{id}{}", std::env::consts::DLL_PREFIX, std::env::consts::DLL_SUFFIX))
+            }
             Platform::Linux64 => ("x86_64-unknown-linux-gnu/release".into(), format!("lib{id}.so")),
             Platform::LinuxAarch64 => ("aarch64-unknown-linux-gnu/release".into(), format!("lib{id}.so")),
             Platform::Win64 => ("x86_64-pc-windows-gnu/release".into(), format!("{id}.dll")),
-            Platform::Darwin64 => ("universal2-apple-darwin/release".into(), format!("lib{id}.dylib")),
         };
         target_dir().join(dir).join(file)
     }
@@ -180,9 +171,6 @@ impl Platform {
             Platform::Win64 => "<code>binaries/win64</code>: x86_64 Windows 10 or newer (the Rust standard library \
                                 uses <code>ProcessPrng</code> of <code>bcryptprimitives.dll</code>, which Windows 10 \
                                 introduced); no runtime DLLs to install"
-                .into(),
-            Platform::Darwin64 => "<code>binaries/darwin64</code>: macOS 10.12 or newer, x86_64 and Apple silicon \
-                                   (one universal binary); linked and checked here, not run"
                 .into(),
             Platform::LinuxAarch64 => format!(
                 "<code>binaries/linux64</code> of this separate FMU holds an <b>aarch64</b> Linux binary \
@@ -206,8 +194,6 @@ pub enum BinaryKind {
     },
     /// A Windows DLL (x86_64).
     Pe,
-    /// A macOS dylib, universal (x86_64 and arm64).
-    MachO,
 }
 
 /// The `cargo-zigbuild` to use: `$CSIFOC_ZIGBUILD`, else the one in the project's `.venv`,
@@ -324,7 +310,7 @@ mod tests {
     #[test]
     fn a_bad_platform_name_is_refused_with_the_valid_names() {
         let e = Platform::parse_list("linux64,win32").unwrap_err().to_string();
-        assert!(e.contains("\"win32\"") && e.contains("linux64, win64, darwin64, linux-aarch64"), "{e}");
+        assert!(e.contains("\"win32\"") && e.contains("linux64, win64, linux-aarch64"), "{e}");
         let e = Platform::parse_list("host,linux64").unwrap_err().to_string();
         assert!(e.contains("same folder"), "{e}");
     }
@@ -334,6 +320,5 @@ mod tests {
         assert_eq!(Platform::LinuxAarch64.fmi_dir(), "linux64");
         assert_eq!(Platform::LinuxAarch64.separate_folder(), Some("linux-aarch64"));
         assert_eq!(Platform::Win64.archived_name("X"), "X.dll");
-        assert_eq!(Platform::Darwin64.archived_name("X"), "X.dylib");
     }
 }
