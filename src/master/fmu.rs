@@ -240,6 +240,9 @@ impl ModelDescription {
     }
 }
 
+/// How deep a modelDescription may nest its elements (FMI 2.0 needs about six).
+const MAX_XML_DEPTH: usize = 64;
+
 /// An unpacked FMU with its binary loaded.
 pub struct Fmu {
     /// Where the archive was.
@@ -258,10 +261,12 @@ impl Fmu {
         let file = fs::File::open(path).map_err(|e| arch(e.to_string()))?;
         let mut zip = zip::ZipArchive::new(file).map_err(|e| arch(format!("not a zip archive ({e})")))?;
         let dir = tempfile::Builder::new().prefix("csifoc-fmu-").tempdir().map_err(|e| arch(e.to_string()))?;
-        zip.extract(dir.path()).map_err(|e| arch(format!("cannot unpack: {e}")))?;
+        super::unpack::unpack(&mut zip, dir.path(), super::unpack::Limits::DEFAULT).map_err(arch)?;
         let md_path = dir.path().join("modelDescription.xml");
         let text = fs::read_to_string(&md_path)
             .map_err(|_| FmuError::Description(path.to_path_buf(), "the archive has no modelDescription.xml".into()))?;
+        super::unpack::check_xml_shape(&text, MAX_XML_DEPTH)
+            .map_err(|e| FmuError::Description(path.to_path_buf(), e))?;
         let md = ModelDescription::parse(&text).map_err(|e| FmuError::Description(path.to_path_buf(), e))?;
         if md.fmi_version != "2.0" {
             return Err(FmuError::Unsupported(

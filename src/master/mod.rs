@@ -7,5 +7,6 @@
 pub mod cosim;
 pub mod fmu;
 pub mod scenario;
+pub mod unpack;
 
 pub use fmu::{Fmu, FmuError, ModelDescription};
