@@ -18,6 +18,9 @@ cargo clippy --workspace --all-targets --release -- -D warnings
 step "build the FMUs for every platform (target/fmu/, target/fmu/linux-aarch64/)"
 cargo run --release --quiet -- build --platforms all
 
+step "the host build that \`cargo run --release -- run\` makes on a machine with only Rust"
+cargo run --release --quiet -- build --platforms host --out target/fmu-host
+
 step "golden modelDescriptions"
 cargo run --release --quiet -- model-descriptions --check
 

@@ -172,13 +172,13 @@ pub fn check(data: &[u8], kind: BinaryKind) -> Result<BinaryFacts, String> {
             facts.exports.len()
         ));
     }
-    if let BinaryKind::Elf { glibc_floor: Some(floor), .. } = kind {
-        if let Some(v) = facts.newest_glibc.filter(|v| *v > floor) {
-            return Err(format!(
-                "needs GLIBC_{}.{}, newer than the floor {}.{}: it was not linked against the old glibc",
-                v.0, v.1, floor.0, floor.1
-            ));
-        }
+    if let BinaryKind::Elf { glibc_floor: Some(floor), .. } = kind
+        && let Some(v) = facts.newest_glibc.filter(|v| *v > floor)
+    {
+        return Err(format!(
+            "needs GLIBC_{}.{}, newer than the floor {}.{}: it was not linked against the old glibc",
+            v.0, v.1, floor.0, floor.1
+        ));
     }
     Ok(facts)
 }

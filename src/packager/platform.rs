@@ -119,7 +119,11 @@ impl Platform {
     /// The binary format of the platform.
     pub fn kind(self) -> BinaryKind {
         match self {
-            Platform::Host => Platform::host_equivalent().kind(),
+            // linked against this machine's own C library: no floor to check
+            Platform::Host => match Platform::host_equivalent().kind() {
+                BinaryKind::Elf { machine, .. } => BinaryKind::Elf { machine, glibc_floor: None },
+                other => other,
+            },
             Platform::Linux64 => BinaryKind::Elf { machine: "x86_64", glibc_floor: Some(GLIBC_FLOOR) },
             Platform::LinuxAarch64 => BinaryKind::Elf { machine: "aarch64", glibc_floor: Some(GLIBC_FLOOR) },
             Platform::Win64 => BinaryKind::Pe,
@@ -313,6 +317,12 @@ mod tests {
         assert!(e.contains("\"win32\"") && e.contains("linux64, win64, linux-aarch64"), "{e}");
         let e = Platform::parse_list("host,linux64").unwrap_err().to_string();
         assert!(e.contains("same folder"), "{e}");
+    }
+
+    #[test]
+    fn the_host_build_is_not_held_to_the_glibc_floor() {
+        assert!(matches!(Platform::Host.kind(), BinaryKind::Elf { glibc_floor: None, .. } | BinaryKind::Pe));
+        assert!(matches!(Platform::Linux64.kind(), BinaryKind::Elf { glibc_floor: Some(GLIBC_FLOOR), .. }));
     }
 
     #[test]
