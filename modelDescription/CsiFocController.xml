@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="CsiFocController" guid="{2c7e2b7d-94c1-8b3f-d8d1-358110f15847}" description="Sensorless field-oriented controller of a CSI-fed surface PMSM submersible pump: I-f startup, compensator and three-terminal smooth transition (perturb-and-observe on theta_comp) to back-EMF observer + PLL control, DC-link current regulation, protection." version="0.1.0" generationTool="csifoc 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="CsiFocController" guid="{9771556d-1c2d-e078-0ce0-003e8c8e5b0a}" description="Sensorless field-oriented controller of a CSI-fed surface PMSM submersible pump: I-f startup, compensator and three-terminal smooth transition (perturb-and-observe on theta_comp) to back-EMF observer + PLL control, DC-link current regulation, protection." version="0.1.0" generationTool="csifoc 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="CsiFocController" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="A">
@@ -68,58 +68,58 @@
   <DefaultExperiment startTime="0" stopTime="5" stepSize="0.0001"/>
   <ModelVariables>
     <ScalarVariable name="Ts" valueReference="0" description="Control period; one control cycle per sample instant k*Ts" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="s" displayUnit="ms" start="0.0001" min="1e-7" max="0.01"/>
+      <Real unit="s" displayUnit="ms" start="0.0001" min="1e-6" max="0.01"/>
     </ScalarVariable>
     <ScalarVariable name="pole_pairs" valueReference="1" description="Motor pole pairs P" causality="parameter" variability="fixed" initial="exact">
-      <Integer start="6" min="1"/>
+      <Integer start="6" min="1" max="100"/>
     </ScalarVariable>
     <ScalarVariable name="R_est" valueReference="2" description="Lumped resistance R_s + R_c of motor and cable (observer, u_q')" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="Ohm" start="13.92" min="0"/>
+      <Real unit="Ohm" start="13.92" min="0" max="10000"/>
     </ScalarVariable>
     <ScalarVariable name="L_est" valueReference="3" description="Lumped inductance L_s + L_c of motor and cable (&gt; 0)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="H" displayUnit="mH" start="0.01426" min="0"/>
+      <Real unit="H" displayUnit="mH" start="0.01426" min="1e-6" max="10"/>
     </ScalarVariable>
     <ScalarVariable name="psi_f_est" valueReference="4" description="PM flux linkage estimate (&gt; 0)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="Wb" start="0.7" min="0"/>
+      <Real unit="Wb" start="0.7" min="0.001" max="100"/>
     </ScalarVariable>
     <ScalarVariable name="C_filter" valueReference="5" description="Output filter capacitance per phase (compensation i_w* = i_s* + j w C v)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="F" displayUnit="uF" start="5e-5" min="0"/>
+      <Real unit="F" displayUnit="uF" start="5e-5" min="0" max="0.1"/>
     </ScalarVariable>
     <ScalarVariable name="v_rect_est" valueReference="6" description="Rectifier voltage estimate 1.35 V_grid (DC-link feed-forward, &gt; 0)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="V" start="648" min="0"/>
+      <Real unit="V" start="648" min="1" max="100000"/>
     </ScalarVariable>
     <ScalarVariable name="L_dc_est" valueReference="7" description="DC-link inductance estimate (delay compensation, &gt; 0)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="H" displayUnit="mH" start="0.01" min="0"/>
+      <Real unit="H" displayUnit="mH" start="0.01" min="1e-6" max="10"/>
     </ScalarVariable>
     <ScalarVariable name="R_dc_est" valueReference="8" description="DC-link resistance estimate (feed-forward)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="Ohm" start="0.1" min="0"/>
+      <Real unit="Ohm" start="0.1" min="0" max="1000"/>
     </ScalarVariable>
     <ScalarVariable name="i_start" valueReference="9" description="Align current and I-f q-axis current (&gt; 0)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="A" start="7" min="0"/>
+      <Real unit="A" start="7" min="0.001" max="10000"/>
     </ScalarVariable>
     <ScalarVariable name="t_align" valueReference="10" description="End of the align stage, from enable" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="s" start="0.5" min="0"/>
+      <Real unit="s" start="0.5" min="1e-6" max="10000"/>
     </ScalarVariable>
     <ScalarVariable name="t_align_ramp" valueReference="11" description="Duration of the align current ramp (&lt;= t_align)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="s" start="0.2" min="0"/>
+      <Real unit="s" start="0.2" min="1e-6" max="10000"/>
     </ScalarVariable>
     <ScalarVariable name="theta_align" valueReference="12" description="Electrical angle of the align current; the virtual frame starts 90 deg behind it" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="rad" displayUnit="deg" start="0"/>
+      <Real unit="rad" displayUnit="deg" start="0" min="-6.283185307179586" max="6.283185307179586"/>
     </ScalarVariable>
     <ScalarVariable name="ramp_rate" valueReference="13" description="I-f speed ramp rate (&gt; 0)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="rpm/s" start="200" min="0"/>
+      <Real unit="rpm/s" start="200" min="0.001" max="1000000"/>
     </ScalarVariable>
     <ScalarVariable name="if_speed" valueReference="14" description="I-f final speed (&gt; 0)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="rpm" start="300" min="0"/>
+      <Real unit="rpm" start="300" min="1" max="100000"/>
     </ScalarVariable>
     <ScalarVariable name="t_compensate" valueReference="15" description="Start of the compensator (terminal 1), from enable" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="s" start="2.5" min="0"/>
+      <Real unit="s" start="2.5" min="0" max="1000000"/>
     </ScalarVariable>
     <ScalarVariable name="t_terminal2" valueReference="16" description="Switch to terminal 2 (baseline: to closed-loop sensorless), from enable" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="s" start="3" min="0"/>
+      <Real unit="s" start="3" min="0" max="1000000"/>
     </ScalarVariable>
     <ScalarVariable name="t_terminal3" valueReference="17" description="Switch to terminal 3, from enable" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="s" start="3.5" min="0"/>
+      <Real unit="s" start="3.5" min="0" max="1000000"/>
     </ScalarVariable>
     <ScalarVariable name="transition" valueReference="18" description="0: the three-terminal smooth transition; 1: baseline, direct switch at t_terminal2" causality="parameter" variability="fixed" initial="exact">
       <Integer start="0" min="0" max="1"/>
@@ -128,148 +128,148 @@
       <Boolean start="true"/>
     </ScalarVariable>
     <ScalarVariable name="observer_bandwidth" valueReference="20" description="Back-EMF observer low-pass corner (&gt; 0)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="rad/s" start="1000" min="0"/>
+      <Real unit="rad/s" start="1000" min="0.001" max="1000000"/>
     </ScalarVariable>
     <ScalarVariable name="pll_bandwidth" valueReference="21" description="PLL natural frequency (&gt; 0)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="rad/s" start="100" min="0"/>
+      <Real unit="rad/s" start="100" min="0.001" max="1000000"/>
     </ScalarVariable>
     <ScalarVariable name="pll_damping" valueReference="22" description="PLL damping ratio (&gt; 0)" causality="parameter" variability="fixed" initial="exact">
-      <Real start="1" min="0"/>
+      <Real start="1" min="0.01" max="100"/>
     </ScalarVariable>
     <ScalarVariable name="pll_e_floor" valueReference="23" description="EMF below which the PLL phase-detector gain is reduced in proportion" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="V" start="5" min="0"/>
+      <Real unit="V" start="5" min="1e-6" max="100000"/>
     </ScalarVariable>
     <ScalarVariable name="speed_filter_bandwidth" valueReference="24" description="Low-pass corner of speed_est (&gt; 0)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="rad/s" start="100" min="0"/>
+      <Real unit="rad/s" start="100" min="0.001" max="1000000"/>
     </ScalarVariable>
     <ScalarVariable name="current_kp" valueReference="25" description="Current-loop proportional gain, control frame [A/A]" causality="parameter" variability="fixed" initial="exact">
-      <Real start="0" min="0"/>
+      <Real start="0" min="0" max="100"/>
     </ScalarVariable>
     <ScalarVariable name="current_ki" valueReference="26" description="Current-loop integral gain, control frame" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="1/s" start="100" min="0"/>
+      <Real unit="1/s" start="100" min="0" max="1000000"/>
     </ScalarVariable>
     <ScalarVariable name="dc_kp" valueReference="27" description="DC-link current PI proportional gain" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="V/A" start="20" min="0"/>
+      <Real unit="V/A" start="20" min="0" max="10000"/>
     </ScalarVariable>
     <ScalarVariable name="dc_ki" valueReference="28" description="DC-link current PI integral gain" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="V/(A.s)" start="2000" min="0"/>
+      <Real unit="V/(A.s)" start="2000" min="0" max="100000000"/>
     </ScalarVariable>
     <ScalarVariable name="m_target" valueReference="29" description="Target modulation depth: i_dc_ref = |i_w*|/m_target, in (0, 1]" causality="parameter" variability="fixed" initial="exact">
-      <Real start="0.85" min="0" max="1"/>
+      <Real start="0.85" min="0.01" max="1"/>
     </ScalarVariable>
     <ScalarVariable name="i_dc_min" valueReference="30" description="Floor of the DC-link current reference" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="A" start="1" min="0"/>
+      <Real unit="A" start="1" min="0.001" max="10000"/>
     </ScalarVariable>
     <ScalarVariable name="i_dc_ramp_down" valueReference="31" description="Ramp-down rate of the DC-link current on stop and fault (&gt; 0)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="A/s" start="100" min="0"/>
+      <Real unit="A/s" start="100" min="0.001" max="10000000"/>
     </ScalarVariable>
     <ScalarVariable name="i_dc_off" valueReference="32" description="DC-link current below which a stopped drive sets duty_dc = 0" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="A" start="0.05" min="0"/>
+      <Real unit="A" start="0.05" min="0" max="10000"/>
     </ScalarVariable>
     <ScalarVariable name="speed_kp" valueReference="33" description="Speed PI proportional gain" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="A/rpm" start="0.08" min="0"/>
+      <Real unit="A/rpm" start="0.08" min="0" max="1000"/>
     </ScalarVariable>
     <ScalarVariable name="speed_ki" valueReference="34" description="Speed PI integral gain" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="A/(rpm.s)" start="1" min="0"/>
+      <Real unit="A/(rpm.s)" start="1" min="0" max="100000"/>
     </ScalarVariable>
     <ScalarVariable name="iq_max" valueReference="35" description="Limit of the torque current and of iq_ref (&gt; 0)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="A" start="10" min="0"/>
+      <Real unit="A" start="10" min="0.001" max="10000"/>
     </ScalarVariable>
     <ScalarVariable name="cos_min" valueReference="36" description="Floor of cos(theta_comp) in iq* = i_T*/cos(theta_comp)" causality="parameter" variability="fixed" initial="exact">
-      <Real start="0.2" min="0" max="1"/>
+      <Real start="0.2" min="0.01" max="1"/>
     </ScalarVariable>
     <ScalarVariable name="speed_ref_min" valueReference="37" description="Lowest accepted speed reference (sensorless needs EMF; stop with enable)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="rpm" start="100" min="0"/>
+      <Real unit="rpm" start="100" min="0.001" max="100000"/>
     </ScalarVariable>
     <ScalarVariable name="speed_ref_max" valueReference="38" description="Highest accepted speed reference" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="rpm" start="900" min="0"/>
+      <Real unit="rpm" start="900" min="0.001" max="100000"/>
     </ScalarVariable>
     <ScalarVariable name="speed_ref_rate" valueReference="39" description="Rate limit of the speed reference in closed loop (&gt; 0)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="rpm/s" start="200" min="0"/>
+      <Real unit="rpm/s" start="200" min="0.001" max="10000000"/>
     </ScalarVariable>
     <ScalarVariable name="comp_gain" valueReference="40" description="Compensator gain: d(theta_comp)/dt = k wrap(theta* - theta_est - theta_comp)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="1/s" start="20" min="0"/>
+      <Real unit="1/s" start="20" min="0.001" max="1000000"/>
     </ScalarVariable>
     <ScalarVariable name="comp_tol" valueReference="41" description="Terminal-2 guard: compensator error below this" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="rad" displayUnit="deg" start="0.017453292519943295" min="0"/>
+      <Real unit="rad" displayUnit="deg" start="0.017453292519943295" min="1e-12" max="3.141592653589793"/>
     </ScalarVariable>
     <ScalarVariable name="e_min_switch" valueReference="42" description="Terminal-switch guard: least estimated EMF magnitude" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="V" start="20" min="0"/>
+      <Real unit="V" start="20" min="0" max="100000"/>
     </ScalarVariable>
     <ScalarVariable name="po_step" valueReference="43" description="First perturb-and-observe step on theta_comp (&gt; 0)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="rad" displayUnit="deg" start="0.06981317007977318" min="0"/>
+      <Real unit="rad" displayUnit="deg" start="0.06981317007977318" min="1e-6" max="3.141592653589793"/>
     </ScalarVariable>
     <ScalarVariable name="po_step_min" valueReference="44" description="Smallest P&amp;O step and probe half-width (&gt; 0)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="rad" displayUnit="deg" start="0.017453292519943295" min="0"/>
+      <Real unit="rad" displayUnit="deg" start="0.017453292519943295" min="1e-6" max="3.141592653589793"/>
     </ScalarVariable>
     <ScalarVariable name="po_step_max" valueReference="45" description="Largest P&amp;O step" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="rad" displayUnit="deg" start="0.4188790204786391" min="0"/>
+      <Real unit="rad" displayUnit="deg" start="0.4188790204786391" min="1e-6" max="3.141592653589793"/>
     </ScalarVariable>
     <ScalarVariable name="po_grow" valueReference="46" description="P&amp;O step growth while u_q' improves (&gt; 1)" causality="parameter" variability="fixed" initial="exact">
-      <Real start="2" min="1"/>
+      <Real start="2" min="1" max="10"/>
     </ScalarVariable>
     <ScalarVariable name="po_shrink" valueReference="47" description="P&amp;O step factor on a reversal, in (0, 1)" causality="parameter" variability="fixed" initial="exact">
-      <Real start="0.5" min="0" max="1"/>
+      <Real start="0.5" min="0.01" max="0.99"/>
     </ScalarVariable>
     <ScalarVariable name="po_cycles" valueReference="48" description="Samples averaged per P&amp;O observation of u_q'" causality="parameter" variability="fixed" initial="exact">
-      <Integer start="50" min="1"/>
+      <Integer start="50" min="1" max="1000000"/>
     </ScalarVariable>
     <ScalarVariable name="po_settle_cycles" valueReference="49" description="Samples waited after each P&amp;O move (speed loop settling)" causality="parameter" variability="fixed" initial="exact">
-      <Integer start="50" min="0"/>
+      <Integer start="50" min="0" max="1000000"/>
     </ScalarVariable>
     <ScalarVariable name="po_slew" valueReference="50" description="Slew rate of theta_comp toward the P&amp;O target (&gt; 0)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="rad/s" start="20" min="0"/>
+      <Real unit="rad/s" start="20" min="0.001" max="1000000"/>
     </ScalarVariable>
     <ScalarVariable name="po_tol" valueReference="51" description="P&amp;O converged when the probed optimum moves less than this" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="rad" displayUnit="deg" start="0.003490658503988659" min="0"/>
+      <Real unit="rad" displayUnit="deg" start="0.003490658503988659" min="0" max="3.141592653589793"/>
     </ScalarVariable>
     <ScalarVariable name="po_probe_rounds" valueReference="52" description="Largest number of symmetric probe rounds" causality="parameter" variability="fixed" initial="exact">
-      <Integer start="8" min="1"/>
+      <Integer start="8" min="1" max="1000"/>
     </ScalarVariable>
     <ScalarVariable name="po_timeout" valueReference="53" description="Time after t_terminal3 after which P&amp;O stops at its best point" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="s" start="1" min="0"/>
+      <Real unit="s" start="1" min="0.001" max="1000000"/>
     </ScalarVariable>
     <ScalarVariable name="i_max" valueReference="54" description="Over-current threshold on each measured phase current and on i_dc (&gt; 0)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="A" start="15" min="0"/>
+      <Real unit="A" start="15" min="0.001" max="100000"/>
     </ScalarVariable>
     <ScalarVariable name="los_speed_error" valueReference="55" description="Loss of synchronism: largest |speed_est - commanded speed|" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="rpm" start="150" min="0"/>
+      <Real unit="rpm" start="150" min="0.001" max="100000"/>
     </ScalarVariable>
     <ScalarVariable name="los_emf_ratio_min" valueReference="56" description="Loss of synchronism: least |e_est|/(psi_f_est |w_e_est|)" causality="parameter" variability="fixed" initial="exact">
-      <Real start="0.5" min="0"/>
+      <Real start="0.5" min="0" max="100"/>
     </ScalarVariable>
     <ScalarVariable name="los_emf_ratio_max" valueReference="57" description="Loss of synchronism: largest |e_est|/(psi_f_est |w_e_est|)" causality="parameter" variability="fixed" initial="exact">
-      <Real start="2" min="0"/>
+      <Real start="2" min="0.001" max="1000"/>
     </ScalarVariable>
     <ScalarVariable name="los_time" valueReference="58" description="Loss of synchronism: how long a violation must last" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="s" start="0.2" min="0"/>
+      <Real unit="s" start="0.2" min="1e-6" max="1000000"/>
     </ScalarVariable>
     <ScalarVariable name="los_min_speed" valueReference="59" description="Loss-of-synchronism checks run only above this commanded speed" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="rpm" start="100" min="0"/>
+      <Real unit="rpm" start="100" min="0" max="100000"/>
     </ScalarVariable>
     <ScalarVariable name="i_a" valueReference="60" description="Measured line current into the cable, phase a (plant output i_a)" causality="input" variability="continuous">
-      <Real unit="A" start="0"/>
+      <Real unit="A" start="0" min="-10000" max="10000"/>
     </ScalarVariable>
     <ScalarVariable name="i_b" valueReference="61" description="Measured line current, phase b" causality="input" variability="continuous">
-      <Real unit="A" start="0"/>
+      <Real unit="A" start="0" min="-10000" max="10000"/>
     </ScalarVariable>
     <ScalarVariable name="i_c" valueReference="62" description="Measured line current, phase c" causality="input" variability="continuous">
-      <Real unit="A" start="0"/>
+      <Real unit="A" start="0" min="-10000" max="10000"/>
     </ScalarVariable>
     <ScalarVariable name="v_a" valueReference="63" description="Measured filter capacitor voltage, phase a (plant output v_a)" causality="input" variability="continuous">
-      <Real unit="V" start="0"/>
+      <Real unit="V" start="0" min="-100000" max="100000"/>
     </ScalarVariable>
     <ScalarVariable name="v_b" valueReference="64" description="Measured filter capacitor voltage, phase b" causality="input" variability="continuous">
-      <Real unit="V" start="0"/>
+      <Real unit="V" start="0" min="-100000" max="100000"/>
     </ScalarVariable>
     <ScalarVariable name="v_c" valueReference="65" description="Measured filter capacitor voltage, phase c" causality="input" variability="continuous">
-      <Real unit="V" start="0"/>
+      <Real unit="V" start="0" min="-100000" max="100000"/>
     </ScalarVariable>
     <ScalarVariable name="i_dc" valueReference="66" description="Measured DC-link current" causality="input" variability="continuous">
-      <Real unit="A" start="0"/>
+      <Real unit="A" start="0" min="-10000" max="10000"/>
     </ScalarVariable>
     <ScalarVariable name="speed_ref" valueReference="67" description="Speed reference (closed loop)" causality="input" variability="continuous">
-      <Real unit="rpm" start="300"/>
+      <Real unit="rpm" start="300" min="-100000" max="100000"/>
     </ScalarVariable>
     <ScalarVariable name="enable" valueReference="68" description="Run command: a rising edge starts from standstill (also after a fault); false stops" causality="input" variability="discrete">
       <Boolean start="true"/>
@@ -316,7 +316,7 @@
     <ScalarVariable name="mode" valueReference="82" description="0 stopped, 1 align, 2 if, 3 compensate, 4 terminal2, 5 terminal3, 6 sensorless, 7 fault" causality="output" variability="discrete" initial="calculated">
       <Integer/>
     </ScalarVariable>
-    <ScalarVariable name="fault" valueReference="83" description="0 none, 1 loss of synchronism, 2 over-current, 3 invalid input (see documentation)" causality="output" variability="discrete" initial="calculated">
+    <ScalarVariable name="fault" valueReference="83" description="0 none, 1 loss of synchronism, 2 over-current, 3 invalid input, 4 non-finite computation (see documentation)" causality="output" variability="discrete" initial="calculated">
       <Integer/>
     </ScalarVariable>
   </ModelVariables>

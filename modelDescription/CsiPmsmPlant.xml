@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="CsiPmsmPlant" guid="{0fa4922f-0d7b-d21b-51fe-5c1cb0078c3a}" description="CSI-fed surface PMSM submersible-pump drive: diode front end with asymmetric H-bridge, DC-link inductor, averaged current-source inverter, output filter capacitors, long cable (series R-L or one pi section), SPMSM and pump load with breakaway friction." version="0.1.0" generationTool="csifoc 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="CsiPmsmPlant" guid="{87b88638-5ae8-e8a7-aa30-81a7ebb56d5a}" description="CSI-fed surface PMSM submersible-pump drive: diode front end with asymmetric H-bridge, DC-link inductor, averaged current-source inverter, output filter capacitors, long cable (series R-L or one pi section), SPMSM and pump load with breakaway friction." version="0.1.0" generationTool="csifoc 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="CsiPmsmPlant" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="A">
@@ -58,63 +58,63 @@
   <DefaultExperiment startTime="0" stopTime="5" stepSize="0.0001"/>
   <ModelVariables>
     <ScalarVariable name="R_s" valueReference="0" description="Stator resistance per phase" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="Ohm" start="2.16" min="0"/>
+      <Real unit="Ohm" start="2.16" min="0" max="1000"/>
     </ScalarVariable>
-    <ScalarVariable name="L_s" valueReference="1" description="Stator inductance per phase (&gt; 0)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="H" displayUnit="mH" start="0.00456" min="0"/>
+    <ScalarVariable name="L_s" valueReference="1" description="Stator inductance per phase (&gt;= 1e-6 H)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="H" displayUnit="mH" start="0.00456" min="0" max="10"/>
     </ScalarVariable>
     <ScalarVariable name="R_c" valueReference="2" description="Cable series resistance per phase" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="Ohm" start="11.76" min="0"/>
+      <Real unit="Ohm" start="11.76" min="0" max="1000"/>
     </ScalarVariable>
-    <ScalarVariable name="L_c" valueReference="3" description="Cable series inductance per phase (&gt; 0)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="H" displayUnit="mH" start="0.0097" min="0"/>
+    <ScalarVariable name="L_c" valueReference="3" description="Cable series inductance per phase (&gt;= 1e-6 H)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="H" displayUnit="mH" start="0.0097" min="0" max="10"/>
     </ScalarVariable>
-    <ScalarVariable name="C_c" valueReference="4" description="Cable shunt capacitance per phase (pi section: half at each end)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="F" displayUnit="uF" start="1.11e-7" min="0"/>
+    <ScalarVariable name="C_c" valueReference="4" description="Cable shunt capacitance per phase (pi section: half at each end; &gt; 0 with cable_model = 1)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="F" displayUnit="uF" start="1.11e-7" min="0" max="0.001"/>
     </ScalarVariable>
     <ScalarVariable name="pole_pairs" valueReference="5" description="Motor pole pairs P" causality="parameter" variability="fixed" initial="exact">
-      <Integer start="6" min="1"/>
+      <Integer start="6" min="1" max="100"/>
     </ScalarVariable>
-    <ScalarVariable name="V_grid" valueReference="6" description="Grid line-to-line rms voltage; v_rect = 1.35 V_grid (&gt; 0)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="V" start="480" min="0"/>
+    <ScalarVariable name="V_grid" valueReference="6" description="Grid line-to-line rms voltage; v_rect = 1.35 V_grid (&gt;= 1 V)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="V" start="480" min="0" max="100000"/>
     </ScalarVariable>
-    <ScalarVariable name="f_grid" valueReference="7" description="Grid frequency (&gt; 0)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="Hz" start="60" min="0"/>
+    <ScalarVariable name="f_grid" valueReference="7" description="Grid frequency (&gt;= 1 Hz)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="Hz" start="60" min="0" max="1000"/>
     </ScalarVariable>
-    <ScalarVariable name="L_dc" valueReference="8" description="DC-link inductance (&gt; 0)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="H" displayUnit="mH" start="0.01" min="0"/>
+    <ScalarVariable name="L_dc" valueReference="8" description="DC-link inductance (&gt;= 1e-6 H)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="H" displayUnit="mH" start="0.01" min="0" max="10"/>
     </ScalarVariable>
-    <ScalarVariable name="C_o" valueReference="9" description="CSI output filter capacitance per phase, Y-equivalent (&gt; 0)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="F" displayUnit="uF" start="5e-5" min="0"/>
+    <ScalarVariable name="C_o" valueReference="9" description="CSI output filter capacitance per phase, Y-equivalent (&gt;= 1e-9 F)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="F" displayUnit="uF" start="5e-5" min="0" max="1"/>
     </ScalarVariable>
-    <ScalarVariable name="psi_f" valueReference="10" description="Permanent-magnet flux linkage (&gt; 0)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="Wb" start="0.7" min="0"/>
+    <ScalarVariable name="psi_f" valueReference="10" description="Permanent-magnet flux linkage (&gt;= 1e-4 Wb)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="Wb" start="0.7" min="0" max="100"/>
     </ScalarVariable>
-    <ScalarVariable name="J" valueReference="11" description="Rotor plus pump inertia (&gt; 0)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="kg.m2" start="0.08" min="0"/>
+    <ScalarVariable name="J" valueReference="11" description="Rotor plus pump inertia (&gt;= 1e-6 kg.m2)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="kg.m2" start="0.08" min="0" max="10000"/>
     </ScalarVariable>
     <ScalarVariable name="B" valueReference="12" description="Viscous friction" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="N.m.s/rad" start="0.005" min="0"/>
+      <Real unit="N.m.s/rad" start="0.005" min="0" max="1000"/>
     </ScalarVariable>
     <ScalarVariable name="k_pump" valueReference="13" description="Pump load coefficient: T = k_pump w|w|" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="N.m.s2/rad2" start="0.011" min="0"/>
+      <Real unit="N.m.s2/rad2" start="0.011" min="0" max="1000"/>
     </ScalarVariable>
     <ScalarVariable name="T_break" valueReference="14" description="Breakaway (Coulomb) friction torque" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="N.m" start="2.2" min="0"/>
+      <Real unit="N.m" start="2.2" min="0" max="100000"/>
     </ScalarVariable>
     <ScalarVariable name="R_dc" valueReference="15" description="DC-link resistance" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="Ohm" start="0.1" min="0"/>
+      <Real unit="Ohm" start="0.1" min="0" max="1000"/>
     </ScalarVariable>
     <ScalarVariable name="theta0" valueReference="16" description="Initial electrical rotor angle" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="rad" displayUnit="deg" start="0.3"/>
+      <Real unit="rad" displayUnit="deg" start="0.3" min="-1000" max="1000"/>
     </ScalarVariable>
     <ScalarVariable name="cable_model" valueReference="17" description="0: series R-L cable; 1: one pi section" causality="parameter" variability="fixed" initial="exact">
       <Integer start="0" min="0" max="1"/>
     </ScalarVariable>
-    <ScalarVariable name="h_max" valueReference="18" description="Largest internal integration step (&gt; 0)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="s" start="5e-6" min="0" max="0.001"/>
+    <ScalarVariable name="h_max" valueReference="18" description="Upper bound on the internal step: ceil(h/h_max) equal steps per communication step h, shorter ones around stick/slip and diode events" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="s" start="5e-5" min="1e-7" max="0.001"/>
     </ScalarVariable>
-    <ScalarVariable name="m_a" valueReference="19" description="CSI modulation, phase a (common mode removed, |m_alphabeta| limited to 1)" causality="input" variability="continuous">
+    <ScalarVariable name="m_a" valueReference="19" description="CSI modulation, phase a (any finite value: common mode removed, |m_alphabeta| limited to 1)" causality="input" variability="continuous">
       <Real start="0"/>
     </ScalarVariable>
     <ScalarVariable name="m_b" valueReference="20" description="CSI modulation, phase b" causality="input" variability="continuous">

@@ -139,6 +139,26 @@ fn paper_scenario_reaches_the_aimed_figures() {
     assert!(m.dn_t12 <= 1.0, "dn_t12 = {} rpm", m.dn_t12);
 }
 
+/// The plant's stick/slip regime in the closed loop: during align the rotor breaks away,
+/// swings onto the current vector, stops and then stays exactly at rest (speed 0.0, angle
+/// constant) until I-f starts at 0.5 s — no creep at ω ≈ 0⁺ (before the regime fix it crept
+/// at about 0.001 rpm from 0.24 s to 0.5 s).
+#[test]
+fn paper_scenario_rotor_parks_in_align_and_stays_exactly_at_rest_until_if() {
+    let tr = &run("paper").trace;
+    let in_window = |t: f64| (0.3..0.5).contains(&t);
+    let moved = tr.time.iter().zip(&tr.speed).any(|(t, n)| *t < 0.3 && *n != 0.0);
+    assert!(moved, "the rotor should break away and swing onto the vector during align");
+    let parked: Vec<(f64, f64, f64)> =
+        (0..tr.len()).filter(|&k| in_window(tr.time[k])).map(|k| (tr.time[k], tr.speed[k], tr.theta_e[k])).collect();
+    assert!(parked.len() > 10, "no samples in [0.3, 0.5) s");
+    let theta = parked[0].2;
+    for (t, n, th) in parked {
+        assert_eq!(n, 0.0, "t = {t}: the parked rotor turns at {n} rpm");
+        assert_eq!(th, theta, "t = {t}: the parked rotor crept");
+    }
+}
+
 #[test]
 fn baseline_direct_switch_disturbs_speed_more_than_the_method() {
     let b = run("baseline");

@@ -29,6 +29,11 @@ impl SampleClock {
         self.t0 + k as f64 * self.ts
     }
 
+    /// Whether the clock runs with period `ts` from a finite origin (a restored clock).
+    pub fn is_consistent(&self, ts: f64) -> bool {
+        self.ts == ts && self.t0.is_finite()
+    }
+
     /// Index of the next sample to run.
     pub fn next_index(&self) -> u64 {
         self.next_k

@@ -32,6 +32,11 @@ pub struct CurrentControl {
 }
 
 impl CurrentControl {
+    /// Whether the integrator is finite.
+    pub fn is_finite(&self) -> bool {
+        self.integ.is_finite()
+    }
+
     /// Inverter current reference `i_w*` (A) in the control frame from the line-current
     /// reference `i_ref` and measurement `i_meas`, the capacitor voltage `v_meas` (control
     /// frame) and the control-frame speed `omega` (rad/s).

@@ -55,6 +55,11 @@ pub struct DcLink {
 }
 
 impl DcLink {
+    /// Whether every state value is finite.
+    pub fn is_finite(&self) -> bool {
+        self.pi.is_finite() && self.m_applied.is_finite() && self.duty_applied.is_finite()
+    }
+
     /// DC-link current (A) expected at the instant a new output takes effect: the
     /// measurement itself without delay, else one Euler step of
     /// `L_dc di_dc/dt = duty·v_rect − v_inv − R_dc i_dc` (DESIGN §3) over the interval

@@ -81,6 +81,16 @@ const I_DC_DIVISOR_MIN: f64 = 1e-9;
 /// Seconds per minute over one revolution in radians: rpm = rad/s · 60/(2π).
 const RPM_PER_RAD_S: f64 = 60.0 / (2.0 * PI);
 
+/// Largest magnitude of a measured current (`i_a`, `i_b`, `i_c`, `i_dc`) the controller
+/// accepts (A); beyond it (or not finite) the input is invalid (fault 3). The FMU declares
+/// it as the inputs' min/max.
+pub const MAX_CURRENT: f64 = 1e4;
+/// Largest magnitude of a measured voltage (`v_a`, `v_b`, `v_c`) accepted (V).
+pub const MAX_VOLTAGE: f64 = 1e5;
+/// Largest magnitude of the speed reference accepted (rpm) (it is then clamped to
+/// [`ControllerParams::speed_ref_min`], `speed_ref_max`).
+pub const MAX_SPEED_REF: f64 = 1e5;
+
 /// Operating mode (FMU integer output `mode`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[repr(i32)]
@@ -150,14 +160,18 @@ pub enum FaultCode {
     LossOfSync = 1,
     /// 2: over-current — a measured phase current or `i_dc` above `i_max`.
     OverCurrent = 2,
-    /// 3: invalid input — a measurement or `speed_ref` is NaN or infinite.
+    /// 3: invalid input — a measurement or `speed_ref` is NaN, infinite or outside its
+    /// range ([`MAX_CURRENT`], [`MAX_VOLTAGE`], [`MAX_SPEED_REF`]).
     InvalidInput = 3,
+    /// 4: a computed output was not finite (an overflow at the edge of the parameter and
+    /// input ranges); the cycle's outputs were replaced by the safe state.
+    NonFinite = 4,
 }
 
 impl FaultCode {
     /// All codes, in numeric order (for documentation generators).
-    pub const ALL: [FaultCode; 4] =
-        [FaultCode::None, FaultCode::LossOfSync, FaultCode::OverCurrent, FaultCode::InvalidInput];
+    pub const ALL: [FaultCode; 5] =
+        [FaultCode::None, FaultCode::LossOfSync, FaultCode::OverCurrent, FaultCode::InvalidInput, FaultCode::NonFinite];
 
     /// One-sentence description used to document the codes in the FMU.
     pub fn describe(self) -> &'static str {
@@ -169,7 +183,14 @@ impl FaultCode {
                  for los_time, above los_min_speed"
             }
             FaultCode::OverCurrent => "over-current: a measured phase current or i_dc above i_max",
-            FaultCode::InvalidInput => "invalid input: a measurement or speed_ref is NaN or infinite",
+            FaultCode::InvalidInput => {
+                "invalid input: a measurement or speed_ref is NaN, infinite or outside its range \
+                 (currents |i| <= 1e4 A, voltages |v| <= 1e5 V, |speed_ref| <= 1e5 rpm)"
+            }
+            FaultCode::NonFinite => {
+                "non-finite computation: an output computed at a sample was NaN or infinite (an overflow at the \
+                 edge of the parameter and input ranges); the outputs of that sample were replaced by the safe state"
+            }
         }
     }
 
@@ -238,6 +259,55 @@ pub struct ControllerOutputs {
     pub fault: FaultCode,
 }
 
+impl ControllerOutputs {
+    /// The Real outputs with their FMU names.
+    fn reals(&self) -> [(&'static str, f64); 13] {
+        [
+            ("m_a", self.m_a),
+            ("m_b", self.m_b),
+            ("m_c", self.m_c),
+            ("duty_dc", self.duty_dc),
+            ("theta_est", self.theta_est),
+            ("speed_est", self.speed_est),
+            ("theta_ctrl", self.theta_ctrl),
+            ("theta_virtual", self.theta_virtual),
+            ("theta_comp", self.theta_comp),
+            ("id_ctrl", self.id_ctrl),
+            ("iq_ctrl", self.iq_ctrl),
+            ("iq_ref", self.iq_ref),
+            ("i_dc_ref", self.i_dc_ref),
+        ]
+    }
+
+    /// The first output that is not finite, with its value.
+    pub fn first_non_finite(&self) -> Option<(&'static str, f64)> {
+        self.reals().into_iter().find(|(_, v)| !v.is_finite())
+    }
+
+    /// Replaces every non-finite output by 0.
+    fn zero_non_finite(&mut self) {
+        for x in [
+            &mut self.m_a,
+            &mut self.m_b,
+            &mut self.m_c,
+            &mut self.duty_dc,
+            &mut self.theta_est,
+            &mut self.speed_est,
+            &mut self.theta_ctrl,
+            &mut self.theta_virtual,
+            &mut self.theta_comp,
+            &mut self.id_ctrl,
+            &mut self.iq_ctrl,
+            &mut self.iq_ref,
+            &mut self.i_dc_ref,
+        ] {
+            if !x.is_finite() {
+                *x = 0.0;
+            }
+        }
+    }
+}
+
 impl Default for ControllerOutputs {
     fn default() -> ControllerOutputs {
         ControllerOutputs {
@@ -292,6 +362,19 @@ pub enum ControllerEvent {
         /// Measured values behind it.
         detail: String,
     },
+}
+
+impl ControllerEvent {
+    /// The same event with its time moved by `dt` (s): a caller that runs the controller
+    /// on the time since a start time reports absolute times.
+    pub fn shifted(mut self, dt: f64) -> ControllerEvent {
+        match &mut self {
+            ControllerEvent::ModeChange { time, .. }
+            | ControllerEvent::GuardWaiting { time, .. }
+            | ControllerEvent::Fault { time, .. } => *time += dt,
+        }
+        self
+    }
 }
 
 impl fmt::Display for ControllerEvent {
@@ -421,6 +504,54 @@ impl Controller {
         })
     }
 
+    /// Checks a controller that did not come from [`Controller::new`] and stepping (one
+    /// restored from serialized bytes) as strictly as `new` checks its parameters: the
+    /// parameters themselves, the constants derived from them, the sample clock, and that
+    /// every state and output is finite.
+    pub fn validate(&self) -> Result<(), ControllerError> {
+        self.params.validate()?;
+        let state = |message: String| Err(ControllerError { parameter: "state", message });
+        if self.derived != Derived::new(&self.params) {
+            return state("the constants derived from the parameters do not match the parameters".into());
+        }
+        if !self.clock.is_consistent(self.params.ts) {
+            return state(format!("the sample clock does not run with Ts = {} s", self.params.ts));
+        }
+        let scalars = [
+            ("t_start", self.t_start),
+            ("omega_f", self.omega_f),
+            ("theta_v", self.theta_v),
+            ("omega_v", self.omega_v),
+            ("theta_comp", self.theta_comp),
+            ("comp_err", self.comp_err),
+            ("n_ref", self.n_ref),
+            ("los_timer", self.los_timer),
+            ("i_dc_ref", self.i_dc_ref),
+            ("pending_duty", self.pending_duty),
+            ("pending_m", self.pending_m.re),
+            ("pending_m", self.pending_m.im),
+        ];
+        if let Some((name, v)) = scalars.into_iter().find(|(_, v)| !v.is_finite()) {
+            return state(format!("`{name}` = {v} is not finite"));
+        }
+        if let Some((name, v)) = self.out.first_non_finite() {
+            return state(format!("output `{name}` = {v} is not finite"));
+        }
+        for (block, finite) in [
+            ("observer", self.obs.is_finite()),
+            ("PLL", self.pll.is_finite()),
+            ("speed PI", self.speed_pi.is_finite()),
+            ("current loop", self.cur.is_finite()),
+            ("DC-link loop", self.dc.is_finite()),
+            ("perturb and observe", self.po.is_finite()),
+        ] {
+            if !finite {
+                return state(format!("the {block} state is not finite"));
+            }
+        }
+        Ok(())
+    }
+
     /// The parameters in use.
     pub fn params(&self) -> &ControllerParams {
         &self.params
@@ -462,12 +593,31 @@ impl Controller {
     // One control cycle
     // ---------------------------------------------------------------------------------
 
-    /// One control cycle at sample instant `tk`.
+    /// One control cycle at sample instant `tk`, then the check of its own outputs: a
+    /// non-finite output is a fault ([`FaultCode::NonFinite`]) with the safe outputs,
+    /// never a result.
     fn sample(&mut self, tk: f64, inp: &ControllerInputs, ev: &mut Vec<ControllerEvent>) {
-        // Invalid input (DESIGN §4 step 7): latch the fault, safe outputs.
-        if let Some(name) = first_non_finite(inp) {
+        self.cycle(tk, inp, ev);
+        if let Some((name, value)) = self.out.first_non_finite() {
             if self.mode != Mode::Fault {
-                let detail = format!("input `{name}` is not finite");
+                let detail = format!("output `{name}` = {value} is not finite; the safe state replaces this sample");
+                self.enter_fault(tk, FaultCode::NonFinite, detail, ev);
+            }
+            self.dc.rest();
+            if !self.i_dc_ref.is_finite() {
+                self.i_dc_ref = 0.0;
+            }
+            self.safe_step(inp.i_dc);
+            self.out.zero_non_finite();
+        }
+    }
+
+    /// The control cycle proper.
+    fn cycle(&mut self, tk: f64, inp: &ControllerInputs, ev: &mut Vec<ControllerEvent>) {
+        // Invalid input (DESIGN §4 step 7): latch the fault, safe outputs.
+        if let Some((name, value)) = first_invalid(inp) {
+            if self.mode != Mode::Fault {
+                let detail = format!("input `{name}` = {value} is not finite or outside its range");
                 self.enter_fault(tk, FaultCode::InvalidInput, detail, ev);
             }
             self.enable_prev = inp.enable;
@@ -947,21 +1097,21 @@ impl Controller {
     }
 }
 
-/// Name of the first non-finite input, if any.
-fn first_non_finite(inp: &ControllerInputs) -> Option<&'static str> {
+/// The first input that is not finite or outside its range, with its value.
+fn first_invalid(inp: &ControllerInputs) -> Option<(&'static str, f64)> {
     [
-        ("i_a", inp.i_a),
-        ("i_b", inp.i_b),
-        ("i_c", inp.i_c),
-        ("v_a", inp.v_a),
-        ("v_b", inp.v_b),
-        ("v_c", inp.v_c),
-        ("i_dc", inp.i_dc),
-        ("speed_ref", inp.speed_ref),
+        ("i_a", inp.i_a, MAX_CURRENT),
+        ("i_b", inp.i_b, MAX_CURRENT),
+        ("i_c", inp.i_c, MAX_CURRENT),
+        ("v_a", inp.v_a, MAX_VOLTAGE),
+        ("v_b", inp.v_b, MAX_VOLTAGE),
+        ("v_c", inp.v_c, MAX_VOLTAGE),
+        ("i_dc", inp.i_dc, MAX_CURRENT),
+        ("speed_ref", inp.speed_ref, MAX_SPEED_REF),
     ]
     .into_iter()
-    .find(|(_, v)| !v.is_finite())
-    .map(|(n, _)| n)
+    .find(|(_, v, limit)| !v.is_finite() || v.abs() > *limit)
+    .map(|(n, v, _)| (n, v))
 }
 
 #[cfg(test)]

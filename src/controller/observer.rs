@@ -37,6 +37,11 @@ pub struct EmfObserver {
 }
 
 impl EmfObserver {
+    /// Whether every state value is finite.
+    pub fn is_finite(&self) -> bool {
+        self.i_prev.is_finite() && self.v_prev.is_finite() && self.e_hat.is_finite()
+    }
+
     /// Filter coefficient `a = 1 − e^{−ω_o Ts}` for observer bandwidth `omega_o` (rad/s).
     pub fn coefficient(omega_o: f64, ts: f64) -> f64 {
         1.0 - (-omega_o * ts).exp()

@@ -6,6 +6,7 @@
 //! the field says so, everything else SI.
 
 use serde::{Deserialize, Serialize};
+use std::f64::consts::{PI, TAU};
 use std::fmt;
 
 /// Startup transition of DESIGN §4 (FMU integer parameter `transition`).
@@ -45,6 +46,88 @@ impl fmt::Display for ControllerError {
 }
 
 impl std::error::Error for ControllerError {}
+
+/// The allowed range of one numeric parameter (inclusive), with its FMU name and unit.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ParamRange {
+    /// FMU parameter name.
+    pub name: &'static str,
+    /// Smallest accepted value.
+    pub min: f64,
+    /// Largest accepted value.
+    pub max: f64,
+    /// Unit as in the FMU (`""` for dimensionless).
+    pub unit: &'static str,
+}
+
+/// Number of numeric parameters (all but `transition` and `computation_delay`).
+pub const NUMERIC_PARAMETERS: usize = 58;
+
+/// The range of every numeric parameter, in FMU order: every value inside it is
+/// workable on its own (finite results for inputs within their declared ranges); the
+/// cross-checks of [`ControllerParams::validate`] come on top. The FMU declares the same
+/// bounds as `min`/`max` (a test of the FMU binding checks they agree), so `fmi2SetReal`
+/// refuses values outside at once.
+pub const RANGES: [ParamRange; NUMERIC_PARAMETERS] = [
+    ParamRange { name: "Ts", min: 1e-6, max: 1e-2, unit: "s" },
+    ParamRange { name: "pole_pairs", min: 1.0, max: 100.0, unit: "" },
+    ParamRange { name: "R_est", min: 0.0, max: 1e4, unit: "Ohm" },
+    ParamRange { name: "L_est", min: 1e-6, max: 10.0, unit: "H" },
+    ParamRange { name: "psi_f_est", min: 1e-3, max: 100.0, unit: "Wb" },
+    ParamRange { name: "C_filter", min: 0.0, max: 0.1, unit: "F" },
+    ParamRange { name: "v_rect_est", min: 1.0, max: 1e5, unit: "V" },
+    ParamRange { name: "L_dc_est", min: 1e-6, max: 10.0, unit: "H" },
+    ParamRange { name: "R_dc_est", min: 0.0, max: 1e3, unit: "Ohm" },
+    ParamRange { name: "i_start", min: 1e-3, max: 1e4, unit: "A" },
+    ParamRange { name: "t_align", min: 1e-6, max: 1e4, unit: "s" },
+    ParamRange { name: "t_align_ramp", min: 1e-6, max: 1e4, unit: "s" },
+    ParamRange { name: "theta_align", min: -TAU, max: TAU, unit: "rad" },
+    ParamRange { name: "ramp_rate", min: 1e-3, max: 1e6, unit: "rpm/s" },
+    ParamRange { name: "if_speed", min: 1.0, max: 1e5, unit: "rpm" },
+    ParamRange { name: "t_compensate", min: 0.0, max: 1e6, unit: "s" },
+    ParamRange { name: "t_terminal2", min: 0.0, max: 1e6, unit: "s" },
+    ParamRange { name: "t_terminal3", min: 0.0, max: 1e6, unit: "s" },
+    ParamRange { name: "observer_bandwidth", min: 1e-3, max: 1e6, unit: "rad/s" },
+    ParamRange { name: "pll_bandwidth", min: 1e-3, max: 1e6, unit: "rad/s" },
+    ParamRange { name: "pll_damping", min: 0.01, max: 100.0, unit: "" },
+    ParamRange { name: "pll_e_floor", min: 1e-6, max: 1e5, unit: "V" },
+    ParamRange { name: "speed_filter_bandwidth", min: 1e-3, max: 1e6, unit: "rad/s" },
+    ParamRange { name: "current_kp", min: 0.0, max: 100.0, unit: "A/A" },
+    ParamRange { name: "current_ki", min: 0.0, max: 1e6, unit: "1/s" },
+    ParamRange { name: "dc_kp", min: 0.0, max: 1e4, unit: "V/A" },
+    ParamRange { name: "dc_ki", min: 0.0, max: 1e8, unit: "V/(A.s)" },
+    ParamRange { name: "m_target", min: 0.01, max: 1.0, unit: "" },
+    ParamRange { name: "i_dc_min", min: 1e-3, max: 1e4, unit: "A" },
+    ParamRange { name: "i_dc_ramp_down", min: 1e-3, max: 1e7, unit: "A/s" },
+    ParamRange { name: "i_dc_off", min: 0.0, max: 1e4, unit: "A" },
+    ParamRange { name: "speed_kp", min: 0.0, max: 1e3, unit: "A/rpm" },
+    ParamRange { name: "speed_ki", min: 0.0, max: 1e5, unit: "A/(rpm.s)" },
+    ParamRange { name: "iq_max", min: 1e-3, max: 1e4, unit: "A" },
+    ParamRange { name: "cos_min", min: 0.01, max: 1.0, unit: "" },
+    ParamRange { name: "speed_ref_min", min: 1e-3, max: 1e5, unit: "rpm" },
+    ParamRange { name: "speed_ref_max", min: 1e-3, max: 1e5, unit: "rpm" },
+    ParamRange { name: "speed_ref_rate", min: 1e-3, max: 1e7, unit: "rpm/s" },
+    ParamRange { name: "comp_gain", min: 1e-3, max: 1e6, unit: "1/s" },
+    ParamRange { name: "comp_tol", min: 1e-12, max: PI, unit: "rad" },
+    ParamRange { name: "e_min_switch", min: 0.0, max: 1e5, unit: "V" },
+    ParamRange { name: "po_step", min: 1e-6, max: PI, unit: "rad" },
+    ParamRange { name: "po_step_min", min: 1e-6, max: PI, unit: "rad" },
+    ParamRange { name: "po_step_max", min: 1e-6, max: PI, unit: "rad" },
+    ParamRange { name: "po_grow", min: 1.0, max: 10.0, unit: "" },
+    ParamRange { name: "po_shrink", min: 0.01, max: 0.99, unit: "" },
+    ParamRange { name: "po_cycles", min: 1.0, max: 1e6, unit: "" },
+    ParamRange { name: "po_settle_cycles", min: 0.0, max: 1e6, unit: "" },
+    ParamRange { name: "po_slew", min: 1e-3, max: 1e6, unit: "rad/s" },
+    ParamRange { name: "po_tol", min: 0.0, max: PI, unit: "rad" },
+    ParamRange { name: "po_probe_rounds", min: 1.0, max: 1000.0, unit: "" },
+    ParamRange { name: "po_timeout", min: 1e-3, max: 1e6, unit: "s" },
+    ParamRange { name: "i_max", min: 1e-3, max: 1e5, unit: "A" },
+    ParamRange { name: "los_speed_error", min: 1e-3, max: 1e5, unit: "rpm" },
+    ParamRange { name: "los_emf_ratio_min", min: 0.0, max: 100.0, unit: "" },
+    ParamRange { name: "los_emf_ratio_max", min: 1e-3, max: 1e3, unit: "" },
+    ParamRange { name: "los_time", min: 1e-6, max: 1e6, unit: "s" },
+    ParamRange { name: "los_min_speed", min: 0.0, max: 1e5, unit: "rpm" },
+];
 
 /// All parameters of the controller. Field name = FMU parameter name.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -274,15 +357,93 @@ fn non_negative(name: &'static str, v: f64, what: &str) -> Result<(), Controller
     }
 }
 
+/// A number for an error message: plain digits for ordinary magnitudes, else scientific
+/// (`5e-324`, not 324 digits).
+fn num(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() || (1e-5..1e16).contains(&v.abs()) { format!("{v}") } else { format!("{v:e}") }
+}
+
 /// Builds an error for `name`.
 fn bad(name: &'static str, message: String) -> Result<(), ControllerError> {
     Err(ControllerError { parameter: name, message })
 }
 
 impl ControllerParams {
-    /// Checks every parameter; the error names the FMU parameter and says what to fix.
+    /// Every numeric parameter with its FMU name, in the order of [`RANGES`].
+    pub fn numeric(&self) -> [(&'static str, f64); NUMERIC_PARAMETERS] {
+        [
+            ("Ts", self.ts),
+            ("pole_pairs", f64::from(self.pole_pairs)),
+            ("R_est", self.r_est),
+            ("L_est", self.l_est),
+            ("psi_f_est", self.psi_f_est),
+            ("C_filter", self.c_filter),
+            ("v_rect_est", self.v_rect_est),
+            ("L_dc_est", self.l_dc_est),
+            ("R_dc_est", self.r_dc_est),
+            ("i_start", self.i_start),
+            ("t_align", self.t_align),
+            ("t_align_ramp", self.t_align_ramp),
+            ("theta_align", self.theta_align),
+            ("ramp_rate", self.ramp_rate),
+            ("if_speed", self.if_speed),
+            ("t_compensate", self.t_compensate),
+            ("t_terminal2", self.t_terminal2),
+            ("t_terminal3", self.t_terminal3),
+            ("observer_bandwidth", self.observer_bandwidth),
+            ("pll_bandwidth", self.pll_bandwidth),
+            ("pll_damping", self.pll_damping),
+            ("pll_e_floor", self.pll_e_floor),
+            ("speed_filter_bandwidth", self.speed_filter_bandwidth),
+            ("current_kp", self.current_kp),
+            ("current_ki", self.current_ki),
+            ("dc_kp", self.dc_kp),
+            ("dc_ki", self.dc_ki),
+            ("m_target", self.m_target),
+            ("i_dc_min", self.i_dc_min),
+            ("i_dc_ramp_down", self.i_dc_ramp_down),
+            ("i_dc_off", self.i_dc_off),
+            ("speed_kp", self.speed_kp),
+            ("speed_ki", self.speed_ki),
+            ("iq_max", self.iq_max),
+            ("cos_min", self.cos_min),
+            ("speed_ref_min", self.speed_ref_min),
+            ("speed_ref_max", self.speed_ref_max),
+            ("speed_ref_rate", self.speed_ref_rate),
+            ("comp_gain", self.comp_gain),
+            ("comp_tol", self.comp_tol),
+            ("e_min_switch", self.e_min_switch),
+            ("po_step", self.po_step),
+            ("po_step_min", self.po_step_min),
+            ("po_step_max", self.po_step_max),
+            ("po_grow", self.po_grow),
+            ("po_shrink", self.po_shrink),
+            ("po_cycles", f64::from(self.po_cycles)),
+            ("po_settle_cycles", f64::from(self.po_settle_cycles)),
+            ("po_slew", self.po_slew),
+            ("po_tol", self.po_tol),
+            ("po_probe_rounds", f64::from(self.po_probe_rounds)),
+            ("po_timeout", self.po_timeout),
+            ("i_max", self.i_max),
+            ("los_speed_error", self.los_speed_error),
+            ("los_emf_ratio_min", self.los_emf_ratio_min),
+            ("los_emf_ratio_max", self.los_emf_ratio_max),
+            ("los_time", self.los_time),
+            ("los_min_speed", self.los_min_speed),
+        ]
+    }
+
+    /// Checks every parameter: first each against its range ([`RANGES`]), then the
+    /// cross-checks between them. The error names the FMU parameter and says what to fix.
     pub fn validate(&self) -> Result<(), ControllerError> {
         let p = self;
+        for ((name, v), r) in p.numeric().into_iter().zip(RANGES) {
+            debug_assert_eq!(name, r.name);
+            if !(v.is_finite() && v >= r.min && v <= r.max) {
+                let unit = if r.unit.is_empty() { String::new() } else { format!(" {}", r.unit) };
+                return bad(r.name, format!("must be in [{}, {}]{unit}; got {}", num(r.min), num(r.max), num(v)));
+            }
+        }
         positive("Ts", p.ts, "the control period (s)")?;
         if p.pole_pairs == 0 {
             return bad("pole_pairs", "the number of pole pairs must be ≥ 1; got 0".into());

@@ -15,8 +15,19 @@ pub struct Pi {
 }
 
 impl Pi {
+    /// Whether the integrator is finite.
+    pub fn is_finite(&self) -> bool {
+        self.integ.is_finite()
+    }
+
     /// One update with error `e`; returns the limited output.
+    /// Limits that are NaN or crossed (`lo > hi`, e.g. from a non-finite feed-forward)
+    /// give NaN and leave the integrator alone: the caller's output check turns that into
+    /// a fault instead of a panic in `f64::clamp`.
     pub fn update(&mut self, e: f64, kp: f64, ki: f64, ts: f64, lo: f64, hi: f64) -> f64 {
+        if lo.is_nan() || hi.is_nan() || lo > hi {
+            return f64::NAN;
+        }
         let p = kp * e;
         let trial = self.integ + ki * ts * e;
         let u = p + trial;
@@ -33,7 +44,7 @@ impl Pi {
     /// Presets the integrator so that the output for error `e` equals `u` (bumpless
     /// transfer), within `[lo, hi]`.
     pub fn preset(&mut self, u: f64, e: f64, kp: f64, lo: f64, hi: f64) {
-        self.integ = (u - kp * e).clamp(lo, hi);
+        self.integ = if lo <= hi { (u - kp * e).clamp(lo, hi) } else { f64::NAN };
     }
 }
 

@@ -21,6 +21,11 @@ pub struct Pll {
 }
 
 impl Pll {
+    /// Whether every state value is finite.
+    pub fn is_finite(&self) -> bool {
+        self.theta.is_finite() && self.omega.is_finite() && self.integ.is_finite()
+    }
+
     /// Proportional and integral gains for natural frequency `omega_n` (rad/s) and
     /// damping `zeta`: `kp = 2ζω_n`, `ki = ω_n²`.
     pub fn gains(omega_n: f64, zeta: f64) -> (f64, f64) {

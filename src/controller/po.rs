@@ -127,6 +127,30 @@ pub struct PerturbObserve {
 }
 
 impl PerturbObserve {
+    /// Whether every state value is finite.
+    pub fn is_finite(&self) -> bool {
+        [
+            self.target,
+            self.step,
+            self.dir,
+            self.last.unwrap_or(0.0),
+            self.last_x,
+            self.best_x,
+            self.best_u.unwrap_or(0.0),
+            self.centre,
+            self.u_centre,
+            self.u_plus,
+            self.g_centre,
+            self.g_plus,
+            self.probe_lim,
+            self.last_shift,
+            self.acc,
+            self.acc_g,
+        ]
+        .iter()
+        .all(|x| x.is_finite())
+    }
+
     /// Starts a search at `x0`, first move in direction `dir` (sign only).
     pub fn start(&mut self, x0: f64, dir: f64, cfg: &PoConfig) {
         *self = PerturbObserve {
@@ -266,7 +290,8 @@ impl PerturbObserve {
             ProbeStage::Minus => {
                 let lim = self.probe_lim;
                 let raw = self.probe_shift(u, g, cfg);
-                let shift = raw.clamp(-lim, lim);
+                // NaN (not a panic) for a limit that is not a finite non-negative number.
+                let shift = if lim >= 0.0 { raw.clamp(-lim, lim) } else { f64::NAN };
                 self.rounds += 1;
                 // The move limit shrinks only when the move reverses direction, so a
                 // centre that started off can still walk back at full speed.

@@ -178,3 +178,149 @@ fn events_print_one_line_each() {
     let s = e.to_string();
     assert!(s.contains("compensate") && !s.contains('\n'));
 }
+
+/// Synthetic measurements: a rotating current and voltage of the given amplitudes.
+fn rotating_inputs(k: usize, i_amp: f64, v_amp: f64) -> ControllerInputs {
+    let a = 0.02 * k as f64;
+    let (b, c) = (a - 2.0 * PI / 3.0, a + 2.0 * PI / 3.0);
+    ControllerInputs {
+        i_a: i_amp * a.cos(),
+        i_b: i_amp * b.cos(),
+        i_c: i_amp * c.cos(),
+        v_a: v_amp * a.sin(),
+        v_b: v_amp * b.sin(),
+        v_c: v_amp * c.sin(),
+        i_dc: i_amp.abs(),
+        speed_ref: 300.0,
+        enable: true,
+    }
+}
+
+#[test]
+fn a_non_finite_computed_output_latches_fault_4_with_finite_safe_outputs() {
+    let mut c = Controller::new(ControllerParams::default(), 0.0).unwrap();
+    let (mut t, mut ev) = (0.0, Vec::new());
+    for k in 0..100 {
+        step(&mut c, &mut t, &rotating_inputs(k, 3.0, 200.0), &mut ev);
+    }
+    assert_eq!(c.outputs().mode, Mode::Align);
+    // A PLL gain that overflows (what pll_damping = 1.797e308 did before it had a range).
+    c.params.pll_damping = f64::MAX;
+    c.derived = Derived::new(&c.params);
+    ev.clear();
+    for k in 100..110 {
+        step(&mut c, &mut t, &rotating_inputs(k, 3.0, 200.0), &mut ev);
+        let o = c.outputs();
+        assert_eq!(o.first_non_finite(), None, "sample {k}: {o:?}");
+    }
+    let o = c.outputs();
+    assert_eq!((o.mode, o.fault), (Mode::Fault, FaultCode::NonFinite));
+    assert_eq!((o.m_a, o.m_b, o.m_c, o.iq_ref), (0.0, 0.0, 0.0, 0.0));
+    let faults: Vec<_> = ev.iter().filter(|e| matches!(e, ControllerEvent::Fault { .. })).collect();
+    assert_eq!(faults.len(), 1, "{ev:?}");
+    assert!(
+        matches!(faults[0], ControllerEvent::Fault { code: FaultCode::NonFinite, detail, .. } if detail.contains("not finite")),
+        "{faults:?}"
+    );
+}
+
+#[test]
+fn out_of_range_measurements_are_invalid_inputs_not_a_panic() {
+    for (name, value) in [("v_a", 1e308), ("v_a", -1e308), ("v_b", 1.797e308), ("i_dc", 2e4), ("speed_ref", -1e300)] {
+        let mut c = Controller::new(ControllerParams::default(), 0.0).unwrap();
+        let (mut t, mut ev) = (0.0, Vec::new());
+        for k in 0..50 {
+            step(&mut c, &mut t, &rotating_inputs(k, 3.0, 200.0), &mut ev);
+        }
+        let mut inp = rotating_inputs(50, 3.0, 200.0);
+        match name {
+            "v_a" => inp.v_a = value,
+            "v_b" => inp.v_b = value,
+            "i_dc" => inp.i_dc = value,
+            _ => inp.speed_ref = value,
+        }
+        for _ in 0..3 {
+            step(&mut c, &mut t, &inp, &mut ev);
+        }
+        let o = c.outputs();
+        assert_eq!((o.mode, o.fault), (Mode::Fault, FaultCode::InvalidInput), "{name} = {value}");
+        assert_eq!(o.first_non_finite(), None, "{name} = {value}: {o:?}");
+    }
+}
+
+#[test]
+fn crossed_or_nan_limits_give_nan_instead_of_a_clamp_panic() {
+    let mut pi = Pi::default();
+    assert!(pi.update(1.0, 1.0, 1.0, 1e-4, 1.0, -1.0).is_nan());
+    assert!(pi.update(1.0, 1.0, 1.0, 1e-4, f64::NAN, 1.0).is_nan());
+    assert_eq!(pi.integ, 0.0, "the integrator is left alone");
+    pi.preset(1.0, 0.0, 1.0, f64::NAN, f64::NAN);
+    assert!(pi.integ.is_nan());
+}
+
+#[test]
+fn inputs_and_parameters_at_the_edges_of_their_ranges_never_give_non_finite_outputs() {
+    let edge = |f: fn(&mut ControllerParams)| {
+        let mut p = ControllerParams::default();
+        f(&mut p);
+        p.validate().unwrap();
+        p
+    };
+    let sets = [
+        ControllerParams::default(),
+        edge(|p| p.m_target = 0.01),
+        edge(|p| p.pll_damping = 100.0),
+        edge(|p| p.pll_damping = 0.01),
+        edge(|p| {
+            p.i_max = 1e5;
+            p.i_start = 1e4;
+            p.iq_max = 1e4;
+            p.i_dc_min = 1e4;
+        }),
+        edge(|p| {
+            p.v_rect_est = 1.0;
+            p.l_dc_est = 1e-2;
+            p.dc_kp = 99.0;
+            p.dc_ki = 1e8;
+        }),
+        edge(|p| {
+            p.psi_f_est = 1e-3;
+            p.pll_e_floor = 1e-6;
+            p.l_est = 10.0;
+            p.r_est = 1e4;
+        }),
+    ];
+    for (n, p) in sets.into_iter().enumerate() {
+        for (i_amp, v_amp) in [(9_999.0, 99_999.0), (-9_999.0, -99_999.0), (1e-3, 99_999.0), (9_999.0, 0.0)] {
+            let mut c = Controller::new(p.clone(), 0.0).unwrap();
+            let (mut t, mut ev) = (0.0, Vec::new());
+            for k in 0..2_000 {
+                step(&mut c, &mut t, &rotating_inputs(k, i_amp, v_amp), &mut ev);
+                let o = c.outputs();
+                assert_eq!(o.first_non_finite(), None, "set {n}, amplitudes {i_amp}/{v_amp}, sample {k}: {o:?}");
+            }
+        }
+    }
+}
+
+#[test]
+fn a_restored_controller_is_validated_like_its_parameters() {
+    let mut c = Controller::new(ControllerParams::default(), 0.0).unwrap();
+    let (mut t, mut ev) = (0.0, Vec::new());
+    for k in 0..100 {
+        step(&mut c, &mut t, &rotating_inputs(k, 3.0, 200.0), &mut ev);
+    }
+    c.validate().unwrap();
+    let mut bad = c.clone();
+    bad.params.ts = 0.0;
+    assert_eq!(bad.validate().unwrap_err().parameter, "Ts");
+    let mut bad = c.clone();
+    bad.clock = clock::SampleClock::new(0.0, 0.0);
+    assert_eq!(bad.validate().unwrap_err().parameter, "state");
+    let mut bad = c.clone();
+    bad.params.pll_damping = 2.0; // in range, but the derived gains no longer match
+    assert!(bad.validate().unwrap_err().message.contains("derived"));
+    let mut bad = c.clone();
+    bad.omega_f = f64::NAN;
+    assert!(bad.validate().unwrap_err().message.contains("omega_f"));
+}

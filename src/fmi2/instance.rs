@@ -11,8 +11,9 @@ use percent_encoding::percent_decode_str;
 use serde::{Deserialize, Serialize};
 
 use super::description::guid;
-use super::model::{LogCategory, Model, StepLog};
+use super::model::{LogCategory, MAX_STEP_COST, Model, StepLog};
 use super::state;
+use super::text::{self, num};
 use super::vars::{Causality, Values, VarDecl, VarType, Variability};
 
 /// `fmi2Status`.
@@ -179,9 +180,18 @@ pub struct Instance<M: Model> {
 /// `Err(status)` short-circuits an instance function with that status.
 type Res<T = ()> = Result<T, Status>;
 
-fn join<T: std::fmt::Display>(items: &[T]) -> String {
-    let parts: Vec<String> = items.iter().map(|x| x.to_string()).collect();
-    format!("[{}]", parts.join(", "))
+/// Arrays the importer passes (value references, values, category names) may hold at
+/// most this many elements per variable of the model (at least per log category): a
+/// longer array is refused before it is read, so a wrong length neither makes the FMU
+/// read far beyond the importer's array nor allocate in proportion to it.
+pub const MAX_ARRAY_PER_VARIABLE: usize = 16;
+
+fn fmu_type_name(fmu_type: i32) -> String {
+    match fmu_type {
+        0 => "fmi2ModelExchange".into(),
+        FMI2_COSIMULATION => "fmi2CoSimulation".into(),
+        other => other.to_string(),
+    }
 }
 
 impl<M: Model> Instance<M> {
@@ -217,8 +227,11 @@ impl<M: Model> Instance<M> {
         };
         inst.trace(|| {
             format!(
-                "fmi2Instantiate(instanceName=\"{name}\", fmuType={fmu_type}, fmuGUID=\"{fmu_guid}\", \
-                 fmuResourceLocation={resource_location:?}, loggingOn={logging_on})"
+                "fmi2Instantiate(instanceName=\"{name}\", fmuType={}, fmuGUID=\"{fmu_guid}\", \
+                 fmuResourceLocation={}, loggingOn={})",
+                fmu_type_name(fmu_type),
+                text::c_string(resource_location),
+                text::boolean(logging_on)
             )
         });
         if name.is_empty() {
@@ -340,7 +353,14 @@ impl<M: Model> Instance<M> {
 
     /// `fmi2SetDebugLogging`.
     pub fn set_debug_logging(&mut self, logging_on: bool, categories: &[&str]) -> Status {
-        self.trace(|| format!("fmi2SetDebugLogging(loggingOn={logging_on}, categories={categories:?})"));
+        self.trace(|| {
+            format!(
+                "fmi2SetDebugLogging(loggingOn={}, nCategories={}, categories={})",
+                text::boolean(logging_on),
+                categories.len(),
+                text::strings(categories)
+            )
+        });
         Self::finish((|| {
             self.enter(Call::SetDebugLogging, "fmi2SetDebugLogging")?;
             let mut selected = Vec::with_capacity(categories.len());
@@ -350,7 +370,8 @@ impl<M: Model> Instance<M> {
                     None => {
                         let known: Vec<&str> = LogCategory::ALL.iter().map(|c| c.name()).collect();
                         return self.fail(&format!(
-                            "fmi2SetDebugLogging: unknown log category \"{name}\"; this FMU declares {known:?}"
+                            "fmi2SetDebugLogging: unknown log category \"{name}\"; this FMU declares {}",
+                            text::strings(&known)
                         ));
                     }
                 }
@@ -368,18 +389,29 @@ impl<M: Model> Instance<M> {
     /// `fmi2SetupExperiment`.
     pub fn setup_experiment(&mut self, tolerance: Option<f64>, start_time: f64, stop_time: Option<f64>) -> Status {
         self.trace(|| {
-            format!("fmi2SetupExperiment(tolerance={tolerance:?}, startTime={start_time}, stopTime={stop_time:?})")
+            let tol = match tolerance {
+                Some(t) => format!("toleranceDefined=fmi2True, tolerance={}", num(t)),
+                None => "toleranceDefined=fmi2False".into(),
+            };
+            let stop = match stop_time {
+                Some(t) => format!("stopTimeDefined=fmi2True, stopTime={}", num(t)),
+                None => "stopTimeDefined=fmi2False".into(),
+            };
+            format!("fmi2SetupExperiment({tol}, startTime={}, {stop})", num(start_time))
         });
         Self::finish((|| {
             self.enter(Call::SetupExperiment, "fmi2SetupExperiment")?;
             if !start_time.is_finite() {
-                return self.fail(&format!("fmi2SetupExperiment: startTime = {start_time} is not a finite number"));
+                return self
+                    .fail(&format!("fmi2SetupExperiment: startTime = {} is not a finite number", num(start_time)));
             }
             if let Some(stop) = stop_time
                 && !(stop.is_finite() && stop >= start_time)
             {
                 return self.fail(&format!(
-                    "fmi2SetupExperiment: stopTime = {stop} must be finite and not before startTime = {start_time}"
+                    "fmi2SetupExperiment: stopTime = {} must be finite and not before startTime = {}",
+                    num(stop),
+                    num(start_time)
                 ));
             }
             self.core.start_time = start_time;
@@ -483,13 +515,6 @@ impl<M: Model> Instance<M> {
         Ok(decl)
     }
 
-    fn check_counts(&self, function: &str, nvr: usize, nvalues: usize) -> Res {
-        if nvr != nvalues {
-            return self.fail(&format!("{function}: {nvr} value references but {nvalues} values"));
-        }
-        Ok(())
-    }
-
     /// In initialization mode, outputs are computed from the current parameters.
     fn refresh_initial_outputs(&mut self, function: &str) -> Res {
         if self.core.state == FmuState::InitializationMode {
@@ -499,23 +524,40 @@ impl<M: Model> Instance<M> {
         Ok(())
     }
 
-    /// `fmi2Get{Real,Integer,Boolean}`: read the values as f64 (the ABI converts).
-    pub fn get(&mut self, ty: VarType, vrs: &[u32], out: &mut [f64]) -> Status {
+    /// Refuse an array argument longer than [`MAX_ARRAY_PER_VARIABLE`] elements per
+    /// variable before it is read (the ABI calls this before it looks at the array).
+    pub fn check_array_len(&self, function: &str, what: &str, n: usize) -> Status {
+        let limit = MAX_ARRAY_PER_VARIABLE * M::variables().len().max(LogCategory::ALL.len());
+        if n > limit {
+            return self.bad_argument(
+                function,
+                &format!(
+                    "{what} = {n} is more than this FMU accepts in one call ({limit}: {MAX_ARRAY_PER_VARIABLE} per \
+                     variable); the arrays were not read"
+                ),
+            );
+        }
+        Status::Ok
+    }
+
+    /// `fmi2Get{Real,Integer,Boolean}`: every value reference is checked before any value
+    /// is handed to `write(index, value)` (the ABI converts and stores it), so a refused
+    /// call writes nothing; nothing is allocated in proportion to `vrs.len()`.
+    pub fn get(&mut self, ty: VarType, vrs: &[u32], mut write: impl FnMut(usize, f64)) -> Status {
         let function = get_name(ty);
-        self.trace(|| format!("{function}(vr={})", join(vrs)));
+        self.trace(|| format!("{function}(vr={}, nvr={})", text::ints(vrs), vrs.len()));
         Self::finish((|| {
             self.enter(Call::Get, function)?;
-            self.check_counts(function, vrs.len(), out.len())?;
-            let mut decls = Vec::with_capacity(vrs.len());
+            let mut any_computed = false;
             for &vr in vrs {
-                decls.push(self.lookup(function, vr, ty)?);
+                any_computed |= !self.lookup(function, vr, ty)?.is_settable();
             }
             // outputs are computed from the parameters only when one is asked for
-            if decls.iter().any(|d| !d.is_settable()) {
+            if any_computed {
                 self.refresh_initial_outputs(function)?;
             }
-            for (slot, &vr) in out.iter_mut().zip(vrs) {
-                *slot = self.core.values.get(vr as usize);
+            for (i, &vr) in vrs.iter().enumerate() {
+                write(i, self.core.values.get(vr as usize));
             }
             Ok(Status::Ok)
         })())
@@ -539,43 +581,38 @@ impl<M: Model> Instance<M> {
         }
         if !value.is_finite() {
             return self.fail(&format!(
-                "{function}: `{}` = {value} is not a finite number; the value was refused and `{}` keeps {}",
+                "{function}: `{}` = {} is not a finite number; the value was refused and `{}` keeps {}",
                 decl.name,
+                num(value),
                 decl.name,
-                self.core.values.get(vr as usize)
+                num(self.core.values.get(vr as usize))
             ));
         }
-        if let Some(min) = decl.min
-            && value < min
-        {
+        if let Err(why) = check_range(decl, value) {
             return self.fail(&format!(
-                "{function}: `{}` = {value} is below its minimum {min}{}; the value was refused",
+                "{function}: {why}; the value was refused and `{}` keeps {}",
                 decl.name,
-                unit_suffix(decl)
-            ));
-        }
-        if let Some(max) = decl.max
-            && value > max
-        {
-            return self.fail(&format!(
-                "{function}: `{}` = {value} is above its maximum {max}{}; the value was refused",
-                decl.name,
-                unit_suffix(decl)
+                num(self.core.values.get(vr as usize))
             ));
         }
         Ok(())
     }
 
-    /// `fmi2Set{Real,Integer,Boolean}`: all values are checked before any is stored, so a
-    /// refused call changes nothing.
-    pub fn set(&mut self, ty: VarType, vrs: &[u32], values: &[f64]) -> Status {
+    /// `fmi2Set{Real,Integer,Boolean}` with `value(i)` the i-th value as f64 (the ABI
+    /// converts): all values are checked before any is stored, so a refused call changes
+    /// nothing; nothing is allocated in proportion to `vrs.len()`.
+    pub fn set(&mut self, ty: VarType, vrs: &[u32], value: impl Fn(usize) -> f64) -> Status {
         let function = set_name(ty);
-        self.trace(|| format!("{function}(vr={}, value={})", join(vrs), join(values)));
+        self.trace(|| {
+            let values: Vec<f64> = (0..vrs.len()).map(&value).collect();
+            let shown = if ty == VarType::Real { text::nums(&values) } else { text::ints(&values) };
+            format!("{function}(vr={}, nvr={}, value={shown})", text::ints(vrs), vrs.len())
+        });
         Self::finish((|| {
             let call = if ty == VarType::Real { Call::SetReal } else { Call::SetOther };
             self.enter(call, function)?;
-            self.check_counts(function, vrs.len(), values.len())?;
-            for (&vr, &value) in vrs.iter().zip(values) {
+            for (i, &vr) in vrs.iter().enumerate() {
+                let value = value(i);
                 let decl = self.lookup(function, vr, ty)?;
                 if let Err(s) = self.check_settable(function, vr, decl, value) {
                     if !value.is_finite() && decl.causality == Causality::Input {
@@ -584,7 +621,8 @@ impl<M: Model> Instance<M> {
                     return Err(s);
                 }
             }
-            for (&vr, &value) in vrs.iter().zip(values) {
+            for (i, &vr) in vrs.iter().enumerate() {
+                let value = value(i);
                 let v = if ty == VarType::Boolean && value != 0.0 { 1.0 } else { value };
                 self.core.values.set(vr as usize, v);
             }
@@ -605,7 +643,7 @@ impl<M: Model> Instance<M> {
     /// reference is refused (an empty call succeeds).
     pub fn strings(&mut self, set: bool, vrs: &[u32]) -> Status {
         let function = if set { "fmi2SetString" } else { "fmi2GetString" };
-        self.trace(|| format!("{function}(vr={})", join(vrs)));
+        self.trace(|| format!("{function}(vr={}, nvr={})", text::ints(vrs), vrs.len()));
         Self::finish((|| {
             self.enter(if set { Call::SetOther } else { Call::Get }, function)?;
             if let Some(&vr) = vrs.first() {
@@ -629,33 +667,71 @@ impl<M: Model> Instance<M> {
     pub fn do_step(&mut self, t: f64, h: f64, no_set_prior: bool) -> Status {
         self.trace(|| {
             format!(
-                "fmi2DoStep(currentCommunicationPoint={t}, communicationStepSize={h}, \
-                 noSetFMUStatePriorToCurrentPoint={no_set_prior})"
+                "fmi2DoStep(currentCommunicationPoint={}, communicationStepSize={}, \
+                 noSetFMUStatePriorToCurrentPoint={})",
+                num(t),
+                num(h),
+                text::boolean(no_set_prior)
             )
         });
         Self::finish((|| {
             self.enter(Call::DoStep, "fmi2DoStep")?;
             if !(h.is_finite() && h > 0.0) {
-                return self.fail(&format!("fmi2DoStep: communicationStepSize = {h} must be a positive number"));
+                return self.fail(&format!("fmi2DoStep: communicationStepSize = {} must be a positive number", num(h)));
             }
             let now = self.core.time;
             let tol = 1e-9 * now.abs().max(1.0);
             if !t.is_finite() || (t - now).abs() > tol {
                 return self.fail(&format!(
-                    "fmi2DoStep: currentCommunicationPoint = {t} does not continue from the last communication \
-                     point {now} (steps must be contiguous; use fmi2SetFMUstate to go back)"
+                    "fmi2DoStep: currentCommunicationPoint = {} does not continue from the last communication \
+                     point {} (steps must be contiguous; use fmi2SetFMUstate to go back)",
+                    num(t),
+                    num(now)
                 ));
             }
             if let Some(stop) = self.core.stop_time
                 && t + h > stop + 1e-9 * stop.abs().max(1.0)
             {
                 return self.fail(&format!(
-                    "fmi2DoStep: the step to {} goes beyond stopTime = {stop} given in fmi2SetupExperiment",
-                    t + h
+                    "fmi2DoStep: the step to {} goes beyond stopTime = {} given in fmi2SetupExperiment",
+                    num(t + h),
+                    num(stop)
                 ));
             }
+            let Some(model) = self.core.model.as_ref() else {
+                return self.fail("fmi2DoStep: internal error: no model in state StepComplete");
+            };
+            // The work bound (DoStep may not run for ever): refused before anything changes.
+            let cost = model.step_cost(h);
+            if cost.is_nan() || cost > MAX_STEP_COST {
+                let retry = if cost.is_finite() && cost > 0.0 {
+                    // three significant digits, rounded down
+                    let most = h * MAX_STEP_COST / cost;
+                    let unit = 10f64.powi(most.log10().floor() as i32 - 2);
+                    format!(" (at most about {} s here)", num((most / unit).floor() * unit))
+                } else {
+                    String::new()
+                };
+                self.log(
+                    LogCategory::Warning,
+                    Status::Discard,
+                    &format!(
+                        "fmi2DoStep: communicationStepSize = {} s would take {} internal steps of {}, more than the \
+                         bound of {} per fmi2DoStep call; nothing was computed and the instance is unchanged at t = {}: \
+                         retry with a smaller communicationStepSize{retry}",
+                        num(h),
+                        num(cost),
+                        M::info().model_identifier,
+                        num(MAX_STEP_COST),
+                        num(now)
+                    ),
+                );
+                return Ok(Status::Discard);
+            }
             let mut log = StepLog::default();
-            let model = self.core.model.as_mut().expect("model exists in StepComplete");
+            let Some(model) = self.core.model.as_mut() else {
+                return self.fail("fmi2DoStep: internal error: no model in state StepComplete");
+            };
             match model.do_step(t, h, &self.core.values, &mut log) {
                 Ok(()) => {
                     model.write_outputs(&mut self.core.values);
@@ -665,7 +741,7 @@ impl<M: Model> Instance<M> {
                 Err(why) => {
                     self.flush(log);
                     self.core.state = FmuState::Error;
-                    self.fail(&format!("fmi2DoStep at t = {t}: {why}"))
+                    self.fail(&format!("fmi2DoStep at t = {}: {why}", num(t)))
                 }
             }
         })())
@@ -745,13 +821,11 @@ impl<M: Model> Instance<M> {
         self.enter(Call::State, "fmi2DeSerializeFMUstate")?;
         let snapshot: Snapshot<M> =
             state::decode(&self.guid, bytes).or_else(|why| self.fail(&format!("fmi2DeSerializeFMUstate: {why}")))?;
-        let needs_model =
-            matches!(snapshot.state, FmuState::StepComplete | FmuState::StepFailed | FmuState::Terminated);
-        if snapshot.values.len() != M::variables().len() || (needs_model && snapshot.model.is_none()) {
-            return self.fail(
-                "fmi2DeSerializeFMUstate: the serialized state is inconsistent (it does not describe an \
-                              instance of this FMU); it is corrupt",
-            );
+        if let Err(why) = check_snapshot(&snapshot) {
+            return self.fail(&format!(
+                "fmi2DeSerializeFMUstate: the serialized state is inconsistent ({why}); it is corrupt or was \
+                 edited, and was refused (nothing was replaced)"
+            ));
         }
         Ok(snapshot)
     }
@@ -781,6 +855,97 @@ fn set_name(ty: VarType) -> &'static str {
 
 fn unit_suffix(decl: &VarDecl) -> String {
     decl.unit.map(|u| format!(" {u}")).unwrap_or_default()
+}
+
+/// The declared range of a variable as text, e.g. `[1e-06, 0.01] s`.
+fn range_text(decl: &VarDecl) -> String {
+    let lo = decl.min.map_or("-inf".to_string(), num);
+    let hi = decl.max.map_or("inf".to_string(), num);
+    format!("[{lo}, {hi}]{}", unit_suffix(decl))
+}
+
+/// A finite value against the declared `min`/`max` of its variable.
+fn check_range(decl: &VarDecl, value: f64) -> Result<(), String> {
+    if let Some(min) = decl.min
+        && value < min
+    {
+        return Err(format!(
+            "`{}` = {} is below its minimum {}{} (allowed range {})",
+            decl.name,
+            num(value),
+            num(min),
+            unit_suffix(decl),
+            range_text(decl)
+        ));
+    }
+    if let Some(max) = decl.max
+        && value > max
+    {
+        return Err(format!(
+            "`{}` = {} is above its maximum {}{} (allowed range {})",
+            decl.name,
+            num(value),
+            num(max),
+            unit_suffix(decl),
+            range_text(decl)
+        ));
+    }
+    Ok(())
+}
+
+/// Whether a value is one the variable's type can hold (Integer: an `i32`; Boolean: 0 or 1).
+fn fits_type(decl: &VarDecl, value: f64) -> bool {
+    match decl.ty {
+        VarType::Real => true,
+        VarType::Integer => value.fract() == 0.0 && value >= f64::from(i32::MIN) && value <= f64::from(i32::MAX),
+        VarType::Boolean => value == 0.0 || value == 1.0,
+    }
+}
+
+/// Check a decoded snapshot as strictly as the calls that make one: the FSM state with or
+/// without a model, the times, every value against its table entry (parameters and
+/// inputs finite and in range, as `fmi2Set*` enforces; computed values finite except after
+/// a failed computation), the parameters through [`Model::initialize`] and the model
+/// through [`Model::validate`].
+fn check_snapshot<M: Model>(s: &Snapshot<M>) -> Result<(), String> {
+    let table = M::variables();
+    if s.values.len() != table.len() {
+        return Err(format!("it holds {} values but this FMU has {} variables", s.values.len(), table.len()));
+    }
+    let has_model = matches!(s.state, FmuState::StepComplete | FmuState::StepFailed | FmuState::Terminated);
+    let no_model = matches!(s.state, FmuState::Instantiated | FmuState::InitializationMode);
+    if (has_model && s.model.is_none()) || (no_model && s.model.is_some()) {
+        return Err(format!("state {} {} a model", s.state.name(), if s.model.is_some() { "with" } else { "without" }));
+    }
+    if !(s.start_time.is_finite() && s.time.is_finite() && s.time >= s.start_time) {
+        return Err(format!("time {} before the start time {} or not finite", num(s.time), num(s.start_time)));
+    }
+    if let Some(stop) = s.stop_time
+        && !(stop.is_finite() && stop >= s.start_time)
+    {
+        return Err(format!("stop time {} before the start time {}", num(stop), num(s.start_time)));
+    }
+    for (i, decl) in table.iter().enumerate() {
+        let v = s.values.get(i);
+        if decl.is_settable() {
+            if !v.is_finite() {
+                return Err(format!("`{}` = {} is not a finite number", decl.name, num(v)));
+            }
+            check_range(decl, v)?;
+        } else if s.state != FmuState::Error && !v.is_finite() {
+            return Err(format!("`{}` = {} is not a finite number", decl.name, num(v)));
+        }
+        if v.is_finite() && !fits_type(decl, v) {
+            return Err(format!("`{}` = {} is not a {} value", decl.name, num(v), decl.ty.name()));
+        }
+    }
+    if let Some(model) = &s.model
+        && s.state != FmuState::Error
+    {
+        M::initialize(&s.values, s.start_time, &mut StepLog::default())?;
+        model.validate(&s.values)?;
+    }
+    Ok(())
 }
 
 /// Decode a `file:` URI (`file:///abs/path`, `file://localhost/abs/path`, `file:/abs/path`)

@@ -14,9 +14,10 @@ pub mod description;
 pub mod instance;
 pub mod model;
 pub mod state;
+pub mod text;
 pub mod units;
 pub mod vars;
 
 pub use instance::{FmuState, Instance, LogSink, Status};
-pub use model::{DefaultExperiment, LogCategory, Model, ModelInfo, StepLog};
+pub use model::{DefaultExperiment, LogCategory, MAX_STEP_COST, Model, ModelInfo, StepLog};
 pub use vars::{Causality, Initial, Values, VarDecl, VarType, Variability};

@@ -112,6 +112,12 @@ impl StepLog {
     }
 }
 
+/// Largest work one `fmi2DoStep` call may take, in the model's internal steps
+/// ([`Model::step_cost`]): a step that would take more returns `fmi2Discard` at once,
+/// without changing the instance (retry with a smaller communication step). At the
+/// order of a microsecond per internal step this bounds a call to seconds.
+pub const MAX_STEP_COST: f64 = 1e7;
+
 /// One model behind the generic FMI 2.0 Co-Simulation layer.
 ///
 /// The layer owns the [`Values`] of all variables (start values, what the importer set,
@@ -135,6 +141,31 @@ pub trait Model: Sized + Clone + Send + Serialize + DeserializeOwned + 'static {
     /// Advance over `[t, t + h)` with the inputs in `values` (as set before the step).
     /// An `Err` is a failure of the computation (`fmi2Error`).
     fn do_step(&mut self, t: f64, h: f64, values: &Values, log: &mut StepLog) -> Result<(), String>;
+
+    /// The work a step of size `h` from the present state would take, in the model's
+    /// internal steps (integration steps, control cycles). `fmi2DoStep` refuses a step
+    /// whose cost exceeds [`MAX_STEP_COST`] (or is not a number) with `fmi2Discard`
+    /// before calling [`Model::do_step`], so no call runs for ever.
+    ///
+    /// The default counts default communication steps
+    /// ([`DefaultExperiment::step_size`]) in `h`: right for a model whose work per step does
+    /// not depend on `h`, a coarse bound otherwise — a model with an internal step should
+    /// return `ceil(h / internal step)`.
+    fn step_cost(&self, h: f64) -> f64 {
+        (h / Self::info().default_experiment.step_size).ceil()
+    }
+
+    /// Check a model restored by `fmi2DeSerializeFMUstate` as strictly as
+    /// [`Model::initialize`] checks parameters (the bytes come from outside: a payload
+    /// whose checksum was recomputed may hold anything that decodes). An `Err` names what
+    /// is wrong; the state is refused with `fmi2Error` and nothing is replaced. `values`
+    /// are the variable values restored with it: the generic layer has already checked
+    /// them against the table and that [`Model::initialize`] accepts them. A model checks
+    /// here its own state and that it agrees with the parameters in `values`; the default
+    /// accepts the model.
+    fn validate(&self, _values: &Values) -> Result<(), String> {
+        Ok(())
+    }
 
     /// Called when the importer tried to set a non-finite value on an input (the set
     /// itself is refused with `fmi2Error` and the value is not stored). A model that

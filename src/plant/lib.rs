@@ -1,12 +1,15 @@
 //! The CSI-fed PMSM drive plant of DESIGN.md §2–3: diode rectifier and H-bridge, DC link,
 //! averaged current-source inverter, output filter, long cable (series or one π section),
-//! surface PMSM and pump load with breakaway, integrated with fixed-step RK4.
+//! surface PMSM and pump load with breakaway (a stick/slip regime), integrated with an
+//! exponential RK4 scheme that propagates the linear filter/cable network exactly and
+//! resolves the stick/slip and diode events inside the internal steps.
 //!
 //! Owns: the plant physics ([`Plant`], [`PlantParams`], [`PlantInputs`], [`PlantOutputs`],
-//! [`CableModel`], [`PlantError`]) and their validation.
+//! [`CableModel`], [`PlantError`]), the parameter [`ranges`] and their validation.
 //! Must not touch: FMI (value references, model descriptions, the C boundary — that is
 //! `fmi2` and `models`), the controller, and any file outside `src/plant/`. Nothing here
-//! allocates or logs while stepping.
+//! logs; stepping allocates only when the internal step length changes (the network's
+//! matrix exponentials are computed then and kept).
 //!
 //! Internally everything is in the stationary αβ frame (amplitude-invariant Clarke);
 //! three-phase outputs are phase values obtained by the inverse Clarke transform.
@@ -14,10 +17,11 @@
 #![forbid(unsafe_code)]
 
 mod model;
+mod network;
 mod params;
 mod state;
 #[cfg(test)]
 mod tests;
 
 pub use model::{Plant, PlantInputs, PlantOutputs};
-pub use params::{CableModel, H_MAX_LIMIT, PlantError, PlantParams};
+pub use params::{CableModel, H_MAX_LIMIT, H_MAX_MIN, PlantError, PlantParams, ranges};

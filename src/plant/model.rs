@@ -1,14 +1,24 @@
 //! The averaged CSI-fed PMSM drive of DESIGN.md §3: inputs, outputs, the state equations of
-//! both cable models and the fixed-step RK4 integration with diode and breakaway logic.
+//! both cable models, the stick/slip and diode regimes, and their integration.
 //!
-//! Owns: [`Plant`], [`PlantInputs`], [`PlantOutputs`] and the derivative functions.
-//! Must not touch: FMI (the model bindings call [`Plant::step`] and [`Plant::outputs`]),
-//! the controller, parameter validation rules (in `params.rs`).
+//! Integration: each communication step h is cut into n = ceil(h/h_max) equal internal steps.
+//! An internal step is one exponential Runge–Kutta step (ETDRK4, `network.rs`): the linear
+//! filter/cable network of each αβ axis is propagated exactly, the rest (DC link and CSI,
+//! back-EMF, torque, mechanics, flux rotation) explicitly, with the regimes held: the
+//! friction sign is that of the motion at the step's start, and the diodes conduct or block
+//! through the step. When the step ends across an event — ω_m crossing zero, a stuck rotor's
+//! |T_e − load_torque| passing T_break, i_dc reaching 0, a blocked DC link's drive turning
+//! positive — it is redone with classic RK4 in short pieces; the piece with the event is cut
+//! at the event (bisection on its length to machine precision), the event's variable is set
+//! exactly (ω_m = 0, i_dc = 0) and the regime is decided again there.
+//!
+//! Owns: [`Plant`], [`PlantInputs`], [`PlantOutputs`], the regimes and the derivative
+//! functions. Must not touch: FMI (the model bindings call [`Plant::try_step`] and
+//! [`Plant::outputs`]), the controller, parameter validation rules (in `params.rs`).
 
+use super::network::{Block, EtdCoeffs, network_matrix, network_size};
 use super::params::{CableModel, PlantError, PlantParams};
-use super::state::{
-    I_DC, IM_A, IM_B, IS_A, IS_B, N_PI, N_SERIES, PSI_A, PSI_B, PlantState, THETA, V_A, V_B, VM_A, VM_B, W_M,
-};
+use super::state::{I_DC, IM_A, IM_B, IS_A, IS_B, PSI_A, PSI_B, PlantState, THETA, V_A, V_B, VM_A, VM_B, W_M};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::TAU;
 
@@ -20,6 +30,13 @@ const POWER_FACTOR: f64 = 1.5;
 const SQRT_3: f64 = 1.732_050_807_568_877_2;
 /// Seconds per minute, for rpm.
 const SECONDS_PER_MINUTE: f64 = 60.0;
+/// Events handled within one internal step before the rest of it is taken without further
+/// event location (a guard against chattering; real runs see one or two).
+const MAX_EVENTS_PER_STEP: usize = 64;
+/// Bisection halvings when locating an event: enough to reach the resolution of the piece's
+/// length (2⁻⁶⁴ of it).
+const MAX_BISECTIONS: usize = 64;
+
 /// Relative slack when counting internal steps, so that h = k·h_max computed in floating
 /// point (e.g. 1e-4 / 1e-6 = 100.00000000000001) gives k steps, not k + 1. An internal step
 /// may therefore exceed h_max by at most this fraction.
@@ -34,6 +51,10 @@ pub(super) fn substeps(h: f64, h_max: f64) -> u64 {
 }
 
 /// Inputs held constant over one [`Plant::step`] (zero-order hold).
+///
+/// Every value must be finite ([`Plant::try_step`] refuses others). `m_a`, `m_b`, `m_c` may
+/// have any magnitude: the plant removes their common mode and limits |m_αβ| to 1 without
+/// overflow; `duty_dc` is clamped to [−1, 1].
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct PlantInputs {
     /// `m_a` (–): phase-a modulation index of the CSI.
@@ -81,6 +102,47 @@ pub struct PlantOutputs {
     pub m_limited: bool,
 }
 
+impl PlantInputs {
+    /// The inputs with their FMU names.
+    fn named(&self) -> [(&'static str, f64); 5] {
+        [
+            ("m_a", self.m_a),
+            ("m_b", self.m_b),
+            ("m_c", self.m_c),
+            ("duty_dc", self.duty_dc),
+            ("load_torque", self.load_torque),
+        ]
+    }
+
+    /// Refuse a NaN or infinite input, naming it.
+    pub fn validate(&self) -> Result<(), PlantError> {
+        match self.named().into_iter().find(|(_, v)| !v.is_finite()) {
+            Some((name, value)) => Err(PlantError::InputNotFinite { name, value }),
+            None => Ok(()),
+        }
+    }
+}
+
+/// Modulation applied by the averaged CSI: the common mode of m_abc removed, Clarke to
+/// m_αβ, and |m_αβ| limited to 1. Returns (m_α, m_β, limited).
+///
+/// The phases are first scaled by the largest magnitude when it exceeds 1 (m = s·m′), so
+/// that neither the sums nor the squares can overflow for any finite input.
+pub(super) fn modulation(m_a: f64, m_b: f64, m_c: f64) -> (f64, f64, bool) {
+    let largest = m_a.abs().max(m_b.abs()).max(m_c.abs());
+    let s = if largest > 1.0 { largest } else { 1.0 };
+    let (m_a, m_b, m_c) = if largest > 1.0 { (m_a / s, m_b / s, m_c / s) } else { (m_a, m_b, m_c) };
+    // Remove the common mode: m_x −= (m_a + m_b + m_c)/3.
+    let m_0 = (m_a + m_b + m_c) / 3.0;
+    let (m_a, m_b, m_c) = (m_a - m_0, m_b - m_0, m_c - m_0);
+    // Clarke: x_α = (2x_a − x_b − x_c)/3, x_β = (x_b − x_c)/√3.
+    let m_alpha = (2.0 * m_a - m_b - m_c) / 3.0;
+    let m_beta = (m_b - m_c) / SQRT_3;
+    // Limit |m_αβ| = s |m′_αβ| ≤ 1.
+    let m_abs = (m_alpha * m_alpha + m_beta * m_beta).sqrt();
+    if m_abs > 1.0 / s { (m_alpha / m_abs, m_beta / m_abs, true) } else { (s * m_alpha, s * m_beta, false) }
+}
+
 /// Coefficients derived from the parameters, computed once per [`Plant::step`].
 #[derive(Clone, Copy, Debug)]
 struct Coeffs {
@@ -90,15 +152,8 @@ struct Coeffs {
     inv_l_dc: f64,
     /// 1/C_o (series cable) or 1/(C_o + C_c/2) (π cable: sending-end half lumped with C_o).
     inv_c_node: f64,
-    /// Series cable: 1/(L_c + L_s) and R_c + R_s.
-    inv_l_loop: f64,
-    r_loop: f64,
-    /// π cable: 1/L_c, R_c, 2/C_c, 1/L_s, R_s.
-    inv_l_c: f64,
-    r_c: f64,
-    inv_c_m: f64,
-    inv_l_s: f64,
-    r_s: f64,
+    /// 1/L of the motor branch the back-EMF drives: 1/(L_c + L_s) (series) or 1/L_s (π).
+    inv_l_motor: f64,
     /// P (pole pairs) and 1.5 P, so T_e = 1.5 P (ψ_α i_β − ψ_β i_α).
     p: f64,
     k_t: f64,
@@ -112,24 +167,16 @@ struct Coeffs {
 impl Coeffs {
     fn new(p: &PlantParams) -> Coeffs {
         let pole_pairs = f64::from(p.pole_pairs);
-        let half_c_c = 0.5 * p.c_c; // π section: C_c/2 at each end
-        let c_node = match p.cable_model {
-            CableModel::Series => p.c_o,
-            CableModel::Pi => p.c_o + half_c_c,
+        let (c_node, l_motor) = match p.cable_model {
+            CableModel::Series => (p.c_o, p.l_c + p.l_s),
+            CableModel::Pi => (p.c_o + 0.5 * p.c_c, p.l_s), // C_c/2 at each end
         };
-        let inv_c_m = if half_c_c > 0.0 { 1.0 / half_c_c } else { 0.0 };
         Coeffs {
             v_rect: RECTIFIER_GAIN * p.v_grid,
             r_dc: p.r_dc,
             inv_l_dc: 1.0 / p.l_dc,
             inv_c_node: 1.0 / c_node,
-            inv_l_loop: 1.0 / (p.l_c + p.l_s),
-            r_loop: p.r_c + p.r_s,
-            inv_l_c: 1.0 / p.l_c,
-            r_c: p.r_c,
-            inv_c_m,
-            inv_l_s: 1.0 / p.l_s,
-            r_s: p.r_s,
+            inv_l_motor: 1.0 / l_motor,
             p: pole_pairs,
             k_t: POWER_FACTOR * pole_pairs,
             psi_f: p.psi_f,
@@ -141,7 +188,7 @@ impl Coeffs {
     }
 }
 
-/// What drives one internal step: the held inputs and the breakaway decision.
+/// The inputs as they act during a communication step.
 #[derive(Clone, Copy, Debug)]
 struct Drive {
     /// Applied modulation m_αβ (common mode removed, |m| ≤ 1).
@@ -151,112 +198,164 @@ struct Drive {
     u_dc: f64,
     /// load_torque (N·m).
     load_torque: f64,
-    /// false while the rotor is stuck (ω_m = 0 and |T_e − load_torque| ≤ T_break).
-    free: bool,
-    /// sign(ω_m) to use in T_load while ω_m = 0 during breakaway: sign(T_e − load_torque),
-    /// so that T_break opposes the net drive torque.
-    break_sign: f64,
 }
 
-/// DC link and CSI, shared by both cables. Returns (di_dc/dt, i_w,α, i_w,β).
-#[inline(always)]
-fn dc_link(c: &Coeffs, d: &Drive, i_dc: f64, v_alpha: f64, v_beta: f64) -> (f64, f64, f64) {
-    let i_dc_on = i_dc.max(0.0); // diodes: no reverse DC current
-    // v_inv = 1.5 (m_α v_α + m_β v_β)
-    let v_inv = POWER_FACTOR * (d.m_alpha * v_alpha + d.m_beta * v_beta);
-    // L_dc di_dc/dt = duty_dc v_rect − v_inv − R_dc i_dc
-    let mut di_dc = (d.u_dc - v_inv - c.r_dc * i_dc_on) * c.inv_l_dc;
-    if i_dc <= 0.0 && di_dc <= 0.0 {
-        di_dc = 0.0; // diodes block: i_dc held at 0
-    }
-    // i_w = m_αβ i_dc
-    (di_dc, d.m_alpha * i_dc_on, d.m_beta * i_dc_on)
+/// Stick/slip regime of the rotor, held through a piece of integration.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Motion {
+    /// ω_m = 0 and held: |T_e − load_torque| ≤ T_break.
+    Stuck,
+    /// Turning (or breaking away) in the direction `sign` (±1), which T_break opposes.
+    Slipping { sign: f64 },
 }
 
-/// Mechanics: dω_m/dt from J dω_m/dt = T_e − T_load − B ω_m (0 while stuck).
+/// State of the DC-link diodes, held through a piece of integration.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Diodes {
+    /// i_dc ≥ 0 flows: L_dc di_dc/dt = duty_dc v_rect − v_inv − R_dc i_dc.
+    Conducting,
+    /// i_dc = 0 and held: the drive duty_dc v_rect − v_inv is ≤ 0.
+    Blocking,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Regime {
+    motion: Motion,
+    diodes: Diodes,
+}
+
+/// Where the network states of one cable model sit in the state vector (compile-time, so
+/// the integrator's indexing is free): per axis the block z = (v, i_s[, v_m, i_m]) of
+/// `network.rs`, and the motor current (α, β).
+trait Layout<const M: usize> {
+    /// Network block of the α axis.
+    const ALPHA: [usize; M];
+    /// Network block of the β axis.
+    const BETA: [usize; M];
+    /// The motor current (α, β), which the back-EMF drives and the torque comes from.
+    const I_MOTOR: (usize, usize);
+    /// Positions in the block that the forcing reaches: the filter node (i_w) and the
+    /// motor branch (e).
+    const FORCED: [usize; 2];
+}
+
+/// Series cable: z = (v, i_s); the motor current is i_s.
+struct Series;
+impl Layout<2> for Series {
+    const ALPHA: [usize; 2] = [V_A, IS_A];
+    const BETA: [usize; 2] = [V_B, IS_B];
+    const I_MOTOR: (usize, usize) = (IS_A, IS_B);
+    const FORCED: [usize; 2] = [0, 1];
+}
+
+/// π cable: z = (v, i_s, v_m, i_m); the motor current is i_m.
+struct Pi;
+impl Layout<4> for Pi {
+    const ALPHA: [usize; 4] = [V_A, IS_A, VM_A, IM_A];
+    const BETA: [usize; 4] = [V_B, IS_B, VM_B, IM_B];
+    const I_MOTOR: (usize, usize) = (IM_A, IM_B);
+    const FORCED: [usize; 2] = [0, 3];
+}
+
+/// v_inv = 1.5 (m_α v_α + m_β v_β).
 #[inline(always)]
-fn mechanics(c: &Coeffs, d: &Drive, omega_m: f64, t_e: f64) -> f64 {
-    if !d.free {
-        return 0.0;
-    }
-    let sign = if omega_m > 0.0 {
-        1.0
-    } else if omega_m < 0.0 {
-        -1.0
+fn v_inv(d: &Drive, x: &[f64]) -> f64 {
+    POWER_FACTOR * (d.m_alpha * x[V_A] + d.m_beta * x[V_B])
+}
+
+/// T_e = 1.5 P ψ_f i_q = 1.5 P (ψ_α i_m,β − ψ_β i_m,α).
+#[inline(always)]
+fn torque<const M: usize, L: Layout<M>>(c: &Coeffs, x: &[f64]) -> f64 {
+    c.k_t * (x[PSI_A] * x[L::I_MOTOR.1] - x[PSI_B] * x[L::I_MOTOR.0])
+}
+
+/// The explicit (nonlinear) part of the state derivative: everything but the network's
+/// linear terms `A z` (which `network.rs` holds).
+#[inline(always)]
+fn forcing<const N: usize, const M: usize, L: Layout<M>>(c: &Coeffs, d: &Drive, r: Regime, x: &[f64; N]) -> [f64; N] {
+    let mut f = [0.0; N];
+    forcing_into::<N, M, L>(c, d, r, x, &mut f);
+    f
+}
+
+/// [`forcing`] into `f`, whose entries outside the forced ones must be 0.
+#[inline(always)]
+fn forcing_into<const N: usize, const M: usize, L: Layout<M>>(
+    c: &Coeffs,
+    d: &Drive,
+    r: Regime,
+    x: &[f64; N],
+    f: &mut [f64; N],
+) {
+    // DC link: L_dc di_dc/dt = duty_dc v_rect − v_inv − R_dc i_dc; CSI: i_w = m_αβ i_dc.
+    if r.diodes == Diodes::Conducting {
+        let i_dc = x[I_DC];
+        f[I_DC] = (d.u_dc - v_inv(d, x) - c.r_dc * i_dc) * c.inv_l_dc;
+        // C_node dv/dt = i_w − i_s (the −i_s is in A)
+        f[V_A] = d.m_alpha * i_dc * c.inv_c_node;
+        f[V_B] = d.m_beta * i_dc * c.inv_c_node;
     } else {
-        d.break_sign
-    };
-    // T_load = k_pump ω_m|ω_m| + T_break sign(ω_m) + load_torque
-    let t_load = c.k_pump * omega_m * omega_m.abs() + c.t_break * sign + d.load_torque;
-    (t_e - t_load - c.b * omega_m) * c.inv_j
-}
-
-/// State derivative, series cable: (L_c + L_s) di_s/dt = v − (R_c + R_s) i_s − e.
-#[inline(always)]
-fn deriv_series(c: &Coeffs, d: &Drive, x: &[f64; N_SERIES]) -> [f64; N_SERIES] {
-    let (v_alpha, v_beta) = (x[V_A], x[V_B]);
-    let (i_s_alpha, i_s_beta) = (x[IS_A], x[IS_B]);
-    let (psi_alpha, psi_beta) = (x[PSI_A], x[PSI_B]);
+        (f[I_DC], f[V_A], f[V_B]) = (0.0, 0.0, 0.0);
+    }
     let omega_m = x[W_M];
-    let (di_dc, i_w_alpha, i_w_beta) = dc_link(c, d, x[I_DC], v_alpha, v_beta);
     // ω_e = P ω_m; e_αβ = ω_e ψ_f (−sin θ_e, cos θ_e) = ω_e (−ψ_β, ψ_α) = dψ/dt
     let omega_e = c.p * omega_m;
-    let e_alpha = -omega_e * psi_beta;
-    let e_beta = omega_e * psi_alpha;
-    // T_e = 1.5 P ψ_f i_q = 1.5 P (ψ_α i_β − ψ_β i_α)
-    let t_e = c.k_t * (psi_alpha * i_s_beta - psi_beta * i_s_alpha);
-    let mut dx = [0.0; N_SERIES];
-    dx[I_DC] = di_dc;
-    // C_o dv/dt = i_w − i_s
-    dx[V_A] = (i_w_alpha - i_s_alpha) * c.inv_c_node;
-    dx[V_B] = (i_w_beta - i_s_beta) * c.inv_c_node;
-    // (L_c + L_s) di_s/dt = v − (R_c + R_s) i_s − e
-    dx[IS_A] = (v_alpha - c.r_loop * i_s_alpha - e_alpha) * c.inv_l_loop;
-    dx[IS_B] = (v_beta - c.r_loop * i_s_beta - e_beta) * c.inv_l_loop;
-    dx[W_M] = mechanics(c, d, omega_m, t_e);
+    let e_alpha = -omega_e * x[PSI_B];
+    let e_beta = omega_e * x[PSI_A];
+    // L_motor di_m/dt = … − e (the rest is in A)
+    f[L::I_MOTOR.0] = -e_alpha * c.inv_l_motor;
+    f[L::I_MOTOR.1] = -e_beta * c.inv_l_motor;
+    // J dω_m/dt = T_e − T_load − B ω_m, T_load = k_pump ω_m|ω_m| + T_break sign + load_torque
+    if let Motion::Slipping { sign } = r.motion {
+        let t_load = c.k_pump * omega_m * omega_m.abs() + c.t_break * sign + d.load_torque;
+        f[W_M] = (torque::<M, L>(c, x) - t_load - c.b * omega_m) * c.inv_j;
+    } else {
+        f[W_M] = 0.0;
+    }
     // dψ/dt = ω_e (−ψ_β, ψ_α); dθ_e/dt = ω_e
-    dx[PSI_A] = e_alpha;
-    dx[PSI_B] = e_beta;
-    dx[THETA] = omega_e;
-    dx
+    f[PSI_A] = e_alpha;
+    f[PSI_B] = e_beta;
+    f[THETA] = omega_e;
 }
 
-/// State derivative, π cable (C_c/2 at each end of the series R_c, L_c).
+/// z ↦ A z on the top-left M×M block.
 #[inline(always)]
-fn deriv_pi(c: &Coeffs, d: &Drive, x: &[f64; N_PI]) -> [f64; N_PI] {
-    let (v_alpha, v_beta) = (x[V_A], x[V_B]);
-    let (i_s_alpha, i_s_beta) = (x[IS_A], x[IS_B]);
-    let (v_m_alpha, v_m_beta) = (x[VM_A], x[VM_B]);
-    let (i_m_alpha, i_m_beta) = (x[IM_A], x[IM_B]);
-    let (psi_alpha, psi_beta) = (x[PSI_A], x[PSI_B]);
-    let omega_m = x[W_M];
-    let (di_dc, i_w_alpha, i_w_beta) = dc_link(c, d, x[I_DC], v_alpha, v_beta);
-    // ω_e = P ω_m; e_αβ = ω_e (−ψ_β, ψ_α) = dψ/dt
-    let omega_e = c.p * omega_m;
-    let e_alpha = -omega_e * psi_beta;
-    let e_beta = omega_e * psi_alpha;
-    // T_e = 1.5 P (ψ_α i_m,β − ψ_β i_m,α), from the motor current
-    let t_e = c.k_t * (psi_alpha * i_m_beta - psi_beta * i_m_alpha);
-    let mut dx = [0.0; N_PI];
-    dx[I_DC] = di_dc;
-    // (C_o + C_c/2) dv/dt = i_w − i_s
-    dx[V_A] = (i_w_alpha - i_s_alpha) * c.inv_c_node;
-    dx[V_B] = (i_w_beta - i_s_beta) * c.inv_c_node;
-    // L_c di_s/dt = v − R_c i_s − v_m
-    dx[IS_A] = (v_alpha - c.r_c * i_s_alpha - v_m_alpha) * c.inv_l_c;
-    dx[IS_B] = (v_beta - c.r_c * i_s_beta - v_m_beta) * c.inv_l_c;
-    // (C_c/2) dv_m/dt = i_s − i_m
-    dx[VM_A] = (i_s_alpha - i_m_alpha) * c.inv_c_m;
-    dx[VM_B] = (i_s_beta - i_m_beta) * c.inv_c_m;
-    // L_s di_m/dt = v_m − R_s i_m − e
-    dx[IM_A] = (v_m_alpha - c.r_s * i_m_alpha - e_alpha) * c.inv_l_s;
-    dx[IM_B] = (v_m_beta - c.r_s * i_m_beta - e_beta) * c.inv_l_s;
-    dx[W_M] = mechanics(c, d, omega_m, t_e);
-    // dψ/dt = ω_e (−ψ_β, ψ_α); dθ_e/dt = ω_e
-    dx[PSI_A] = e_alpha;
-    dx[PSI_B] = e_beta;
-    dx[THETA] = omega_e;
-    dx
+fn mat_vec<const M: usize>(a: &Block, z: &[f64; M]) -> [f64; M] {
+    let mut y = [0.0; M];
+    for (i, yi) in y.iter_mut().enumerate() {
+        for (j, zj) in z.iter().enumerate() {
+            *yi += a[i][j] * zj;
+        }
+    }
+    y
+}
+
+#[inline(always)]
+fn gather<const N: usize, const M: usize>(x: &[f64; N], idx: &[usize; M]) -> [f64; M] {
+    let mut z = [0.0; M];
+    for (zk, &i) in z.iter_mut().zip(idx) {
+        *zk = x[i];
+    }
+    z
+}
+
+/// The full state derivative: forcing plus the network's A z on both axes.
+#[inline(always)]
+fn derivative<const N: usize, const M: usize, L: Layout<M>>(
+    c: &Coeffs,
+    d: &Drive,
+    r: Regime,
+    a: &Block,
+    x: &[f64; N],
+) -> [f64; N] {
+    let mut f = forcing::<N, M, L>(c, d, r, x);
+    for idx in [&L::ALPHA, &L::BETA] {
+        let az = mat_vec(a, &gather(x, idx));
+        for (k, &i) in idx.iter().enumerate() {
+            f[i] += az[k];
+        }
+    }
+    f
 }
 
 /// x + a·k, element-wise.
@@ -269,7 +368,7 @@ fn axpy<const N: usize>(x: &[f64; N], a: f64, k: &[f64; N]) -> [f64; N] {
     y
 }
 
-/// One classic RK4 step of size dt.
+/// One classic RK4 step of size dt (the event pieces).
 #[inline(always)]
 fn rk4<const N: usize>(x: &[f64; N], dt: f64, f: impl Fn(&[f64; N]) -> [f64; N]) -> [f64; N] {
     let half = 0.5 * dt;
@@ -286,43 +385,280 @@ fn rk4<const N: usize>(x: &[f64; N], dt: f64, f: impl Fn(&[f64; N]) -> [f64; N])
     y
 }
 
-/// `n` internal steps of size `dt`, deciding stuck/free at the start of each from the state.
-/// `im` are the indices of the motor current (α, β) in `x`.
+/// A n for a forcing n of one axis (state indices `idx`) that is zero outside the block
+/// positions [`Layout::FORCED`].
 #[inline(always)]
-fn integrate<const N: usize>(
-    x: &mut [f64; N],
-    n: u64,
-    dt: f64,
-    c: &Coeffs,
-    drive: &Drive,
-    im: (usize, usize),
-    deriv: impl Fn(&Coeffs, &Drive, &[f64; N]) -> [f64; N],
-) {
-    for _ in 0..n {
-        let omega_start = x[W_M];
-        let mut d = *drive;
-        if omega_start == 0.0 {
-            // Breakaway: stuck while |T_e − load_torque| ≤ T_break.
-            let t_e = c.k_t * (x[PSI_A] * x[im.1] - x[PSI_B] * x[im.0]);
-            let net = t_e - d.load_torque;
-            d.free = net.abs() > c.t_break;
-            d.break_sign = if net > 0.0 { 1.0 } else { -1.0 };
+fn forced_product<const N: usize, const M: usize, L: Layout<M>>(a: &Block, n: &[f64; N], idx: &[usize; M]) -> [f64; M] {
+    let mut y = [0.0; M];
+    for k in L::FORCED {
+        let nk = n[idx[k]];
+        for (i, yi) in y.iter_mut().enumerate() {
+            *yi += a[i][k] * nk;
         }
-        let mut y = rk4(x, dt, |s| deriv(c, &d, s));
-        if c.t_break > 0.0 && omega_start * y[W_M] < 0.0 {
-            y[W_M] = 0.0; // speed reversal within the step: the rotor sticks
+    }
+    y
+}
+
+/// One exponential RK4 step (Cox–Matthews ETDRK4, coefficients `e` for this step length
+/// `dt`): classic RK4 for the states outside the network, and for each axis' network block
+/// z: a = E½ z + Q n(x), b = E½ z + Q n(a), c = E½ a + Q (2 n(b) − n(x)),
+/// z⁺ = E z + F₁ n(x) + F₂ (n(a) + n(b)) + F₃ n(c).
+#[inline(always)]
+fn etd_rk4<const N: usize, const M: usize, L: Layout<M>>(
+    x: &[f64; N],
+    dt: f64,
+    e: &EtdCoeffs,
+    c: &Coeffs,
+    d: &Drive,
+    r: Regime,
+) -> [f64; N] {
+    let f = |s: &[f64; N], out: &mut [f64; N]| forcing_into::<N, M, L>(c, d, r, s, out);
+    let axes = [&L::ALPHA, &L::BETA];
+    let half = 0.5 * dt;
+    let (mut n_x, mut n_a, mut n_b, mut n_c) = ([0.0; N], [0.0; N], [0.0; N], [0.0; N]);
+    f(x, &mut n_x);
+    // a = E½ z + Q n(x)
+    let mut a = axpy(x, half, &n_x);
+    let mut e_half_z = [[0.0; M]; 2];
+    for (ax, idx) in axes.into_iter().enumerate() {
+        e_half_z[ax] = mat_vec(&e.e_half, &gather(x, idx));
+        let qn = forced_product::<N, M, L>(&e.q, &n_x, idx);
+        for (k, &i) in idx.iter().enumerate() {
+            a[i] = e_half_z[ax][k] + qn[k];
+        }
+    }
+    f(&a, &mut n_a);
+    // b = E½ z + Q n(a)
+    let mut b = axpy(x, half, &n_a);
+    for (ax, idx) in axes.into_iter().enumerate() {
+        let qn = forced_product::<N, M, L>(&e.q, &n_a, idx);
+        for (k, &i) in idx.iter().enumerate() {
+            b[i] = e_half_z[ax][k] + qn[k];
+        }
+    }
+    f(&b, &mut n_b);
+    // c = E½ a + Q (2 n(b) − n(x))
+    let mut cc = axpy(x, dt, &n_b);
+    let mut n_bx = [0.0; N];
+    for i in 0..N {
+        n_bx[i] = 2.0 * n_b[i] - n_x[i];
+    }
+    for idx in axes {
+        let ez = mat_vec(&e.e_half, &gather(&a, idx));
+        let qn = forced_product::<N, M, L>(&e.q, &n_bx, idx);
+        for (k, &i) in idx.iter().enumerate() {
+            cc[i] = ez[k] + qn[k];
+        }
+    }
+    f(&cc, &mut n_c);
+    let sixth = dt / 6.0;
+    let mut y = *x;
+    let mut n_ab = [0.0; N];
+    for i in 0..N {
+        n_ab[i] = n_a[i] + n_b[i];
+        // x + dt/6 (n(x) + 2 n(a) + 2 n(b) + n(c))
+        y[i] += sixth * (n_x[i] + 2.0 * n_ab[i] + n_c[i]);
+    }
+    // z⁺ = E z + F₁ n(x) + F₂ (n(a) + n(b)) + F₃ n(c)
+    for idx in axes {
+        let ez = mat_vec(&e.e, &gather(x, idx));
+        let f1 = forced_product::<N, M, L>(&e.f1, &n_x, idx);
+        let f2 = forced_product::<N, M, L>(&e.f2, &n_ab, idx);
+        let f3 = forced_product::<N, M, L>(&e.f3, &n_c, idx);
+        for (k, &i) in idx.iter().enumerate() {
+            y[i] = ez[k] + f1[k] + f2[k] + f3[k];
+        }
+    }
+    y
+}
+
+/// Everything one communication step's integration needs.
+struct Stepper<'a, const M: usize, L: Layout<M>> {
+    c: &'a Coeffs,
+    d: Drive,
+    layout: std::marker::PhantomData<L>,
+    a: &'a Block,
+    /// Longest classic-RK4 piece inside an internal step with an event (s).
+    event_step: f64,
+}
+
+impl<const M: usize, L: Layout<M>> Stepper<'_, M, L> {
+    /// The regime at the start of a piece, from the state (which it may settle: a
+    /// non-positive i_dc is set to 0). Stuck while ω_m = 0 and |T_e − load_torque| ≤
+    /// T_break, else slipping in the direction of the motion (or of the net torque when
+    /// breaking away); conducting while i_dc > 0 or the drive duty v_rect − v_inv is positive.
+    fn decide<const N: usize>(&self, x: &mut [f64; N]) -> Regime {
+        let (c, d) = (self.c, &self.d);
+        let omega_m = x[W_M];
+        let motion = if c.t_break == 0.0 || omega_m > 0.0 {
+            Motion::Slipping { sign: 1.0 } // without stiction the sign does not enter
+        } else if omega_m < 0.0 {
+            Motion::Slipping { sign: -1.0 }
+        } else {
+            // Breakaway: stuck while |T_e − load_torque| ≤ T_break.
+            let net = torque::<M, L>(c, x) - d.load_torque;
+            if net.abs() <= c.t_break { Motion::Stuck } else { Motion::Slipping { sign: net.signum() } }
+        };
+        if x[I_DC] <= 0.0 {
+            x[I_DC] = 0.0; // diodes: i_dc ≥ 0
+        }
+        let diodes = if x[I_DC] > 0.0 || d.u_dc - v_inv(d, x) > 0.0 { Diodes::Conducting } else { Diodes::Blocking };
+        Regime { motion, diodes }
+    }
+
+    /// Whether the piece from a state in regime `r` ended at `y` across an event.
+    fn crossed<const N: usize>(&self, r: Regime, y: &[f64; N]) -> bool {
+        let (c, d) = (self.c, &self.d);
+        let motion = match r.motion {
+            // ω_m passed through zero (a zero crossing only matters with stiction)
+            Motion::Slipping { sign } => c.t_break > 0.0 && sign * y[W_M] < 0.0,
+            // the stuck rotor's net torque passed T_break
+            Motion::Stuck => (torque::<M, L>(c, y) - d.load_torque).abs() > c.t_break,
+        };
+        let diodes = match r.diodes {
+            Diodes::Conducting => y[I_DC] < 0.0,
+            Diodes::Blocking => d.u_dc - v_inv(d, y) > 0.0,
+        };
+        motion || diodes
+    }
+
+    /// Close a piece that ended at an event or a step boundary: a zero crossing of ω_m (with
+    /// stiction) leaves the rotor exactly at rest, and i_dc never goes below 0.
+    fn settle<const N: usize>(&self, r: Regime, mut y: [f64; N]) -> [f64; N] {
+        if let Motion::Slipping { sign } = r.motion
+            && self.c.t_break > 0.0
+            && sign * y[W_M] <= 0.0
+        {
+            y[W_M] = 0.0;
         }
         if y[I_DC] < 0.0 {
             y[I_DC] = 0.0; // diodes: i_dc ≥ 0
         }
-        if d.free {
-            // Keep |ψ| = ψ_f.
-            let scale = c.psi_f / (y[PSI_A] * y[PSI_A] + y[PSI_B] * y[PSI_B]).sqrt();
-            y[PSI_A] *= scale;
-            y[PSI_B] *= scale;
-        }
-        *x = y;
+        y
     }
+
+    fn rk4_piece<const N: usize>(&self, x: &[f64; N], r: Regime, len: f64) -> [f64; N] {
+        rk4(x, len, |s| derivative::<N, M, L>(self.c, &self.d, r, self.a, s))
+    }
+
+    /// One internal step of length `dt`: ETDRK4 when no event falls inside, else classic
+    /// RK4 in pieces of at most `event_step`, each cut at its events.
+    fn internal_step<const N: usize>(&self, x: &mut [f64; N], dt: f64, e: &EtdCoeffs) {
+        let mut x0 = *x;
+        let r = self.decide(&mut x0);
+        let y = etd_rk4::<N, M, L>(&x0, dt, e, self.c, &self.d, r);
+        if !self.crossed(r, &y) {
+            *x = self.settle(r, y);
+            return;
+        }
+        let pieces = substeps(dt, self.event_step);
+        let piece = dt / pieces as f64;
+        let mut events = 0;
+        for _ in 0..pieces {
+            let mut left = piece;
+            while left > 0.0 {
+                let r = self.decide(x);
+                let y = self.rk4_piece(x, r, left);
+                if events >= MAX_EVENTS_PER_STEP || !self.crossed(r, &y) {
+                    *x = self.settle(r, y);
+                    break;
+                }
+                // Locate the event: the shortest piece that ends across it.
+                let (mut lo, mut hi, mut y_hi) = (0.0, left, y);
+                for _ in 0..MAX_BISECTIONS {
+                    let mid = 0.5 * (lo + hi);
+                    if mid <= lo || mid >= hi {
+                        break;
+                    }
+                    let y_mid = self.rk4_piece(x, r, mid);
+                    if self.crossed(r, &y_mid) {
+                        (hi, y_hi) = (mid, y_mid);
+                    } else {
+                        lo = mid;
+                    }
+                }
+                *x = self.settle(r, y_hi);
+                left -= hi;
+                events += 1;
+            }
+        }
+    }
+}
+
+/// What the integration derives from the parameters alone — the coefficients, the network
+/// matrix, the event piece length and the exponential-integrator coefficients of the last
+/// internal step lengths used — so it is not part of the plant's state (not serialized,
+/// ignored by `==`, rebuilt on first use).
+#[derive(Clone, Debug, Default)]
+struct Derived(Option<Box<DerivedData>>);
+
+#[derive(Clone, Debug)]
+struct DerivedData {
+    c: Coeffs,
+    a: Block,
+    event_step: f64,
+    etd: [Option<(u64, EtdCoeffs)>; 2],
+    next: usize,
+}
+
+impl PartialEq for Derived {
+    fn eq(&self, _: &Derived) -> bool {
+        true // derived from the parameters, not state
+    }
+}
+
+impl Derived {
+    /// The derived data, with the ETD coefficients for internal steps of length `dt`
+    /// (computed on a miss) as the second element.
+    fn get(&mut self, params: &PlantParams, dt: f64) -> (&DerivedData, usize) {
+        let data = self.0.get_or_insert_with(|| {
+            Box::new(DerivedData {
+                c: Coeffs::new(params),
+                a: network_matrix(params),
+                event_step: params.event_step(),
+                etd: [None, None],
+                next: 0,
+            })
+        });
+        let key = dt.to_bits();
+        let slot = match data.etd.iter().position(|e| e.is_some_and(|(k, _)| k == key)) {
+            Some(slot) => slot,
+            None => {
+                let e = EtdCoeffs::new(&data.a, network_size(params.cable_model), dt);
+                let slot = data.next;
+                data.etd[slot] = Some((key, e));
+                data.next = (slot + 1) % data.etd.len();
+                slot
+            }
+        };
+        (data, slot)
+    }
+}
+
+impl DerivedData {
+    fn etd(&self, slot: usize) -> &EtdCoeffs {
+        match &self.etd[slot] {
+            Some((_, e)) => e,
+            None => unreachable!("Derived::get fills the slot it returns"),
+        }
+    }
+}
+
+/// Run `n` internal steps of length `dt` on the state vector `x`.
+fn integrate<const N: usize, const M: usize, L: Layout<M>>(
+    st: &Stepper<'_, M, L>,
+    x: &mut [f64; N],
+    n: u64,
+    dt: f64,
+    e: &EtdCoeffs,
+) {
+    for _ in 0..n {
+        st.internal_step(x, dt, e);
+    }
+    // Keep |ψ| = ψ_f (the rotation is integrated to 5th order; this removes the drift).
+    let scale = st.c.psi_f / (x[PSI_A] * x[PSI_A] + x[PSI_B] * x[PSI_B]).sqrt();
+    x[PSI_A] *= scale;
+    x[PSI_B] *= scale;
 }
 
 /// The CSI-fed PMSM drive with its parameters and state.
@@ -332,15 +668,60 @@ pub struct Plant {
     /// Visible to the plant's tests.
     pub(super) state: PlantState,
     limit_count: u64,
+    #[serde(skip)]
+    derived: Derived,
+}
+
+/// The outputs and the parameters their initial values are computed from.
+const INITIAL_DEPENDENCIES: [(&str, &[&str]); 4] = [
+    ("theta_e", &["theta0"]),
+    ("torque", &["pole_pairs", "psi_f", "theta0"]),
+    ("i_d", &["psi_f", "theta0"]),
+    ("i_q", &["psi_f", "theta0"]),
+];
+
+/// Refuse initial outputs that are not all finite, naming them and their parameters.
+pub(super) fn check_initial_outputs(o: &PlantOutputs) -> Result<(), PlantError> {
+    let named = [
+        ("i_a", o.i_a),
+        ("i_b", o.i_b),
+        ("i_c", o.i_c),
+        ("v_a", o.v_a),
+        ("v_b", o.v_b),
+        ("v_c", o.v_c),
+        ("i_dc", o.i_dc),
+        ("theta_e", o.theta_e),
+        ("speed", o.speed),
+        ("torque", o.torque),
+        ("i_d", o.i_d),
+        ("i_q", o.i_q),
+        ("v_dc", o.v_dc),
+    ];
+    let outputs: Vec<&'static str> = named.iter().filter(|(_, v)| !v.is_finite()).map(|(n, _)| *n).collect();
+    if outputs.is_empty() {
+        return Ok(());
+    }
+    let mut parameters: Vec<&'static str> = Vec::new();
+    for out in &outputs {
+        let deps = INITIAL_DEPENDENCIES.iter().find(|(n, _)| n == out).map_or(&["theta0", "psi_f"][..], |(_, d)| *d);
+        for p in deps {
+            if !parameters.contains(p) {
+                parameters.push(p);
+            }
+        }
+    }
+    Err(PlantError::InitialOutputsNotFinite { outputs, parameters })
 }
 
 impl Plant {
     /// A plant at rest (all currents and voltages 0, speed 0, angle `theta0`), after
-    /// validating the parameters.
+    /// validating the parameters and checking that the initial outputs are finite.
     pub fn new(params: PlantParams) -> Result<Plant, PlantError> {
         params.validate()?;
         let state = PlantState::at_rest(params.theta0, params.psi_f);
-        Ok(Plant { params, state, limit_count: 0 })
+        let plant = Plant { params, state, limit_count: 0, derived: Derived::default() };
+        check_initial_outputs(&plant.outputs())?;
+        Ok(plant)
     }
 
     /// The parameters the plant was built with.
@@ -348,63 +729,59 @@ impl Plant {
         &self.params
     }
 
-    /// Advance by `h` > 0 with the inputs held over the step (zero-order hold), in
-    /// n = ceil(h / h_max) equal internal RK4 steps (h/h_max is taken with a relative slack
-    /// of 1e-9 so that exact multiples are not split into one step more). Any h works
-    /// (1e-7 .. 1 s); h ≤ 0 or non-finite leaves the plant unchanged.
+    /// [`Plant::try_step`], for callers whose inputs are known to be finite: a refused
+    /// (non-finite) input leaves the plant unchanged.
     pub fn step(&mut self, inputs: &PlantInputs, h: f64) {
-        debug_assert!(h.is_finite(), "step size must be finite");
-        debug_assert!(
-            inputs.m_a.is_finite()
-                && inputs.m_b.is_finite()
-                && inputs.m_c.is_finite()
-                && inputs.duty_dc.is_finite()
-                && inputs.load_torque.is_finite(),
-            "plant inputs must be finite: {inputs:?}"
-        );
+        // The only refusal is a non-finite input, which leaves the plant as it was.
+        let _ = self.try_step(inputs, h);
+    }
+
+    /// Advance by `h` > 0 with the inputs held over the step (zero-order hold).
+    ///
+    /// The step is cut into n = ceil(h / h_max) equal internal steps (h/h_max taken with a
+    /// relative slack of 1e-9 so that exact multiples are not split into one step more),
+    /// each an exponential RK4 step, or shorter RK4 pieces around an event (module doc), so
+    /// the internal step never exceeds h_max. Any h works (1e-7 .. 1 s); h ≤ 0 or
+    /// non-finite leaves the plant unchanged. A non-finite input is refused, naming it, and
+    /// leaves the plant unchanged.
+    pub fn try_step(&mut self, inputs: &PlantInputs, h: f64) -> Result<(), PlantError> {
+        inputs.validate()?;
         if !(h.is_finite() && h > 0.0) {
-            return; // nothing to advance (and never loop forever on h = ∞)
+            return Ok(()); // nothing to advance (and never loop forever on h = ∞)
         }
-        // Remove the common mode: m_x −= (m_a + m_b + m_c)/3.
-        let m_0 = (inputs.m_a + inputs.m_b + inputs.m_c) / 3.0;
-        let (m_a, m_b, m_c) = (inputs.m_a - m_0, inputs.m_b - m_0, inputs.m_c - m_0);
-        // Clarke: x_α = (2x_a − x_b − x_c)/3, x_β = (x_b − x_c)/√3.
-        let mut m_alpha = (2.0 * m_a - m_b - m_c) / 3.0;
-        let mut m_beta = (m_b - m_c) / SQRT_3;
-        // Limit |m_αβ| ≤ 1.
-        let m_abs = (m_alpha * m_alpha + m_beta * m_beta).sqrt();
-        let limited = m_abs > 1.0;
+        let (m_alpha, m_beta, limited) = modulation(inputs.m_a, inputs.m_b, inputs.m_c);
         if limited {
-            m_alpha /= m_abs;
-            m_beta /= m_abs;
             self.limit_count += 1;
         }
-        let c = Coeffs::new(&self.params);
-        let drive = Drive {
+        let n = substeps(h, self.params.h_max);
+        let dt = h / n as f64;
+        let (data, slot) = self.derived.get(&self.params, dt);
+        let (c, a, e) = (&data.c, &data.a, data.etd(slot));
+        let d = Drive {
             m_alpha,
             m_beta,
             u_dc: inputs.duty_dc.clamp(-1.0, 1.0) * c.v_rect,
             load_torque: inputs.load_torque,
-            free: true,
-            break_sign: 0.0,
         };
-        let n = substeps(h, self.params.h_max);
-        let dt = h / n as f64;
+        let event_step = data.event_step;
         match self.params.cable_model {
             CableModel::Series => {
+                let st = Stepper::<2, Series> { c, d, layout: std::marker::PhantomData, a, event_step };
                 let mut x = self.state.series_vector();
-                integrate(&mut x, n, dt, &c, &drive, (IS_A, IS_B), deriv_series);
+                integrate(&st, &mut x, n, dt, e);
                 self.state.load_series(&x);
             }
             CableModel::Pi => {
+                let st = Stepper::<4, Pi> { c, d, layout: std::marker::PhantomData, a, event_step };
                 let mut x = self.state.pi_vector();
-                integrate(&mut x, n, dt, &c, &drive, (IM_A, IM_B), deriv_pi);
+                integrate(&st, &mut x, n, dt, e);
                 self.state.load_pi(&x);
             }
         }
         self.state.m_alpha = m_alpha;
         self.state.m_beta = m_beta;
         self.state.m_limited = limited;
+        Ok(())
     }
 
     /// Outputs from the state only (no direct feedthrough from the inputs).
@@ -440,6 +817,34 @@ impl Plant {
             v_dc: POWER_FACTOR * (s.m_alpha * s.v_alpha + s.m_beta * s.v_beta),
             m_limited: s.m_limited,
         }
+    }
+
+    /// Whether |m_αβ| had to be limited to 1 during the last step (as
+    /// [`PlantOutputs::m_limited`], without computing the outputs).
+    pub fn m_limited(&self) -> bool {
+        self.state.m_limited
+    }
+
+    /// Whether every state variable is finite (a step can only lose that by overflow).
+    pub fn state_is_finite(&self) -> bool {
+        let s = &self.state;
+        [
+            s.i_dc,
+            s.v_alpha,
+            s.v_beta,
+            s.i_s_alpha,
+            s.i_s_beta,
+            s.v_m_alpha,
+            s.v_m_beta,
+            s.i_m_alpha,
+            s.i_m_beta,
+            s.omega_m,
+            s.psi_alpha,
+            s.psi_beta,
+            s.theta_e,
+        ]
+        .iter()
+        .all(|x| x.is_finite())
     }
 
     /// Count of steps in which the modulation had to be limited since [`Plant::new`].

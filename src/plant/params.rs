@@ -1,19 +1,80 @@
-//! Plant parameters of DESIGN.md §3: the parameter table with its defaults, the cable-model
-//! selector and the validation that refuses unphysical values with an actionable message.
+//! Plant parameters of DESIGN.md §3: the parameter table with its defaults and accepted
+//! ranges, the cable-model selector and the validation that refuses unphysical or
+//! unworkable values with an actionable message.
 //!
-//! Owns: [`PlantParams`], [`CableModel`], [`PlantError`], [`H_MAX_LIMIT`].
+//! Owns: [`PlantParams`], [`CableModel`], [`PlantError`], [`ranges`], [`H_MAX_LIMIT`],
+//! [`H_MAX_MIN`] and the step-size rules of the integrator (which `model.rs` relies on).
 //! Must not touch: FMI (value references, start values, causality) — the model bindings map
-//! FMU variables onto these fields; the state and the integrator live in `model.rs`.
+//! FMU variables onto these fields (and declare [`ranges`] as their min/max); the state and
+//! the integrator live in `model.rs`.
 
 use serde::{Deserialize, Serialize};
+use std::f64::consts::TAU;
 use std::fmt;
+
+/// Accepted range (inclusive) of every real parameter and of `pole_pairs`: positive physical
+/// values with bounds wide enough for any drive of this kind and narrow enough that every
+/// accepted value is workable (no overflow in the outputs, bounded work per step). The FMU
+/// declares them as min/max; [`PlantParams::validate`] checks them.
+pub mod ranges {
+    /// `R_s` (Ω).
+    pub const R_S: (f64, f64) = (0.0, 1e3);
+    /// `L_s` (H).
+    pub const L_S: (f64, f64) = (1e-6, 10.0);
+    /// `R_c` (Ω).
+    pub const R_C: (f64, f64) = (0.0, 1e3);
+    /// `L_c` (H).
+    pub const L_C: (f64, f64) = (1e-6, 10.0);
+    /// `C_c` (F) (> 0 with `cable_model = 1`).
+    pub const C_C: (f64, f64) = (0.0, 1e-3);
+    /// `pole_pairs` (–).
+    pub const POLE_PAIRS: (f64, f64) = (1.0, 100.0);
+    /// `V_grid` (V).
+    pub const V_GRID: (f64, f64) = (1.0, 1e5);
+    /// `f_grid` (Hz).
+    pub const F_GRID: (f64, f64) = (1.0, 1e3);
+    /// `L_dc` (H).
+    pub const L_DC: (f64, f64) = (1e-6, 10.0);
+    /// `C_o` (F).
+    pub const C_O: (f64, f64) = (1e-9, 1.0);
+    /// `psi_f` (Wb).
+    pub const PSI_F: (f64, f64) = (1e-4, 100.0);
+    /// `J` (kg·m²).
+    pub const J: (f64, f64) = (1e-6, 1e4);
+    /// `B` (N·m·s/rad).
+    pub const B: (f64, f64) = (0.0, 1e3);
+    /// `k_pump` (N·m·s²).
+    pub const K_PUMP: (f64, f64) = (0.0, 1e3);
+    /// `T_break` (N·m).
+    pub const T_BREAK: (f64, f64) = (0.0, 1e5);
+    /// `R_dc` (Ω).
+    pub const R_DC: (f64, f64) = (0.0, 1e3);
+    /// `theta0` (rad).
+    pub const THETA0: (f64, f64) = (-1e3, 1e3);
+    /// `h_max` (s): [`super::H_MAX_MIN`], [`super::H_MAX_LIMIT`].
+    pub const H_MAX: (f64, f64) = (super::H_MAX_MIN, super::H_MAX_LIMIT);
+}
 
 /// Largest accepted `h_max` (s): coarser internal steps cannot resolve the cable dynamics.
 pub const H_MAX_LIMIT: f64 = 1e-3;
 
+/// Smallest accepted `h_max` (s): bounds the work of a step to h/H_MAX_MIN internal steps
+/// (10⁴ per 1 ms), so that every `fmi2DoStep` returns.
+pub const H_MAX_MIN: f64 = 1e-7;
+
 /// Classic RK4 is stable for real eigenvalues down to −2.785/h (and imaginary ones up to
-/// 2√2/h); `h_max` times the fastest-mode estimate must stay below this.
+/// 2√2/h); `h_max` times the rate of the explicitly integrated couplings must stay below this.
 const RK4_STABILITY_LIMIT: f64 = 2.78;
+
+/// The exponential integrator propagates the linear network exactly, but its explicit
+/// stages (h/2 apart) must still sample the fastest network mode at the Nyquist rate:
+/// `h_max` times its angular frequency must stay below 2π (one step per period).
+const NYQUIST_LIMIT: f64 = TAU;
+
+/// Internal steps that contain an event (stick/slip, diode) are redone with classic RK4 in
+/// pieces of at most this many inverse fastest-mode rates (one-step error ≈ 0.25⁵/120 ≈ 1e-5
+/// of the fastest mode's amplitude).
+const EVENT_STEP_RATE: f64 = 0.25;
 
 /// Cable representation between the output filter and the motor (DESIGN `cable_model`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -80,7 +141,9 @@ pub struct PlantParams {
     pub theta0: f64,
     /// `cable_model` (–): cable representation (0 series, 1 π section).
     pub cable_model: CableModel,
-    /// `h_max` (s): largest internal integration step.
+    /// `h_max` (s): upper bound on the internal integration step. The plant takes
+    /// ceil(h/h_max) equal exponential-RK4 steps per communication step h, and smaller ones
+    /// where an event (stick/slip, diode) falls inside one.
     pub h_max: f64,
 }
 
@@ -106,12 +169,13 @@ impl Default for PlantParams {
             r_dc: 0.1,
             theta0: 0.3,
             cable_model: CableModel::Series,
-            h_max: 5e-6,
+            h_max: 5e-5,
         }
     }
 }
 
-/// Why a parameter set was refused; the message names the FMU parameter and says what to do.
+/// Why a parameter set (or an input) was refused; the message names the FMU parameter and
+/// says what to do.
 #[derive(Clone, Debug, PartialEq)]
 pub enum PlantError {
     /// A real parameter is NaN or infinite.
@@ -135,6 +199,17 @@ pub enum PlantError {
         /// The refused value.
         value: f64,
     },
+    /// A parameter outside its accepted range [`ranges`].
+    OutOfRange {
+        /// FMU name of the parameter.
+        name: &'static str,
+        /// The refused value.
+        value: f64,
+        /// Smallest accepted value.
+        min: f64,
+        /// Largest accepted value.
+        max: f64,
+    },
     /// `pole_pairs` is 0.
     NoPolePairs,
     /// `C_c` ≤ 0 while `cable_model = 1` needs the cable capacitance.
@@ -147,13 +222,28 @@ pub enum PlantError {
         /// The refused `h_max` (s).
         value: f64,
     },
-    /// `h_max` is too large for RK4 to stay stable on the fastest filter/cable mode (the π
-    /// cable's motor-end `C_c/2` resonates at > 10 kHz with the defaults).
+    /// `h_max` is too large for RK4 to stay stable on the explicitly integrated couplings
+    /// (DC link on the filter node, electromechanical mode).
     StepUnstable {
         /// The refused `h_max` (s).
         value: f64,
         /// Largest stable `h_max` (s) for these parameters (estimate).
         limit: f64,
+        /// Rate of the explicit couplings (rad/s).
+        rate: f64,
+    },
+    /// `h_max` is longer than one period of the fastest filter/cable mode (the π cable's
+    /// motor-end `C_c/2` resonates at > 10 kHz with the defaults).
+    StepAliased {
+        /// The refused `h_max` (s).
+        value: f64,
+        /// Largest accepted `h_max` (s) for these parameters.
+        limit: f64,
+        /// Fastest mode estimate (rad/s).
+        rate: f64,
+    },
+    /// The network is so fast that even [`H_MAX_MIN`] cannot resolve it.
+    NetworkTooFast {
         /// Fastest mode estimate (rad/s).
         rate: f64,
     },
@@ -162,6 +252,20 @@ pub enum PlantError {
     UnknownCableModel {
         /// The refused code.
         code: i32,
+    },
+    /// An input is NaN or infinite.
+    InputNotFinite {
+        /// FMU name of the input.
+        name: &'static str,
+        /// The refused value.
+        value: f64,
+    },
+    /// The outputs at initialization are not all finite.
+    InitialOutputsNotFinite {
+        /// FMU names of the non-finite outputs.
+        outputs: Vec<&'static str>,
+        /// FMU names of the parameters they are computed from.
+        parameters: Vec<&'static str>,
     },
 }
 
@@ -189,6 +293,9 @@ fn describe(name: &str) -> (&'static str, &'static str, &'static str) {
             "the cable capacitance",
             "set C_c to the per-phase capacitance of the whole cable (111e-9 F by default)",
         ),
+        "pole_pairs" => {
+            ("", "the number of pole pairs", "set pole_pairs to half the motor's pole count (6 by default)")
+        }
         "V_grid" => ("V", "the grid line-to-line rms voltage", "set V_grid to the supply voltage (480 V by default)"),
         "f_grid" => ("Hz", "the grid frequency", "set f_grid to the supply frequency (60 Hz by default)"),
         "L_dc" => ("H", "the DC-link inductance", "set L_dc to the DC-link choke inductance (10e-3 H by default)"),
@@ -216,14 +323,14 @@ fn describe(name: &str) -> (&'static str, &'static str, &'static str) {
             "the initial electrical rotor angle",
             "set theta0 to the rotor's electrical angle at t = 0 (0.3 rad by default)",
         ),
-        "h_max" => ("s", "the largest internal step", "set h_max to 5e-6 s (the default) or smaller"),
+        "h_max" => ("s", "the largest internal step", "set h_max to 5e-5 s (the default) or smaller"),
         _ => ("", "the parameter", "check the parameter table in DESIGN.md §3"),
     }
 }
 
 impl fmt::Display for PlantError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match *self {
+        match self {
             PlantError::NotFinite { name, value } => {
                 let (_, what, hint) = describe(name);
                 write!(f, "{name} = {value}: {what} must be a finite number; {hint}")
@@ -235,6 +342,10 @@ impl fmt::Display for PlantError {
             PlantError::NonPositive { name, value } => {
                 let (unit, what, hint) = describe(name);
                 write!(f, "{name} = {value} {unit}: {what} must be > 0; {hint}")
+            }
+            PlantError::OutOfRange { name, value, min, max } => {
+                let (unit, what, hint) = describe(name);
+                write!(f, "{name} = {value} {unit}: {what} must be within [{min:e}, {max:e}] {unit}; {hint}")
             }
             PlantError::NoPolePairs => write!(
                 f,
@@ -250,19 +361,44 @@ impl fmt::Display for PlantError {
             PlantError::StepTooCoarse { value } => write!(
                 f,
                 "h_max = {value} s: the largest internal step must be <= {H_MAX_LIMIT} s \
-                 to resolve the filter and cable dynamics; set h_max to 5e-6 s (the \
+                 to resolve the filter and cable dynamics; set h_max to 5e-5 s (the \
                  default) or smaller"
             ),
             PlantError::StepUnstable { value, limit, rate } => write!(
                 f,
-                "h_max = {value} s: too coarse for the fastest filter/cable mode (about \
-                 {rate:.3e} rad/s with these parameters), the integration would diverge; \
-                 set h_max to at most {limit:.2e} s (5e-6 s by default)"
+                "h_max = {value} s: too coarse for the DC-link and electromechanical couplings \
+                 (about {rate:.3e} rad/s with these parameters), the integration would diverge; \
+                 set h_max to at most {limit:.2e} s (5e-5 s by default)"
+            ),
+            PlantError::StepAliased { value, limit, rate } => write!(
+                f,
+                "h_max = {value} s: longer than one period of the fastest filter/cable mode \
+                 (about {rate:.3e} rad/s with these parameters), which the internal steps must \
+                 resolve; set h_max to at most {limit:.2e} s (5e-5 s by default)"
+            ),
+            PlantError::NetworkTooFast { rate } => write!(
+                f,
+                "C_c, C_o, L_c, L_s, R_c, R_s, L_dc: the filter/cable network's fastest mode \
+                 (about {rate:.3e} rad/s) needs internal steps below the smallest h_max \
+                 ({H_MAX_MIN} s); set larger capacitances and inductances (the defaults give \
+                 about 8.8e4 rad/s with cable_model = 1)"
             ),
             PlantError::UnknownCableModel { code } => write!(
                 f,
                 "cable_model = {code}: unknown cable model; set cable_model to 0 (series \
                  R-L cable) or 1 (one pi section)"
+            ),
+            PlantError::InputNotFinite { name, value } => write!(
+                f,
+                "{name} = {value}: the input must be a finite number; the step was not taken, \
+                 set {name} to a finite value"
+            ),
+            PlantError::InitialOutputsNotFinite { outputs, parameters } => write!(
+                f,
+                "{}: the initial outputs {} are not finite with these values; set them to values \
+                 within the parameter table's ranges (DESIGN.md §3)",
+                parameters.join(", "),
+                outputs.join(", ")
             ),
         }
     }
@@ -271,26 +407,26 @@ impl fmt::Display for PlantError {
 impl std::error::Error for PlantError {}
 
 impl PlantParams {
-    /// Real parameters with their FMU names, in table order.
-    fn reals(&self) -> [(&'static str, f64); 17] {
+    /// Real parameters with their FMU names and accepted ranges, in table order.
+    fn reals(&self) -> [(&'static str, f64, (f64, f64)); 17] {
         [
-            ("R_s", self.r_s),
-            ("L_s", self.l_s),
-            ("R_c", self.r_c),
-            ("L_c", self.l_c),
-            ("C_c", self.c_c),
-            ("V_grid", self.v_grid),
-            ("f_grid", self.f_grid),
-            ("L_dc", self.l_dc),
-            ("C_o", self.c_o),
-            ("psi_f", self.psi_f),
-            ("J", self.j),
-            ("B", self.b),
-            ("k_pump", self.k_pump),
-            ("T_break", self.t_break),
-            ("R_dc", self.r_dc),
-            ("theta0", self.theta0),
-            ("h_max", self.h_max),
+            ("R_s", self.r_s, ranges::R_S),
+            ("L_s", self.l_s, ranges::L_S),
+            ("R_c", self.r_c, ranges::R_C),
+            ("L_c", self.l_c, ranges::L_C),
+            ("C_c", self.c_c, ranges::C_C),
+            ("V_grid", self.v_grid, ranges::V_GRID),
+            ("f_grid", self.f_grid, ranges::F_GRID),
+            ("L_dc", self.l_dc, ranges::L_DC),
+            ("C_o", self.c_o, ranges::C_O),
+            ("psi_f", self.psi_f, ranges::PSI_F),
+            ("J", self.j, ranges::J),
+            ("B", self.b, ranges::B),
+            ("k_pump", self.k_pump, ranges::K_PUMP),
+            ("T_break", self.t_break, ranges::T_BREAK),
+            ("R_dc", self.r_dc, ranges::R_DC),
+            ("theta0", self.theta0, ranges::THETA0),
+            ("h_max", self.h_max, ranges::H_MAX),
         ]
     }
 
@@ -298,9 +434,11 @@ impl PlantParams {
     ///
     /// Refuses: any non-finite value; `R_s`, `R_c`, `R_dc`, `B`, `k_pump`, `T_break` < 0;
     /// `L_s`, `L_c`, `L_dc`, `C_o`, `psi_f`, `J`, `V_grid`, `f_grid`, `h_max` ≤ 0; `C_c` < 0
-    /// (≤ 0 with `cable_model = 1`); `pole_pairs` = 0; `h_max` > [`H_MAX_LIMIT`].
+    /// (≤ 0 with `cable_model = 1`); `pole_pairs` = 0; any value outside [`ranges`];
+    /// `h_max` > [`H_MAX_LIMIT`]; an `h_max` with which the explicit couplings would be
+    /// unstable or that is longer than a period of the fastest network mode.
     pub fn validate(&self) -> Result<(), PlantError> {
-        for (name, value) in self.reals() {
+        for (name, value, _) in self.reals() {
             if !value.is_finite() {
                 return Err(PlantError::NotFinite { name, value });
             }
@@ -349,11 +487,38 @@ impl PlantParams {
         if self.h_max > H_MAX_LIMIT {
             return Err(PlantError::StepTooCoarse { value: self.h_max });
         }
+        for (name, value, (min, max)) in self.reals() {
+            if !(min..=max).contains(&value) {
+                return Err(PlantError::OutOfRange { name, value, min, max });
+            }
+        }
+        let pole_pairs = f64::from(self.pole_pairs);
+        if !(ranges::POLE_PAIRS.0..=ranges::POLE_PAIRS.1).contains(&pole_pairs) {
+            let (min, max) = ranges::POLE_PAIRS;
+            return Err(PlantError::OutOfRange { name: "pole_pairs", value: pole_pairs, min, max });
+        }
         let rate = self.fastest_rate();
-        if self.h_max * rate > RK4_STABILITY_LIMIT {
-            return Err(PlantError::StepUnstable { value: self.h_max, limit: RK4_STABILITY_LIMIT / rate, rate });
+        if H_MAX_MIN * rate > NYQUIST_LIMIT {
+            return Err(PlantError::NetworkTooFast { rate });
+        }
+        if self.h_max * rate > NYQUIST_LIMIT {
+            return Err(PlantError::StepAliased { value: self.h_max, limit: NYQUIST_LIMIT / rate, rate });
+        }
+        let explicit = self.explicit_rate();
+        if self.h_max * explicit > RK4_STABILITY_LIMIT {
+            return Err(PlantError::StepUnstable {
+                value: self.h_max,
+                limit: RK4_STABILITY_LIMIT / explicit,
+                rate: explicit,
+            });
         }
         Ok(())
+    }
+
+    /// Longest classic-RK4 piece (s) for the internal steps that contain an event:
+    /// [`EVENT_STEP_RATE`] over the fastest network rate.
+    pub(super) fn event_step(&self) -> f64 {
+        EVENT_STEP_RATE / self.fastest_rate()
     }
 
     /// Estimate (rad/s) of the largest eigenvalue magnitude of the electrical network (the
@@ -361,7 +526,7 @@ impl PlantParams {
     /// LC resonances, ω² ≤ max over capacitor nodes of (Σ 1/L of the branches at the node,
     /// counting each twice when they join two capacitors)/C, and the R/L decay rates. The
     /// DC link acts on the filter node as an inductance L_dc/(1.5 |m|²) with |m| ≤ 1.
-    fn fastest_rate(&self) -> f64 {
+    pub(super) fn fastest_rate(&self) -> f64 {
         let y_dc = 1.5 / self.l_dc; // v_inv = 1.5 m·v, i_w = m i_dc
         let (omega2, decay) = match self.cable_model {
             CableModel::Series => {
@@ -380,5 +545,20 @@ impl PlantParams {
             }
         };
         omega2.sqrt().max(decay).max(self.r_dc / self.l_dc)
+    }
+
+    /// Rate (rad/s) of the couplings the integrator treats explicitly: the DC link on the
+    /// filter node, ω² = 1.5/(L_dc C_node) (|m| ≤ 1), its R_dc/L_dc decay, and the
+    /// electromechanical mode of the motor on its branch inductance,
+    /// ω² = 1.5 P² ψ_f² / (J L_branch).
+    fn explicit_rate(&self) -> f64 {
+        let (c_node, l_branch) = match self.cable_model {
+            CableModel::Series => (self.c_o, self.l_c + self.l_s),
+            CableModel::Pi => (self.c_o + 0.5 * self.c_c, self.l_s),
+        };
+        let dc_link = (1.5 / (self.l_dc * c_node)).sqrt();
+        let p = f64::from(self.pole_pairs);
+        let electromechanical = (1.5 * p * p * self.psi_f * self.psi_f / (self.j * l_branch)).sqrt();
+        dc_link.max(self.r_dc / self.l_dc).max(electromechanical)
     }
 }

@@ -104,7 +104,9 @@ fn defaults_equal_design_table() {
     assert_eq!(p.r_dc, 0.1);
     assert_eq!(p.theta0, 0.3);
     assert_eq!(p.cable_model, CableModel::Series);
-    assert_eq!(p.h_max, 5e-6);
+    // h_max is an upper bound on the internal step (DESIGN §3 as redefined by the speed
+    // issue): 5e-5 s gives two exponential-RK4 steps per 100 µs communication step.
+    assert_eq!(p.h_max, 5e-5);
     assert_eq!(p.validate(), Ok(()));
     assert_eq!(params_with(CableModel::Pi).validate(), Ok(()));
 }
@@ -168,11 +170,32 @@ fn validate_refuses_each_bad_parameter_with_a_message_naming_it() {
             p.cable_model = CableModel::Pi;
             p.c_c = 0.0;
         }),
-        // RK4 would diverge on the π cable's motor-end resonance (stable limit ≈ 3.2e-5 s).
+        // Longer than one period of the π cable's motor-end resonance (limit ≈ 7.2e-5 s).
         ("h_max", |p| {
             p.cable_model = CableModel::Pi;
-            p.h_max = 5e-5;
+            p.h_max = 1e-4;
         }),
+        // below the smallest h_max (a step's work would be unbounded)
+        ("h_max", |p| p.h_max = 5e-324),
+        ("h_max", |p| p.h_max = 0.99e-7),
+        // outside the declared ranges
+        ("psi_f", |p| p.psi_f = 1e308),
+        ("psi_f", |p| p.psi_f = 1e-5),
+        ("R_s", |p| p.r_s = 1e4),
+        ("L_s", |p| p.l_s = 1e-9),
+        ("L_c", |p| p.l_c = 100.0),
+        ("C_c", |p| p.c_c = 1.0),
+        ("V_grid", |p| p.v_grid = 1e6),
+        ("f_grid", |p| p.f_grid = 1e-3),
+        ("L_dc", |p| p.l_dc = 1e-9),
+        ("C_o", |p| p.c_o = 10.0),
+        ("J", |p| p.j = 1e-9),
+        ("B", |p| p.b = 1e6),
+        ("k_pump", |p| p.k_pump = 1e4),
+        ("T_break", |p| p.t_break = 1e6),
+        ("R_dc", |p| p.r_dc = 1e4),
+        ("theta0", |p| p.theta0 = 1e300),
+        ("pole_pairs", |p| p.pole_pairs = 1000),
     ];
     for (name, edit) in cases {
         let mut p = PlantParams::default();
@@ -202,9 +225,12 @@ fn validate_refuses_each_bad_parameter_with_a_message_naming_it() {
         |p| p.h_max = 1e-3,
         |p| {
             p.cable_model = CableModel::Pi;
-            p.h_max = 3e-5;
+            p.h_max = 7e-5;
         },
         |p| p.theta0 = -10.0,
+        |p| p.h_max = H_MAX_MIN,
+        |p| p.pole_pairs = 100,
+        |p| p.psi_f = 100.0,
     ];
     for edit in ok {
         let mut p = PlantParams::default();
@@ -398,7 +424,7 @@ fn modulation_above_one_is_limited_and_flagged() {
 }
 
 #[test]
-fn step_uses_ceil_h_over_h_max_equal_substeps() {
+fn step_uses_ceil_h_over_h_max_equal_internal_steps() {
     let mut base = Plant::new(PlantParams::default()).unwrap();
     drag_run(&mut base, 1e-4, 0.3, 0.0, |_, _, _| {});
     let inputs = inputs_at(0.8, 1.0, 0.2, 0.5);
@@ -409,19 +435,19 @@ fn step_uses_ceil_h_over_h_max_equal_substeps() {
             .zip(bits(&ob).iter())
             .all(|(x, y)| rel_close(f64::from_bits(*x), f64::from_bits(*y), 1e-12, 1e-12))
     };
-    // One step(1e-4) = 20 steps of 5e-6.
+    // One step(1e-4) = 2 internal steps of h_max = 5e-5 = two step(5e-5).
     let (mut a, mut b) = (base.clone(), base.clone());
     a.step(&inputs, 1e-4);
-    for _ in 0..20 {
-        b.step(&inputs, 5e-6);
+    for _ in 0..2 {
+        b.step(&inputs, 5e-5);
     }
     assert!(same(&a, &b), "{:?}\n{:?}", a.outputs(), b.outputs());
-    // 1.2e-5 is not a multiple of 5e-6: ceil(2.4) = 3 steps of 4e-6, not 2 of 6e-6.
-    assert_eq!(substeps(1.2e-5, 5e-6), 3);
+    // 1.2e-4 is not a multiple of 5e-5: ceil(2.4) = 3 steps of 4e-5, not 2 of 6e-5.
+    assert_eq!(substeps(1.2e-4, 5e-5), 3);
     let (mut a, mut b) = (base.clone(), base.clone());
-    a.step(&inputs, 1.2e-5);
+    a.step(&inputs, 1.2e-4);
     for _ in 0..3 {
-        b.step(&inputs, 4e-6);
+        b.step(&inputs, 4e-5);
     }
     assert!(same(&a, &b));
     // Exact multiples that floating point rounds up (1e-4 / 1e-6 = 100.00000000000001) still
@@ -442,6 +468,7 @@ fn step_uses_ceil_h_over_h_max_equal_substeps() {
         (1e-7, 5e-6, 1),
         (5.000001e-6, 5e-6, 2),
         (1e-4, 5e-6, 20),
+        (1e-4, 5e-5, 2),
         (1.0000001e-4, 5e-6, 21),
         (3e-4, 5e-6, 60),
         (0.01, 5e-6, 2000),
@@ -457,6 +484,256 @@ fn step_uses_ceil_h_over_h_max_equal_substeps() {
     p.step(&inputs, 1e-7);
     p.step(&inputs, 1.0);
     assert!(p.outputs().speed.is_finite());
+}
+
+/// An output by name, for trace comparisons.
+type Signal = (&'static str, fn(&PlantOutputs) -> f64);
+
+/// Max |a − b| over a trace pair, relative to the range of `b`, per output.
+fn trace_error(a: &[PlantOutputs], b: &[PlantOutputs]) -> [(&'static str, f64); 12] {
+    let pick: [Signal; 12] = [
+        ("i_a", |o| o.i_a),
+        ("i_b", |o| o.i_b),
+        ("v_a", |o| o.v_a),
+        ("v_b", |o| o.v_b),
+        ("i_dc", |o| o.i_dc),
+        ("theta_e", |o| o.theta_e),
+        ("speed", |o| o.speed),
+        ("torque", |o| o.torque),
+        ("i_d", |o| o.i_d),
+        ("i_q", |o| o.i_q),
+        ("v_dc", |o| o.v_dc),
+        ("v_c", |o| o.v_c),
+    ];
+    pick.map(|(name, f)| {
+        let (lo, hi) = b.iter().map(f).fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), x| (l.min(x), h.max(x)));
+        let err = a
+            .iter()
+            .zip(b)
+            .map(|(x, y)| {
+                let d = f(x) - f(y);
+                if name == "theta_e" { wrap_angle(d).abs() } else { d.abs() }
+            })
+            .fold(0.0, f64::max);
+        (name, err / (hi - lo).max(1e-300))
+    })
+}
+
+/// The exponential RK4 at the default h_max against the same plant at h_max = 1e-6 (50×
+/// finer, error ~50⁴ times smaller): the open-loop drag with a breakaway, a load step and
+/// the diode clamp agrees to 2e-6 of each signal's range, for both cables.
+#[test]
+fn default_internal_step_agrees_with_a_fifty_times_finer_one() {
+    for model in [CableModel::Series, CableModel::Pi] {
+        let trace = |h_max: f64| {
+            let mut plant = Plant::new(PlantParams { h_max, ..params_with(model) }).unwrap();
+            let mut out = Vec::new();
+            let steps = 6000;
+            let mut phi = 0.3 + 1.0;
+            for k in 0..steps {
+                let t = k as f64 * 1e-4;
+                let duty = if (0.4..0.41).contains(&t) { -0.5 } else { 0.25 };
+                let load = if t >= 0.3 { 3.0 } else { 0.0 };
+                plant.step(&inputs_at(0.8, phi, duty, load), 1e-4);
+                phi += TAU * 10.0 * t * 1e-4;
+                out.push(plant.outputs());
+            }
+            out
+        };
+        let (coarse, fine) = (trace(5e-5), trace(1e-6));
+        assert!(fine.iter().any(|o| o.i_dc == 0.0), "{model:?}: the run must clamp i_dc");
+        for (name, rel) in trace_error(&coarse, &fine) {
+            println!("{model:?} {name}: {rel:.2e} of range");
+            assert!(rel < 2e-6, "{model:?} {name}: {rel:.3e} of range");
+        }
+    }
+}
+
+/// J dω/dt = −(k ω² + B ω + T_break) for ω > 0 stops at
+/// t = 2J/√D [atan((2kω₀ + B)/√D) − atan(B/√D)], D = 4 k T_break − B².
+fn coast_down_time(p: &PlantParams, omega0: f64) -> f64 {
+    let (k, b, t_b, j) = (p.k_pump, p.b, p.t_break, p.j);
+    let d = (4.0 * k * t_b - b * b).sqrt();
+    2.0 * j / d * (((2.0 * k * omega0 + b) / d).atan() - (b / d).atan())
+}
+
+#[test]
+fn a_spinning_rotor_without_drive_stops_at_the_analytic_time_and_stays_exactly_at_rest() {
+    for model in [CableModel::Series, CableModel::Pi] {
+        // a negligible magnet flux: the back-EMF's currents would add a braking torque of ~1e-7
+        let params = PlantParams { psi_f: 1e-4, ..params_with(model) };
+        for omega0 in [5.0f64, -30.0] {
+            let t_stop = coast_down_time(&params, omega0.abs());
+            let mut plant = Plant::new(params.clone()).unwrap();
+            plant.state.omega_m = omega0;
+            let h = 1e-4;
+            let mut stopped_at = None;
+            let mut theta_at_stop = 0.0;
+            for k in 1..=((t_stop + 0.5) / h) as usize {
+                plant.step(&PlantInputs::default(), h);
+                let o = plant.outputs();
+                assert!(o.speed * omega0 >= 0.0, "{model:?}: speed reversed: {}", o.speed);
+                match stopped_at {
+                    None if o.speed == 0.0 => {
+                        stopped_at = Some(k as f64 * h);
+                        theta_at_stop = o.theta_e;
+                    }
+                    Some(_) => {
+                        assert_eq!(o.speed, 0.0, "{model:?}: the rotor left standstill");
+                        assert_eq!(o.theta_e, theta_at_stop, "{model:?}: the rotor crept");
+                    }
+                    None => {}
+                }
+            }
+            let t = stopped_at.expect("the rotor never stopped");
+            // it stops within the communication step that contains the analytic instant
+            assert!(t >= t_stop && t - t_stop < h, "{model:?}: stopped at {t} s, analytic {t_stop} s");
+        }
+    }
+}
+
+/// Settle a locked rotor under a fixed q-axis current (T_e ≈ 3 N·m), held by a load torque
+/// equal to it; returns the plant and the settled T_e.
+fn settled_under_torque(model: CableModel) -> (Plant, PlantInputs, f64) {
+    let params = params_with(model);
+    let k_i = 0.8 * v_rect(&params) / (params.r_dc + 1.5 * 0.64 * (params.r_c + params.r_s));
+    let i_q = 3.0 / (1.5 * 6.0 * 0.7);
+    let mut inputs = inputs_at(0.8, params.theta0 + 0.5 * PI, i_q / k_i, 3.0);
+    let mut plant = Plant::new(params).unwrap();
+    run_fixed(&mut plant, &inputs, 1e-4, 0.3);
+    let t_e = plant.outputs().torque;
+    assert_eq!(plant.outputs().speed, 0.0);
+    assert!((t_e - 3.0).abs() < 0.1, "{t_e}");
+    inputs.load_torque = t_e;
+    (plant, inputs, t_e)
+}
+
+#[test]
+fn the_rotor_breaks_away_only_when_the_net_torque_exceeds_t_break_in_its_direction() {
+    for model in [CableModel::Series, CableModel::Pi] {
+        let t_b = params_with(model).t_break;
+        let (base, inputs, t_e) = settled_under_torque(model);
+        let theta = base.outputs().theta_e;
+        // (load torque, expected direction): net = T_e − load just inside / outside ±T_break
+        for (net, direction) in [
+            (t_b * (1.0 - 1e-6), 0.0),
+            (-t_b * (1.0 - 1e-6), 0.0),
+            (t_b * (1.0 + 1e-6), 1.0),
+            (-t_b * (1.0 + 1e-6), -1.0),
+        ] {
+            let mut plant = base.clone();
+            let u = PlantInputs { load_torque: t_e - net, ..inputs };
+            for _ in 0..1000 {
+                plant.step(&u, 1e-4);
+                let o = plant.outputs();
+                if direction == 0.0 {
+                    assert_eq!((o.speed, o.theta_e), (0.0, theta), "{model:?}: net {net} moved the rotor");
+                }
+            }
+            let o = plant.outputs();
+            if direction != 0.0 {
+                assert!(o.speed * direction > 0.0, "{model:?}: net {net}: speed {}", o.speed);
+                assert!(wrap_angle(o.theta_e - theta) * direction > 0.0, "{model:?}: net {net}");
+            }
+        }
+    }
+}
+
+#[test]
+fn a_huge_modulation_is_limited_to_the_unit_circle_without_overflow() {
+    for model in [CableModel::Series, CableModel::Pi] {
+        let mut base = Plant::new(params_with(model)).unwrap();
+        run_fixed(&mut base, &inputs_at(0.8, 0.0, 0.3, 0.0), 1e-4, 0.01);
+        // (2, −1, −1) k is m_α = 3k/… along the a axis: limited to m = (1, 0).
+        let unit = PlantInputs { m_a: 1.0, m_b: -0.5, m_c: -0.5, duty_dc: 0.3, load_torque: 0.0 };
+        let mut reference = base.clone();
+        run_fixed(&mut reference, &unit, 1e-4, 0.05);
+        for k in [2.0, 1.3e154, 1e200, 8e307] {
+            let huge = PlantInputs { m_a: 2.0 * k, m_b: -k, m_c: -k, ..unit };
+            let mut plant = base.clone();
+            run_fixed(&mut plant, &huge, 1e-4, 0.05);
+            let (o, r) = (plant.outputs(), reference.outputs());
+            assert!(o.m_limited, "{model:?} k = {k}");
+            for (x, y) in [(o.i_dc, r.i_dc), (o.v_dc, r.v_dc), (o.i_a, r.i_a), (o.v_a, r.v_a)] {
+                assert!(rel_close(x, y, 1e-12, 1e-12), "{model:?} k = {k}: {x} vs {y}");
+            }
+        }
+        // the largest finite magnitudes, any direction: unit magnitude
+        for (a, b, c) in [(f64::MAX, -f64::MAX, 0.0), (f64::MAX, f64::MAX, -f64::MAX), (-f64::MAX, 1.0, 5.0)] {
+            let (m_alpha, m_beta, limited) = super::model::modulation(a, b, c);
+            assert!(limited);
+            assert!((m_alpha.hypot(m_beta) - 1.0).abs() < 1e-15, "{m_alpha}, {m_beta}");
+        }
+        assert_eq!(super::model::modulation(0.0, 0.0, 0.0), (0.0, 0.0, false));
+    }
+}
+
+#[test]
+fn a_non_finite_input_is_refused_naming_it_and_leaves_the_plant_unchanged() {
+    let mut plant = Plant::new(PlantParams::default()).unwrap();
+    run_fixed(&mut plant, &inputs_at(0.8, 1.0, 0.3, 0.0), 1e-4, 0.01);
+    let before = plant.clone();
+    for (name, edit) in [
+        ("m_a", (|u: &mut PlantInputs| u.m_a = f64::NAN) as fn(&mut PlantInputs)),
+        ("m_b", |u| u.m_b = f64::INFINITY),
+        ("m_c", |u| u.m_c = f64::NEG_INFINITY),
+        ("duty_dc", |u| u.duty_dc = f64::NAN),
+        ("load_torque", |u| u.load_torque = f64::INFINITY),
+    ] {
+        let mut u = inputs_at(0.8, 1.0, 0.3, 0.0);
+        edit(&mut u);
+        let err = plant.try_step(&u, 1e-4).expect_err(name);
+        assert!(err.to_string().starts_with(&format!("{name} = ")), "{err}");
+        plant.step(&u, 1e-4);
+        assert_eq!(plant, before, "{name}");
+    }
+}
+
+#[test]
+fn initial_outputs_that_are_not_finite_are_refused_naming_their_parameters() {
+    let o = PlantOutputs { torque: f64::NAN, theta_e: 0.3, ..PlantOutputs::default() };
+    let err = super::model::check_initial_outputs(&o).unwrap_err().to_string();
+    assert!(err.starts_with("pole_pairs, psi_f, theta0: the initial outputs torque are not finite"), "{err}");
+    assert!(err.contains("; set "), "{err}");
+    assert_eq!(super::model::check_initial_outputs(&PlantOutputs::default()), Ok(()));
+    // psi_f = 1e308 would give torque = inf · 0 = NaN; it is refused as out of range.
+    let msg = Plant::new(PlantParams { psi_f: 1e308, ..PlantParams::default() }).unwrap_err().to_string();
+    assert!(msg.starts_with("psi_f = "), "{msg}");
+    // every bound of the parameter table builds a plant with finite outputs
+    for edit in [
+        (|p: &mut PlantParams| p.psi_f = 100.0) as fn(&mut PlantParams),
+        |p| p.pole_pairs = 100,
+        |p| p.theta0 = 1e3,
+        |p| p.theta0 = -1e3,
+        |p| p.psi_f = 1e-4,
+    ] {
+        let mut p = PlantParams::default();
+        edit(&mut p);
+        let plant = Plant::new(p).unwrap();
+        assert!(bits(&plant.outputs()).iter().all(|b| f64::from_bits(*b).is_finite()));
+    }
+}
+
+/// The extreme accepted internal steps are workable: h_max = 1e-3 (series) and the largest
+/// the π cable accepts stay stable and close to the default over a 1.5 s drag; the smallest,
+/// 1e-7, takes a bounded number of internal steps (1000 per 100 µs) and returns.
+#[test]
+fn the_extreme_accepted_internal_steps_are_workable() {
+    for (model, h_max) in [(CableModel::Series, 1e-3), (CableModel::Pi, 7e-5)] {
+        let speeds = |h_max: f64| {
+            let mut plant = Plant::new(PlantParams { h_max, ..params_with(model) }).unwrap();
+            let mut v = Vec::new();
+            drag_run(&mut plant, 1e-3, 1.5, 0.0, |_, plant, _| v.push(plant.outputs().speed));
+            v
+        };
+        let (coarse, default) = (speeds(h_max), speeds(5e-5));
+        let dev = coarse.iter().zip(&default).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        println!("{model:?}: h_max = {h_max}: max speed deviation {dev:.3e} rpm");
+        assert!(coarse.iter().all(|s| s.is_finite()) && dev < 0.5, "{model:?}: {dev} rpm");
+    }
+    let mut plant = Plant::new(PlantParams { h_max: H_MAX_MIN, ..PlantParams::default() }).unwrap();
+    run_fixed(&mut plant, &inputs_at(0.8, 1.0, 0.2, 0.0), 1e-4, 0.01);
+    assert!(plant.outputs().i_dc > 0.0);
 }
 
 /// Instantaneous (input DC power, losses, pump shaft power) and stored energy, from the state.
@@ -612,7 +889,7 @@ fn timing_ns_per_internal_step() {
     for model in [CableModel::Series, CableModel::Pi] {
         let mut plant = Plant::new(params_with(model)).unwrap();
         let h = 1e-4;
-        let n_internal = (h / plant.params().h_max).round() as usize;
+        let n_internal = substeps(h, plant.params().h_max) as usize;
         let calls = 50_000; // 1e6 internal steps
         let inputs: Vec<PlantInputs> = (0..calls).map(|k| inputs_at(0.8, k as f64 * 1e-3, 0.2, 0.0)).collect();
         let start = Instant::now();

@@ -24,8 +24,11 @@ Model (averaged CSI, all three-phase quantities in amplitude-invariant αβ):
 * Mechanics: ``J dω_m/dt = T_e - T_load - B ω_m``,
   ``T_load = k_pump ω_m|ω_m| + T_break sign(ω_m) + load_torque``.  Stiction: at ``ω_m = 0``
   the rotor stays put while ``|T_e - load_torque| <= T_break``; otherwise it breaks away
-  with ``T_break`` opposing ``T_e - load_torque``.  When ``ω_m`` reaches zero again
-  (``T_break > 0``) the rotor sticks and the breakaway condition is re-evaluated.
+  with ``T_break`` opposing ``T_e - load_torque``.  Stick/slip is a regime: while slipping
+  the friction sign is that of the motion (held, not re-evaluated from ω); when ``ω_m``
+  reaches zero (``T_break > 0``, terminal event) the rotor is set exactly at rest and stick
+  or slip is decided again; while stuck, a terminal event on ``|T_e - load| = T_break``
+  releases it.
 
 The discontinuities are handled exactly with terminal ``solve_ivp`` events (``i_dc``
 reaching 0, the clamped DC link's derivative becoming positive, ``ω_m`` reaching 0, the
@@ -69,7 +72,7 @@ DEFAULT_PARAMS: Dict[str, float] = {
     "R_dc": 0.1,
     "theta0": 0.3,
     "cable_model": 0,
-    "h_max": 5e-6,
+    "h_max": 5e-5,
 }
 
 #: FMU input names and their start values.

@@ -4,7 +4,7 @@
   DESIGN.md §3 (names, causalities, units, parameter defaults).
 * OSP libcosim (libcosimpy): the FMU loads, runs and its outputs are observed.
 * Agreement with the independent Python reference plant (``reference_plant.py``) for
-  open-loop inputs, for both cable models, within 0.5 % of each signal's range.
+  open-loop inputs, for both cable models, within 1e-5 of each signal's range.
 """
 
 import functools
@@ -222,7 +222,10 @@ def test_libcosim_loads_fmu_runs_1_s_and_observes_finite_outputs(plant_fmu):
 # ------------------------------------------------------ agreement with the reference
 COMM_STEP = 1e-3
 T_END = 2.0
-TOLERANCE = 0.005  # of each signal's range over the run
+# of each signal's range over the run: the FMU's exponential RK4 (h_max = 5e-5 s, the network
+# exact, events located to machine precision) against DOP853 at rtol 1e-9 with exact events;
+# measured ≤ 1e-6 of range on this profile for both cable models
+TOLERANCE = 1e-5
 COMPARED = ("speed", "i_a", "i_b", "i_c", "v_a", "v_b", "v_c", "i_dc", "theta_e",
             "torque", "i_d", "i_q", "v_dc")
 
@@ -346,4 +349,4 @@ def test_fmu_agrees_with_reference_plant_for_open_loop_inputs(plant_fmu, cable_m
     for name in OUTPUT_NAMES:
         assert np.all(np.isfinite(fmu[name])), name
     bad = {n: r for n, r in rows.items() if not r["rel"] <= TOLERANCE}
-    assert not bad, "signals outside 0.5 % of range:\n" + format_table(cable_model, bad)
+    assert not bad, f"signals outside {TOLERANCE:g} of range:\n" + format_table(cable_model, bad)

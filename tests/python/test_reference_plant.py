@@ -294,3 +294,39 @@ def test_cable_pi_section_motor_current_lags_series_current_at_high_frequency():
     y = plant.y
     assert not np.allclose(y[3:5], y[7:9], rtol=0, atol=1e-9)
     assert np.allclose(y[3:5], y[7:9], rtol=0.05)
+
+
+# ------------------------------------------------------- stick/slip regime (exact)
+def test_spinning_rotor_without_drive_stops_at_the_analytic_time_and_stays_exactly_at_rest():
+    """ω(0) = 5 rad/s, no drive, negligible ψ_f: J dω/dt = −(k ω² + B ω + T_break) stops at
+    t = 2J/√D [atan((2kω₀ + B)/√D) − atan(B/√D)], D = 4 k T_break − B²; then ω is exactly 0
+    and θ_e constant for the rest of the run (terminal event on ω = 0, regime stuck)."""
+    plant = ReferencePlant(psi_f=1e-9)
+    plant.y[plant.i_w] = 5.0
+    plant.mech = 1
+    k, B, J, tb = P["k_pump"], P["B"], P["J"], P["T_break"]
+    d = math.sqrt(4 * k * tb - B * B)
+    t_stop = 2 * J / d * (math.atan((2 * k * 5.0 + B) / d) - math.atan(B / d))
+    res = plant.simulate(constant(), 0.5, 1e-4)
+    t, n = res["time"], res["speed"]
+    assert np.all(n >= 0.0)
+    k_stop = int(np.argmax(n == 0.0))
+    assert t[k_stop - 1] < t_stop <= t[k_stop] + 1e-12
+    assert np.all(n[k_stop:] == 0.0)
+    assert np.all(res["theta_e"][k_stop:] == res["theta_e"][k_stop])
+
+
+@pytest.mark.parametrize("cable_model", [0, 1])
+def test_breakaway_only_beyond_t_break_and_in_the_direction_of_the_net_torque(cable_model):
+    """No current (T_e = 0): load_torque just below T_break holds the rotor exactly; just
+    above it breaks away backward (the net torque T_e − load is negative)."""
+    for factor, moves in ((1 - 1e-6, False), (1 + 1e-6, True)):
+        plant = ReferencePlant(cable_model=cable_model)
+        res = plant.simulate(constant(load_torque=factor * P["T_break"]), 0.2, 1e-3)
+        if moves:
+            assert np.all(res["speed"][1:] < 0.0)
+            assert res["theta_e"][-1] < P["theta0"]
+        else:
+            assert np.all(res["speed"] == 0.0)
+            assert np.all(res["theta_e"] == res["theta_e"][0])
+            assert res["theta_e"][0] == pytest.approx(P["theta0"], abs=1e-15)

@@ -3,12 +3,33 @@
 //! side, used by the master and the tests, is the crate `csifoc-fmi2-import`.)
 //!
 //! Owns: every `unsafe` block of the FMU side — converting raw pointers and C strings to
-//! Rust values, the component and FMU-state boxes, the C types shared with the importer — and
-//! the `catch_unwind` that keeps panics from crossing into the importer. Must not hold
-//! any logic of its own: the calling sequence and all checks live in `instance.rs`.
+//! Rust values, the component and FMU-state boxes and the registry of live handles, the C
+//! types shared with the importer — and the `catch_unwind` (with its panic hook) that keeps
+//! panics from crossing into the importer and their messages out of its stderr. Must not
+//! hold any logic of its own: the calling sequence and all checks live in `instance.rs`.
+//!
+//! Handles. The `fmi2Component` and `fmi2FMUstate` values handed to the importer are not
+//! addresses but tokens, never reused within a process: the model's tag (a hash of its
+//! model identifier) in the top 24 bits, the kind (component or state) in bit 39 and a
+//! counter below. A per-library registry maps each live token to its box; every call
+//! looks the token up before anything is dereferenced, so a freed handle (even when the
+//! allocator hands the same address out again), a handle of another FMU loaded in the
+//! same process, of another kind, or garbage is refused with `fmi2Error`.
+//!
+//! Panics. A panic inside an `fmi2*` call is caught before it reaches the importer and
+//! becomes `fmi2Error` with the message logged through the importer's logger only. A
+//! panic hook installed once per library prints nothing for panics raised inside an
+//! `fmi2*` call of this library (a thread-local flag set by the wrapper) and hands every
+//! other panic to the hook that was installed before it, so an importer written in Rust
+//! keeps its own hook for its own panics.
 
+use std::any::TypeId;
+use std::cell::{Cell, RefCell};
+use std::collections::HashMap;
 use std::ffi::{CStr, CString, c_char, c_int, c_uint, c_void};
 use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Once, OnceLock, PoisonError, RwLock};
 
 use super::instance::{Call, Instance, LogSink, Snapshot, Status};
 use super::model::Model;
@@ -42,9 +63,120 @@ pub struct Fmi2CallbackFunctions {
     pub component_environment: *mut c_void,
 }
 
-const COMPONENT_MAGIC: u64 = 0x4353_4946_4f43_4932; // "CSIFOCI2"
-const STATE_MAGIC: u64 = 0x4353_4946_4f43_5332; // "CSIFOCS2"
-const DEAD: u64 = 0xdead_dead_dead_dead;
+const _: () = assert!(usize::BITS == 64, "handles are 64-bit tokens");
+
+/// What a handle stands for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Kind {
+    Component = 0,
+    State = 1,
+}
+
+/// A live handle: the address of its box and the model it belongs to.
+struct Entry {
+    addr: usize,
+    model: TypeId,
+    kind: Kind,
+}
+
+const TAG_BITS: u32 = 24;
+const KIND_SHIFT: u32 = 39;
+const COUNTER_MASK: u64 = (1 << KIND_SHIFT) - 1;
+
+fn registry() -> &'static RwLock<HashMap<u64, Entry>> {
+    static REGISTRY: OnceLock<RwLock<HashMap<u64, Entry>>> = OnceLock::new();
+    REGISTRY.get_or_init(|| RwLock::new(HashMap::new()))
+}
+
+/// The model's tag: 24 bits of the FNV-1a hash of its model identifier, so two FMUs of
+/// this layer loaded in one process hand out different tokens.
+fn model_tag<M: Model>() -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in M::info().model_identifier.bytes() {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    (h ^ (h >> 32)) & ((1 << TAG_BITS) - 1)
+}
+
+/// Register a box and return its new token (never 0, never handed out before).
+fn register<M: Model>(kind: Kind, addr: usize) -> *mut c_void {
+    static NEXT: AtomicU64 = AtomicU64::new(0);
+    let n = NEXT.fetch_add(1, Ordering::Relaxed) % COUNTER_MASK + 1;
+    let token = (model_tag::<M>() << (KIND_SHIFT + 1)) | ((kind as u64) << KIND_SHIFT) | n;
+    registry()
+        .write()
+        .unwrap_or_else(PoisonError::into_inner)
+        .insert(token, Entry { addr, model: TypeId::of::<M>(), kind });
+    token as usize as *mut c_void
+}
+
+/// The address behind a live token of model `M` and this kind (nothing is dereferenced).
+fn lookup<M: Model>(handle: *mut c_void, kind: Kind) -> Option<usize> {
+    let map = registry().read().unwrap_or_else(PoisonError::into_inner);
+    map.get(&(handle as usize as u64)).filter(|e| e.kind == kind && e.model == TypeId::of::<M>()).map(|e| e.addr)
+}
+
+/// Remove a live token of model `M` and this kind; its address, to be freed once.
+fn unregister<M: Model>(handle: *mut c_void, kind: Kind) -> Option<usize> {
+    let mut map = registry().write().unwrap_or_else(PoisonError::into_inner);
+    let token = handle as usize as u64;
+    match map.get(&token) {
+        Some(e) if e.kind == kind && e.model == TypeId::of::<M>() => map.remove(&token).map(|e| e.addr),
+        _ => None,
+    }
+}
+
+thread_local! {
+    /// Set while this thread runs inside an `fmi2*` call of this library.
+    static IN_FMI_CALL: Cell<bool> = const { Cell::new(false) };
+    /// The message of the last panic raised inside an `fmi2*` call on this thread.
+    static PANIC_MESSAGE: RefCell<Option<String>> = const { RefCell::new(None) };
+}
+
+/// Install, once per library, the panic hook described in the module documentation.
+fn install_panic_hook() {
+    static HOOK: Once = Once::new();
+    if std::thread::panicking() {
+        return; // set_hook may not be called while panicking; the next call installs it
+    }
+    HOOK.call_once(|| {
+        let previous = std::panic::take_hook();
+        std::panic::set_hook(Box::new(move |info| {
+            if IN_FMI_CALL.try_with(Cell::get).unwrap_or(false) {
+                let text = panic_text(info.payload());
+                let message = match info.location() {
+                    Some(at) => format!("{text} (at {at})"),
+                    None => text,
+                };
+                let _ = PANIC_MESSAGE.try_with(|m| {
+                    if let Ok(mut m) = m.try_borrow_mut() {
+                        *m = Some(message);
+                    }
+                });
+            } else {
+                previous(info);
+            }
+        }));
+    });
+}
+
+/// Run `f` as the body of an `fmi2*` call: panics are caught, print nothing, and come
+/// back as their message.
+fn guarded<R>(f: impl FnOnce() -> R) -> Result<R, String> {
+    install_panic_hook();
+    let _ = PANIC_MESSAGE.try_with(|m| m.try_borrow_mut().map(|mut m| m.take()));
+    let was_inside = IN_FMI_CALL.replace(true);
+    let result = catch_unwind(AssertUnwindSafe(f));
+    IN_FMI_CALL.set(was_inside);
+    result.map_err(|payload| {
+        PANIC_MESSAGE
+            .try_with(|m| m.try_borrow_mut().ok().and_then(|mut m| m.take()))
+            .ok()
+            .flatten()
+            .unwrap_or_else(|| panic_text(&*payload))
+    })
+}
 
 /// `fmi2GetTypesPlatform`'s answer.
 pub static TYPES_PLATFORM: &CStr = c"default";
@@ -62,7 +194,7 @@ struct CLogger {
 unsafe impl Send for CLogger {}
 
 fn c_text(s: &str) -> CString {
-    CString::new(s.replace('\0', "\\0")).expect("NULs replaced")
+    CString::new(s.replace('\0', "\\0")).unwrap_or_default()
 }
 
 impl LogSink for CLogger {
@@ -79,15 +211,11 @@ impl LogSink for CLogger {
     }
 }
 
-#[repr(C)]
 struct Component<M: Model> {
-    magic: u64,
     inst: Instance<M>,
 }
 
-#[repr(C)]
 struct StateBox<M: Model> {
-    magic: u64,
     snapshot: Snapshot<M>,
 }
 
@@ -101,30 +229,28 @@ fn panic_text(p: &(dyn std::any::Any + Send)) -> String {
     }
 }
 
-/// Run `f` on the instance behind `c`, catching panics.
+/// Run `f` on the instance behind `c`, catching panics. A handle that is not a live
+/// component of this model (NULL, freed, another FMU's, a state, garbage) is refused with
+/// `fmi2Error` without being dereferenced (there is no instance to log to).
 ///
 /// # Safety
-/// `c` must be NULL or a pointer returned by [`instantiate`] for the same `M` and not yet
-/// freed.
+/// The importer does not free `c` while the call runs, and calls one instance from one
+/// thread at a time (FMI 2.0).
 unsafe fn with<M: Model>(c: Fmi2Component, function: &str, f: impl FnOnce(&mut Instance<M>) -> Status) -> Fmi2Status {
-    if c.is_null() {
+    let Some(addr) = lookup::<M>(c, Kind::Component) else {
         return Status::Error as c_int;
-    }
-    let comp = c as *mut Component<M>;
-    // SAFETY: per this function's contract `comp` points to a live Component<M>; the magic
-    // check catches pointers of freed instances and of other FMUs' components.
-    if unsafe { (*comp).magic } != COMPONENT_MAGIC {
-        return Status::Error as c_int;
-    }
-    // SAFETY: as above; the importer calls one instance from one thread at a time.
+    };
+    let comp = addr as *mut Component<M>;
+    // SAFETY: the registry holds only live components made by `instantiate` for this `M`
+    // (Box::into_raw), removed before they are freed; per the contract no other call uses
+    // this instance meanwhile.
     let inst = unsafe { &mut (*comp).inst };
-    match catch_unwind(AssertUnwindSafe(|| f(inst))) {
+    match guarded(|| f(inst)) {
         Ok(s) => s as c_int,
-        Err(p) => {
+        Err(text) => {
             // SAFETY: the component is still allocated; the panic only unwound `f`.
             let inst = unsafe { &mut (*comp).inst };
-            let text = panic_text(&*p);
-            let _ = catch_unwind(AssertUnwindSafe(|| inst.panicked(function, &text)));
+            let _ = guarded(|| inst.panicked(function, &text));
             Status::Error as c_int
         }
     }
@@ -195,33 +321,29 @@ pub unsafe fn instantiate<M: Model>(
         // SAFETY: as above.
         let resources = unsafe { text(resource_location) }.map(|s| s.into_owned());
         let inst = Instance::<M>::instantiate(&name, fmu_type, &guid, resources.as_deref(), logging_on != 0, sink)?;
-        Some(Box::into_raw(Box::new(Component { magic: COMPONENT_MAGIC, inst })) as Fmi2Component)
+        let addr = Box::into_raw(Box::new(Component { inst })) as usize;
+        Some(register::<M>(Kind::Component, addr))
     };
-    catch_unwind(AssertUnwindSafe(run)).ok().flatten().unwrap_or(std::ptr::null_mut())
+    guarded(run).ok().flatten().unwrap_or(std::ptr::null_mut())
 }
 
-/// `fmi2FreeInstance`.
+/// `fmi2FreeInstance`: a handle that is not a live component of this model is ignored.
 ///
 /// # Safety
-/// `c` is NULL or a live component of this FMU; it is invalid afterwards.
+/// The importer does not use `c` in another call meanwhile; it is invalid afterwards.
 pub unsafe fn free_instance<M: Model>(c: Fmi2Component) {
-    if c.is_null() {
+    let Some(addr) = unregister::<M>(c, Kind::Component) else {
         return;
-    }
-    let comp = c as *mut Component<M>;
-    // SAFETY: `comp` is a live component per the contract (checked by its magic).
-    if unsafe { (*comp).magic } != COMPONENT_MAGIC {
-        return;
-    }
-    let _ = catch_unwind(AssertUnwindSafe(|| {
-        // SAFETY: as above; the box was made by `instantiate` and is dropped once, the
-        // magic is cleared first so a second free is ignored.
+    };
+    let comp = addr as *mut Component<M>;
+    let _ = guarded(|| {
+        // SAFETY: the box was made by `instantiate` and was live in the registry, from which
+        // it was just removed, so it is dropped exactly once and no later call reaches it.
         unsafe {
             (*comp).inst.free();
-            (*comp).magic = DEAD;
             drop(Box::from_raw(comp));
         }
-    }));
+    });
 }
 
 macro_rules! forward {
@@ -250,6 +372,9 @@ pub unsafe fn set_debug_logging<M: Model>(
     // SAFETY: forwarded contract.
     unsafe {
         with::<M>(c, "fmi2SetDebugLogging", |i| {
+            if i.check_array_len("fmi2SetDebugLogging", "nCategories", n) != Status::Ok {
+                return Status::Error;
+            }
             let Some(ptrs) = slice(categories, n) else {
                 return i.bad_argument("fmi2SetDebugLogging", "categories is NULL but nCategories > 0");
             };
@@ -409,17 +534,13 @@ unsafe fn get_values<M: Model, T: Copy>(
     // SAFETY: forwarded contract.
     unsafe {
         with::<M>(c, function, |i| {
+            if i.check_array_len(function, "nvr", n) != Status::Ok {
+                return Status::Error;
+            }
             let (Some(vrs), Some(out)) = (slice(vr, n), slice_mut(out, n)) else {
                 return i.bad_argument(function, "vr[] or value[] is NULL but nvr > 0");
             };
-            let mut buf = vec![0.0; n];
-            let s = i.get(ty, vrs, &mut buf);
-            if s <= Status::Warning {
-                for (o, v) in out.iter_mut().zip(buf) {
-                    *o = convert(v);
-                }
-            }
-            s
+            i.get(ty, vrs, |k, v| out[k] = convert(v))
         })
     }
 }
@@ -440,11 +561,13 @@ unsafe fn set_values<M: Model, T: Copy>(
     // SAFETY: forwarded contract.
     unsafe {
         with::<M>(c, function, |i| {
+            if i.check_array_len(function, "nvr", n) != Status::Ok {
+                return Status::Error;
+            }
             let (Some(vrs), Some(vals)) = (slice(vr, n), slice(values, n)) else {
                 return i.bad_argument(function, "vr[] or value[] is NULL but nvr > 0");
             };
-            let buf: Vec<f64> = vals.iter().map(|&v| convert(v)).collect();
-            i.set(ty, vrs, &buf)
+            i.set(ty, vrs, |k| convert(vals[k]))
         })
     }
 }
@@ -533,30 +656,77 @@ pub unsafe fn set_boolean<M: Model>(
 forward!(
     /// `fmi2GetString` (no String variables: only empty calls succeed).
     get_string, "fmi2GetString",
-    |i, vr: *const Fmi2ValueReference, n: usize, _v: *mut Fmi2String| match slice(vr, n) {
-        Some(vrs) => i.strings(false, vrs),
-        None => i.bad_argument("fmi2GetString", "vr[] is NULL but nvr > 0"),
+    |i, vr: *const Fmi2ValueReference, n: usize, _v: *mut Fmi2String| {
+        if i.check_array_len("fmi2GetString", "nvr", n) != Status::Ok {
+            return Status::Error;
+        }
+        match slice(vr, n) {
+            Some(vrs) => i.strings(false, vrs),
+            None => i.bad_argument("fmi2GetString", "vr[] is NULL but nvr > 0"),
+        }
     }
 );
 forward!(
     /// `fmi2SetString` (no String variables: only empty calls succeed).
     set_string, "fmi2SetString",
-    |i, vr: *const Fmi2ValueReference, n: usize, _v: *const Fmi2String| match slice(vr, n) {
-        Some(vrs) => i.strings(true, vrs),
-        None => i.bad_argument("fmi2SetString", "vr[] is NULL but nvr > 0"),
+    |i, vr: *const Fmi2ValueReference, n: usize, _v: *const Fmi2String| {
+        if i.check_array_len("fmi2SetString", "nvr", n) != Status::Ok {
+            return Status::Error;
+        }
+        match slice(vr, n) {
+            Some(vrs) => i.strings(true, vrs),
+            None => i.bad_argument("fmi2SetString", "vr[] is NULL but nvr > 0"),
+        }
     }
 );
 
+/// The state box behind a live state token of model `M`, or `None` (nothing is
+/// dereferenced for a handle the registry does not hold).
+///
 /// # Safety
-/// `s` is NULL or any pointer; it is only dereferenced after the magic check, which the
-/// importer's pointer must pass to be one of ours.
+/// The importer does not free `s` while the call runs.
 unsafe fn state_ref<'a, M: Model>(s: Fmi2FmuState) -> Option<&'a mut StateBox<M>> {
-    let b = s as *mut StateBox<M>;
-    // SAFETY: per the contract: NULL is refused, a live StateBox has the magic.
-    unsafe { b.as_mut() }.filter(|b| b.magic == STATE_MAGIC)
+    let addr = lookup::<M>(s, Kind::State)?;
+    // SAFETY: the registry holds only live boxes made by `new_state::<M>`, removed before
+    // they are freed.
+    Some(unsafe { &mut *(addr as *mut StateBox<M>) })
 }
 
-/// `fmi2GetFMUstate`: a new state, or the one `*state` points to overwritten.
+/// A new state box, registered; its token.
+fn new_state<M: Model>(snapshot: Snapshot<M>) -> Fmi2FmuState {
+    let addr = Box::into_raw(Box::new(StateBox { snapshot })) as usize;
+    register::<M>(Kind::State, addr)
+}
+
+/// Store `snapshot` in the state `*slot` names, or in a new one when `*slot` is NULL.
+/// A non-NULL `*slot` that is not a live state of this FMU is refused.
+///
+/// # Safety
+/// As [`state_ref`].
+unsafe fn store_state<M: Model>(
+    i: &Instance<M>,
+    function: &str,
+    slot: &mut Fmi2FmuState,
+    snapshot: Snapshot<M>,
+) -> Status {
+    if slot.is_null() {
+        *slot = new_state::<M>(snapshot);
+        return Status::Ok;
+    }
+    // SAFETY: forwarded contract.
+    match unsafe { state_ref::<M>(*slot) } {
+        Some(existing) => {
+            existing.snapshot = snapshot;
+            Status::Ok
+        }
+        None => i.bad_argument(
+            function,
+            "*FMUstate is neither NULL (for a new state) nor a live state of this FMU (freed, or of another FMU)",
+        ),
+    }
+}
+
+/// `fmi2GetFMUstate`: a new state, or the one `*state` names overwritten.
 ///
 /// # Safety
 /// `state` writable; `*state` NULL or a state of this FMU.
@@ -567,15 +737,10 @@ pub unsafe fn get_fmu_state<M: Model>(c: Fmi2Component, state: *mut Fmi2FmuState
             let Some(slot) = state.as_mut() else {
                 return i.bad_argument("fmi2GetFMUstate", "FMUstate is NULL");
             };
-            let snapshot = match i.get_state() {
-                Ok(s) => s,
-                Err(s) => return s,
-            };
-            match state_ref::<M>(*slot) {
-                Some(existing) => existing.snapshot = snapshot,
-                None => *slot = Box::into_raw(Box::new(StateBox { magic: STATE_MAGIC, snapshot })) as Fmi2FmuState,
+            match i.get_state() {
+                Ok(snapshot) => store_state(i, "fmi2GetFMUstate", slot, snapshot),
+                Err(s) => s,
             }
-            Status::Ok
         })
     }
 }
@@ -589,7 +754,7 @@ pub unsafe fn set_fmu_state<M: Model>(c: Fmi2Component, state: Fmi2FmuState) -> 
     unsafe {
         with::<M>(c, "fmi2SetFMUstate", |i| match state_ref::<M>(state) {
             Some(b) => i.set_state(&b.snapshot),
-            None => i.bad_argument("fmi2SetFMUstate", "FMUstate is NULL or not a state of this FMU"),
+            None => i.bad_argument("fmi2SetFMUstate", "FMUstate is NULL, freed, or not a state of this FMU"),
         })
     }
 }
@@ -612,14 +777,16 @@ pub unsafe fn free_fmu_state<M: Model>(c: Fmi2Component, state: *mut Fmi2FmuStat
             if slot.is_null() {
                 return Status::Ok;
             }
-            match state_ref::<M>(*slot) {
-                Some(b) => {
-                    b.magic = DEAD;
-                    drop(Box::from_raw(b as *mut StateBox<M>));
+            match unregister::<M>(*slot, Kind::State) {
+                Some(addr) => {
+                    // SAFETY: made by `new_state` and just removed from the registry: dropped once.
+                    drop(Box::from_raw(addr as *mut StateBox<M>));
                     *slot = std::ptr::null_mut();
                     Status::Ok
                 }
-                None => i.bad_argument("fmi2FreeFMUstate", "*FMUstate is not a state of this FMU"),
+                None => {
+                    i.bad_argument("fmi2FreeFMUstate", "*FMUstate is not a live state of this FMU (freed already?)")
+                }
             }
         })
     }
@@ -644,7 +811,7 @@ pub unsafe fn serialized_fmu_state_size<M: Model>(
             let (Some(b), Some(size)) = (state_ref::<M>(state), size.as_mut()) else {
                 return i.bad_argument(
                     "fmi2SerializedFMUstateSize",
-                    "FMUstate is not a state of this FMU, or size is NULL",
+                    "FMUstate is not a live state of this FMU, or size is NULL",
                 );
             };
             match i.serialize(&b.snapshot) {
@@ -676,7 +843,7 @@ pub unsafe fn serialize_fmu_state<M: Model>(
                 return s;
             }
             let Some(b) = state_ref::<M>(state) else {
-                return i.bad_argument("fmi2SerializeFMUstate", "FMUstate is not a state of this FMU");
+                return i.bad_argument("fmi2SerializeFMUstate", "FMUstate is not a live state of this FMU");
             };
             let data = match i.serialize(&b.snapshot) {
                 Ok(d) => d,
@@ -716,15 +883,10 @@ pub unsafe fn deserialize_fmu_state<M: Model>(
             let (Some(data), Some(slot)) = (slice(bytes as *const u8, size), state.as_mut()) else {
                 return i.bad_argument("fmi2DeSerializeFMUstate", "serializedState or FMUstate is NULL");
             };
-            let snapshot = match i.deserialize(data) {
-                Ok(s) => s,
-                Err(s) => return s,
-            };
-            match state_ref::<M>(*slot) {
-                Some(existing) => existing.snapshot = snapshot,
-                None => *slot = Box::into_raw(Box::new(StateBox { magic: STATE_MAGIC, snapshot })) as Fmi2FmuState,
+            match i.deserialize(data) {
+                Ok(snapshot) => store_state(i, "fmi2DeSerializeFMUstate", slot, snapshot),
+                Err(s) => s,
             }
-            Status::Ok
         })
     }
 }
@@ -1052,6 +1214,175 @@ mod tests {
             assert_eq!(exit_initialization_mode::<PanicModel>(c), 0);
             assert_eq!(do_step::<PanicModel>(c, 0.0, 0.1, 1), 0, "after fmi2Reset the instance runs again");
             free_instance::<PanicModel>(c);
+        }
+    }
+
+    /// Same table, another model identifier: another FMU as far as handles go.
+    #[derive(Clone, Serialize, Deserialize)]
+    struct OtherModel;
+
+    const OTHER_INFO: ModelInfo = ModelInfo { model_identifier: "OtherModel", ..INFO };
+
+    impl Model for OtherModel {
+        fn info() -> &'static ModelInfo {
+            &OTHER_INFO
+        }
+        fn variables() -> &'static [VarDecl] {
+            PanicVar::TABLE
+        }
+        fn initialize(_: &Values, _: f64, _: &mut StepLog) -> Result<Self, String> {
+            Ok(OtherModel)
+        }
+        fn write_outputs(&self, v: &mut Values) {
+            v.set_real(PanicVar::y, 2.0);
+        }
+        fn do_step(&mut self, _: f64, _: f64, _: &Values, _: &mut StepLog) -> Result<(), String> {
+            Ok(())
+        }
+    }
+
+    /// Messages the test logger received.
+    static LOGGED: std::sync::Mutex<Vec<String>> = std::sync::Mutex::new(Vec::new());
+
+    /// A logger with the five fixed arguments of fmi2CallbackLogger (the FMU passes no
+    /// variadic arguments: its messages carry no conversions).
+    extern "C" fn test_logger(_env: *mut c_void, _name: Fmi2String, _status: c_int, _cat: Fmi2String, msg: Fmi2String) {
+        // SAFETY: the FMU passes a NUL-terminated message valid for the call.
+        let text = unsafe { text(msg) }.map(|m| m.into_owned()).unwrap_or_default();
+        LOGGED.lock().unwrap_or_else(PoisonError::into_inner).push(text);
+    }
+
+    fn callbacks() -> Fmi2CallbackFunctions {
+        let fixed: extern "C" fn(*mut c_void, Fmi2String, c_int, Fmi2String, Fmi2String) = test_logger;
+        // SAFETY: on the supported C calling conventions a callee with the fixed arguments
+        // may be called through the variadic type when no variadic arguments are passed.
+        let logger: Fmi2CallbackLogger = unsafe { std::mem::transmute(fixed) };
+        Fmi2CallbackFunctions {
+            logger: Some(logger),
+            allocate_memory: None,
+            free_memory: None,
+            step_finished: None,
+            component_environment: std::ptr::null_mut(),
+        }
+    }
+
+    /// An initialized instance of `M` (logging through `functions` when given).
+    fn ready<M: Model>(functions: Option<&Fmi2CallbackFunctions>) -> Fmi2Component {
+        let name = CString::new("t").unwrap();
+        let guid = CString::new(crate::description::guid::<M>()).unwrap();
+        let f = functions.map_or(std::ptr::null(), |f| f as *const _);
+        // SAFETY: valid C strings; `f` is NULL or outlives the instance (the tests keep it).
+        let c = unsafe { instantiate::<M>(name.as_ptr(), 1, guid.as_ptr(), std::ptr::null(), f, 0, 0) };
+        assert!(!c.is_null());
+        // SAFETY: `c` is the live component made above.
+        unsafe {
+            assert_eq!(setup_experiment::<M>(c, 0, 0.0, 0.0, 0, 0.0), 0);
+            assert_eq!(enter_initialization_mode::<M>(c), 0);
+            assert_eq!(exit_initialization_mode::<M>(c), 0);
+        }
+        c
+    }
+
+    const CHILD: &str = "CSIFOC_PANIC_HOOK_CHILD";
+
+    /// Run in a child process by the next test (does nothing otherwise): a model panics
+    /// inside fmi2DoStep; the test harness runs with --nocapture, so anything the panic
+    /// printed would reach the child's real stderr.
+    #[test]
+    fn child_process_panicking_fmi2_call() {
+        if std::env::var_os(CHILD).is_none() {
+            return;
+        }
+        let functions = callbacks();
+        let c = ready::<PanicModel>(Some(&functions));
+        let vr = [PanicVar::x as u32];
+        // SAFETY: `c` is live; the arrays hold one element.
+        unsafe {
+            assert_eq!(set_real::<PanicModel>(c, vr.as_ptr(), 1, [1.0].as_ptr()), 0);
+            assert_eq!(do_step::<PanicModel>(c, 0.0, 0.1, 1), Status::Error as c_int);
+            free_instance::<PanicModel>(c);
+        }
+        for line in LOGGED.lock().unwrap().iter() {
+            println!("LOGGED: {line}");
+        }
+        // A panic outside any fmi2 call still goes to the hook that was there before.
+        let _ = std::panic::catch_unwind(|| panic!("control panic outside the FMU"));
+    }
+
+    #[test]
+    fn a_panic_inside_an_fmi2_call_goes_to_the_logger_only_never_to_stderr() {
+        let out = std::process::Command::new(std::env::current_exe().unwrap())
+            .args(["--exact", "abi::tests::child_process_panicking_fmi2_call", "--nocapture", "--test-threads=1"])
+            .env(CHILD, "1")
+            .output()
+            .unwrap();
+        let (stdout, stderr) = (String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+        assert!(out.status.success(), "child failed:\nstdout:\n{stdout}\nstderr:\n{stderr}");
+        assert!(stdout.contains("1 passed"), "the child did not run the test:\n{stdout}");
+        let logged = stdout.lines().find(|l| l.contains("LOGGED:") && l.contains("boom: x > 0"));
+        let logged = logged.unwrap_or_else(|| panic!("the panic message did not reach the logger:\n{stdout}"));
+        assert!(logged.contains("fmi2DoStep") && logged.contains("internal error"), "{logged}");
+        assert!(!stderr.contains("boom"), "the panic message reached stderr:\n{stderr}");
+        assert!(stderr.contains("control panic outside the FMU"), "the previous hook was not kept:\n{stderr}");
+    }
+
+    #[test]
+    fn freed_states_and_components_are_refused_even_when_their_memory_is_reused() {
+        let c = ready::<PanicModel>(None);
+        // SAFETY: `c` is live; the state slots are valid; stale handles are only compared
+        // and passed back, which the registry refuses without dereferencing them.
+        unsafe {
+            let mut a: Fmi2FmuState = std::ptr::null_mut();
+            assert_eq!(get_fmu_state::<PanicModel>(c, &mut a), 0);
+            let stale = a;
+            assert_eq!(free_fmu_state::<PanicModel>(c, &mut a), 0);
+            assert!(a.is_null());
+            let mut b: Fmi2FmuState = std::ptr::null_mut();
+            assert_eq!(get_fmu_state::<PanicModel>(c, &mut b), 0);
+            assert_ne!(b, stale, "a handle is never handed out twice");
+            let error = Status::Error as c_int;
+            assert_eq!(set_fmu_state::<PanicModel>(c, stale), error, "a freed state");
+            let mut again = stale;
+            assert_eq!(free_fmu_state::<PanicModel>(c, &mut again), error, "a second free");
+            let mut size = 0usize;
+            assert_eq!(serialized_fmu_state_size::<PanicModel>(c, stale, &mut size), error);
+            assert_eq!(set_fmu_state::<PanicModel>(c, b), 0, "the live state still works");
+            assert_eq!(free_fmu_state::<PanicModel>(c, &mut b), 0);
+
+            free_instance::<PanicModel>(c);
+            let d = ready::<PanicModel>(None);
+            assert_ne!(d, c);
+            assert_eq!(do_step::<PanicModel>(c, 0.0, 0.1, 1), error, "a freed component");
+            assert_eq!(reset::<PanicModel>(c), error, "a freed component");
+            free_instance::<PanicModel>(c); // ignored
+            assert_eq!(do_step::<PanicModel>(d, 0.0, 0.1, 1), 0, "the live instance is unharmed");
+            free_instance::<PanicModel>(d);
+        }
+    }
+
+    #[test]
+    fn components_and_states_of_another_model_are_refused() {
+        assert_ne!(model_tag::<PanicModel>(), model_tag::<OtherModel>());
+        let p = ready::<PanicModel>(None);
+        let o = ready::<OtherModel>(None);
+        let error = Status::Error as c_int;
+        // SAFETY: both components are live; foreign handles are refused by the registry
+        // before anything is dereferenced.
+        unsafe {
+            assert_eq!(reset::<OtherModel>(p), error, "fmi2Reset of the other FMU on this component");
+            assert_eq!(do_step::<PanicModel>(p, 0.0, 0.1, 1), 0, "the component was not reset");
+            let mut s: Fmi2FmuState = std::ptr::null_mut();
+            assert_eq!(get_fmu_state::<PanicModel>(p, &mut s), 0);
+            assert_eq!(set_fmu_state::<OtherModel>(o, s), error, "a state of the other FMU");
+            assert_eq!(set_fmu_state::<PanicModel>(p, p), error, "a component is not a state");
+            assert_eq!(do_step::<PanicModel>(s, 0.0, 0.1, 1), error, "a state is not a component");
+            let garbage = 0x1234_5678usize as Fmi2Component;
+            assert_eq!(do_step::<PanicModel>(garbage, 0.0, 0.1, 1), error, "garbage");
+            assert_eq!(free_fmu_state::<PanicModel>(p, &mut s), 0);
+            free_instance::<OtherModel>(p); // not one of its components: ignored
+            assert_eq!(do_step::<PanicModel>(p, 0.1, 0.1, 1), 0, "still alive");
+            free_instance::<PanicModel>(p);
+            free_instance::<OtherModel>(o);
         }
     }
 }

@@ -11,80 +11,85 @@
 
 use serde::{Deserialize, Serialize};
 
-use csifoc_controller::{Controller, ControllerEvent, ControllerInputs, ControllerParams, FaultCode, Mode, Transition};
+use std::f64::consts::{PI, TAU};
+
+use csifoc_controller::{
+    Controller, ControllerEvent, ControllerInputs, ControllerParams, FaultCode, MAX_CURRENT, MAX_SPEED_REF,
+    MAX_VOLTAGE, Mode, Transition,
+};
 use csifoc_fmi2::{DefaultExperiment, Model, ModelInfo, StepLog, Values, VarDecl, variables};
 
 variables! {
     /// Variables of `CsiFocController`; the discriminant is the value reference.
     pub enum ControllerVar {
-        Ts = real_parameter(1e-4, "s").min(1e-7).max(1e-2).display("ms").describe("Control period; one control cycle per sample instant k*Ts"),
-        pole_pairs = integer_parameter(6).min(1.0).describe("Motor pole pairs P"),
-        R_est = real_parameter(13.92, "Ohm").min(0.0).describe("Lumped resistance R_s + R_c of motor and cable (observer, u_q')"),
-        L_est = real_parameter(14.26e-3, "H").min(0.0).display("mH").describe("Lumped inductance L_s + L_c of motor and cable (> 0)"),
-        psi_f_est = real_parameter(0.7, "Wb").min(0.0).describe("PM flux linkage estimate (> 0)"),
-        C_filter = real_parameter(50e-6, "F").min(0.0).display("uF").describe("Output filter capacitance per phase (compensation i_w* = i_s* + j w C v)"),
-        v_rect_est = real_parameter(648.0, "V").min(0.0).describe("Rectifier voltage estimate 1.35 V_grid (DC-link feed-forward, > 0)"),
-        L_dc_est = real_parameter(10e-3, "H").min(0.0).display("mH").describe("DC-link inductance estimate (delay compensation, > 0)"),
-        R_dc_est = real_parameter(0.1, "Ohm").min(0.0).describe("DC-link resistance estimate (feed-forward)"),
-        i_start = real_parameter(7.0, "A").min(0.0).describe("Align current and I-f q-axis current (> 0)"),
-        t_align = real_parameter(0.5, "s").min(0.0).describe("End of the align stage, from enable"),
-        t_align_ramp = real_parameter(0.2, "s").min(0.0).describe("Duration of the align current ramp (<= t_align)"),
-        theta_align = real_parameter(0.0, "rad").display("deg").describe("Electrical angle of the align current; the virtual frame starts 90 deg behind it"),
-        ramp_rate = real_parameter(200.0, "rpm/s").min(0.0).describe("I-f speed ramp rate (> 0)"),
-        if_speed = real_parameter(300.0, "rpm").min(0.0).describe("I-f final speed (> 0)"),
-        t_compensate = real_parameter(2.5, "s").min(0.0).describe("Start of the compensator (terminal 1), from enable"),
-        t_terminal2 = real_parameter(3.0, "s").min(0.0).describe("Switch to terminal 2 (baseline: to closed-loop sensorless), from enable"),
-        t_terminal3 = real_parameter(3.5, "s").min(0.0).describe("Switch to terminal 3, from enable"),
+        Ts = real_parameter(1e-4, "s").min(1e-6).max(1e-2).display("ms").describe("Control period; one control cycle per sample instant k*Ts"),
+        pole_pairs = integer_parameter(6).min(1.0).max(100.0).describe("Motor pole pairs P"),
+        R_est = real_parameter(13.92, "Ohm").min(0.0).max(1e4).describe("Lumped resistance R_s + R_c of motor and cable (observer, u_q')"),
+        L_est = real_parameter(14.26e-3, "H").min(1e-6).max(10.0).display("mH").describe("Lumped inductance L_s + L_c of motor and cable (> 0)"),
+        psi_f_est = real_parameter(0.7, "Wb").min(1e-3).max(100.0).describe("PM flux linkage estimate (> 0)"),
+        C_filter = real_parameter(50e-6, "F").min(0.0).max(0.1).display("uF").describe("Output filter capacitance per phase (compensation i_w* = i_s* + j w C v)"),
+        v_rect_est = real_parameter(648.0, "V").min(1.0).max(1e5).describe("Rectifier voltage estimate 1.35 V_grid (DC-link feed-forward, > 0)"),
+        L_dc_est = real_parameter(10e-3, "H").min(1e-6).max(10.0).display("mH").describe("DC-link inductance estimate (delay compensation, > 0)"),
+        R_dc_est = real_parameter(0.1, "Ohm").min(0.0).max(1e3).describe("DC-link resistance estimate (feed-forward)"),
+        i_start = real_parameter(7.0, "A").min(1e-3).max(1e4).describe("Align current and I-f q-axis current (> 0)"),
+        t_align = real_parameter(0.5, "s").min(1e-6).max(1e4).describe("End of the align stage, from enable"),
+        t_align_ramp = real_parameter(0.2, "s").min(1e-6).max(1e4).describe("Duration of the align current ramp (<= t_align)"),
+        theta_align = real_parameter(0.0, "rad").min(-TAU).max(TAU).display("deg").describe("Electrical angle of the align current; the virtual frame starts 90 deg behind it"),
+        ramp_rate = real_parameter(200.0, "rpm/s").min(1e-3).max(1e6).describe("I-f speed ramp rate (> 0)"),
+        if_speed = real_parameter(300.0, "rpm").min(1.0).max(1e5).describe("I-f final speed (> 0)"),
+        t_compensate = real_parameter(2.5, "s").min(0.0).max(1e6).describe("Start of the compensator (terminal 1), from enable"),
+        t_terminal2 = real_parameter(3.0, "s").min(0.0).max(1e6).describe("Switch to terminal 2 (baseline: to closed-loop sensorless), from enable"),
+        t_terminal3 = real_parameter(3.5, "s").min(0.0).max(1e6).describe("Switch to terminal 3, from enable"),
         transition = integer_parameter(0).min(0.0).max(1.0).describe("0: the three-terminal smooth transition; 1: baseline, direct switch at t_terminal2"),
         computation_delay = boolean_parameter(true).describe("One-cycle computation delay: modulation computed at sample k applied from k+1 (false for masters that add one, e.g. Jacobi)"),
-        observer_bandwidth = real_parameter(1000.0, "rad/s").min(0.0).describe("Back-EMF observer low-pass corner (> 0)"),
-        pll_bandwidth = real_parameter(100.0, "rad/s").min(0.0).describe("PLL natural frequency (> 0)"),
-        pll_damping = real_parameter(1.0, "").min(0.0).describe("PLL damping ratio (> 0)"),
-        pll_e_floor = real_parameter(5.0, "V").min(0.0).describe("EMF below which the PLL phase-detector gain is reduced in proportion"),
-        speed_filter_bandwidth = real_parameter(100.0, "rad/s").min(0.0).describe("Low-pass corner of speed_est (> 0)"),
-        current_kp = real_parameter(0.0, "").min(0.0).describe("Current-loop proportional gain, control frame [A/A]"),
-        current_ki = real_parameter(100.0, "1/s").min(0.0).describe("Current-loop integral gain, control frame"),
-        dc_kp = real_parameter(20.0, "V/A").min(0.0).describe("DC-link current PI proportional gain"),
-        dc_ki = real_parameter(2000.0, "V/(A.s)").min(0.0).describe("DC-link current PI integral gain"),
-        m_target = real_parameter(0.85, "").min(0.0).max(1.0).describe("Target modulation depth: i_dc_ref = |i_w*|/m_target, in (0, 1]"),
-        i_dc_min = real_parameter(1.0, "A").min(0.0).describe("Floor of the DC-link current reference"),
-        i_dc_ramp_down = real_parameter(100.0, "A/s").min(0.0).describe("Ramp-down rate of the DC-link current on stop and fault (> 0)"),
-        i_dc_off = real_parameter(0.05, "A").min(0.0).describe("DC-link current below which a stopped drive sets duty_dc = 0"),
-        speed_kp = real_parameter(0.08, "A/rpm").min(0.0).describe("Speed PI proportional gain"),
-        speed_ki = real_parameter(1.0, "A/(rpm.s)").min(0.0).describe("Speed PI integral gain"),
-        iq_max = real_parameter(10.0, "A").min(0.0).describe("Limit of the torque current and of iq_ref (> 0)"),
-        cos_min = real_parameter(0.2, "").min(0.0).max(1.0).describe("Floor of cos(theta_comp) in iq* = i_T*/cos(theta_comp)"),
-        speed_ref_min = real_parameter(100.0, "rpm").min(0.0).describe("Lowest accepted speed reference (sensorless needs EMF; stop with enable)"),
-        speed_ref_max = real_parameter(900.0, "rpm").min(0.0).describe("Highest accepted speed reference"),
-        speed_ref_rate = real_parameter(200.0, "rpm/s").min(0.0).describe("Rate limit of the speed reference in closed loop (> 0)"),
-        comp_gain = real_parameter(20.0, "1/s").min(0.0).describe("Compensator gain: d(theta_comp)/dt = k wrap(theta* - theta_est - theta_comp)"),
-        comp_tol = real_parameter(1f64.to_radians(), "rad").min(0.0).display("deg").describe("Terminal-2 guard: compensator error below this"),
-        e_min_switch = real_parameter(20.0, "V").min(0.0).describe("Terminal-switch guard: least estimated EMF magnitude"),
-        po_step = real_parameter(4f64.to_radians(), "rad").min(0.0).display("deg").describe("First perturb-and-observe step on theta_comp (> 0)"),
-        po_step_min = real_parameter(1f64.to_radians(), "rad").min(0.0).display("deg").describe("Smallest P&O step and probe half-width (> 0)"),
-        po_step_max = real_parameter(24f64.to_radians(), "rad").min(0.0).display("deg").describe("Largest P&O step"),
-        po_grow = real_parameter(2.0, "").min(1.0).describe("P&O step growth while u_q' improves (> 1)"),
-        po_shrink = real_parameter(0.5, "").min(0.0).max(1.0).describe("P&O step factor on a reversal, in (0, 1)"),
-        po_cycles = integer_parameter(50).min(1.0).describe("Samples averaged per P&O observation of u_q'"),
-        po_settle_cycles = integer_parameter(50).min(0.0).describe("Samples waited after each P&O move (speed loop settling)"),
-        po_slew = real_parameter(20.0, "rad/s").min(0.0).describe("Slew rate of theta_comp toward the P&O target (> 0)"),
-        po_tol = real_parameter(0.2f64.to_radians(), "rad").min(0.0).display("deg").describe("P&O converged when the probed optimum moves less than this"),
-        po_probe_rounds = integer_parameter(8).min(1.0).describe("Largest number of symmetric probe rounds"),
-        po_timeout = real_parameter(1.0, "s").min(0.0).describe("Time after t_terminal3 after which P&O stops at its best point"),
-        i_max = real_parameter(15.0, "A").min(0.0).describe("Over-current threshold on each measured phase current and on i_dc (> 0)"),
-        los_speed_error = real_parameter(150.0, "rpm").min(0.0).describe("Loss of synchronism: largest |speed_est - commanded speed|"),
-        los_emf_ratio_min = real_parameter(0.5, "").min(0.0).describe("Loss of synchronism: least |e_est|/(psi_f_est |w_e_est|)"),
-        los_emf_ratio_max = real_parameter(2.0, "").min(0.0).describe("Loss of synchronism: largest |e_est|/(psi_f_est |w_e_est|)"),
-        los_time = real_parameter(0.2, "s").min(0.0).describe("Loss of synchronism: how long a violation must last"),
-        los_min_speed = real_parameter(100.0, "rpm").min(0.0).describe("Loss-of-synchronism checks run only above this commanded speed"),
-        i_a = real_input(0.0, "A").describe("Measured line current into the cable, phase a (plant output i_a)"),
-        i_b = real_input(0.0, "A").describe("Measured line current, phase b"),
-        i_c = real_input(0.0, "A").describe("Measured line current, phase c"),
-        v_a = real_input(0.0, "V").describe("Measured filter capacitor voltage, phase a (plant output v_a)"),
-        v_b = real_input(0.0, "V").describe("Measured filter capacitor voltage, phase b"),
-        v_c = real_input(0.0, "V").describe("Measured filter capacitor voltage, phase c"),
-        i_dc = real_input(0.0, "A").describe("Measured DC-link current"),
-        speed_ref = real_input(300.0, "rpm").describe("Speed reference (closed loop)"),
+        observer_bandwidth = real_parameter(1000.0, "rad/s").min(1e-3).max(1e6).describe("Back-EMF observer low-pass corner (> 0)"),
+        pll_bandwidth = real_parameter(100.0, "rad/s").min(1e-3).max(1e6).describe("PLL natural frequency (> 0)"),
+        pll_damping = real_parameter(1.0, "").min(0.01).max(100.0).describe("PLL damping ratio (> 0)"),
+        pll_e_floor = real_parameter(5.0, "V").min(1e-6).max(1e5).describe("EMF below which the PLL phase-detector gain is reduced in proportion"),
+        speed_filter_bandwidth = real_parameter(100.0, "rad/s").min(1e-3).max(1e6).describe("Low-pass corner of speed_est (> 0)"),
+        current_kp = real_parameter(0.0, "").min(0.0).max(100.0).describe("Current-loop proportional gain, control frame [A/A]"),
+        current_ki = real_parameter(100.0, "1/s").min(0.0).max(1e6).describe("Current-loop integral gain, control frame"),
+        dc_kp = real_parameter(20.0, "V/A").min(0.0).max(1e4).describe("DC-link current PI proportional gain"),
+        dc_ki = real_parameter(2000.0, "V/(A.s)").min(0.0).max(1e8).describe("DC-link current PI integral gain"),
+        m_target = real_parameter(0.85, "").min(0.01).max(1.0).describe("Target modulation depth: i_dc_ref = |i_w*|/m_target, in (0, 1]"),
+        i_dc_min = real_parameter(1.0, "A").min(1e-3).max(1e4).describe("Floor of the DC-link current reference"),
+        i_dc_ramp_down = real_parameter(100.0, "A/s").min(1e-3).max(1e7).describe("Ramp-down rate of the DC-link current on stop and fault (> 0)"),
+        i_dc_off = real_parameter(0.05, "A").min(0.0).max(1e4).describe("DC-link current below which a stopped drive sets duty_dc = 0"),
+        speed_kp = real_parameter(0.08, "A/rpm").min(0.0).max(1e3).describe("Speed PI proportional gain"),
+        speed_ki = real_parameter(1.0, "A/(rpm.s)").min(0.0).max(1e5).describe("Speed PI integral gain"),
+        iq_max = real_parameter(10.0, "A").min(1e-3).max(1e4).describe("Limit of the torque current and of iq_ref (> 0)"),
+        cos_min = real_parameter(0.2, "").min(0.01).max(1.0).describe("Floor of cos(theta_comp) in iq* = i_T*/cos(theta_comp)"),
+        speed_ref_min = real_parameter(100.0, "rpm").min(1e-3).max(1e5).describe("Lowest accepted speed reference (sensorless needs EMF; stop with enable)"),
+        speed_ref_max = real_parameter(900.0, "rpm").min(1e-3).max(1e5).describe("Highest accepted speed reference"),
+        speed_ref_rate = real_parameter(200.0, "rpm/s").min(1e-3).max(1e7).describe("Rate limit of the speed reference in closed loop (> 0)"),
+        comp_gain = real_parameter(20.0, "1/s").min(1e-3).max(1e6).describe("Compensator gain: d(theta_comp)/dt = k wrap(theta* - theta_est - theta_comp)"),
+        comp_tol = real_parameter(1f64.to_radians(), "rad").min(1e-12).max(PI).display("deg").describe("Terminal-2 guard: compensator error below this"),
+        e_min_switch = real_parameter(20.0, "V").min(0.0).max(1e5).describe("Terminal-switch guard: least estimated EMF magnitude"),
+        po_step = real_parameter(4f64.to_radians(), "rad").min(1e-6).max(PI).display("deg").describe("First perturb-and-observe step on theta_comp (> 0)"),
+        po_step_min = real_parameter(1f64.to_radians(), "rad").min(1e-6).max(PI).display("deg").describe("Smallest P&O step and probe half-width (> 0)"),
+        po_step_max = real_parameter(24f64.to_radians(), "rad").min(1e-6).max(PI).display("deg").describe("Largest P&O step"),
+        po_grow = real_parameter(2.0, "").min(1.0).max(10.0).describe("P&O step growth while u_q' improves (> 1)"),
+        po_shrink = real_parameter(0.5, "").min(0.01).max(0.99).describe("P&O step factor on a reversal, in (0, 1)"),
+        po_cycles = integer_parameter(50).min(1.0).max(1e6).describe("Samples averaged per P&O observation of u_q'"),
+        po_settle_cycles = integer_parameter(50).min(0.0).max(1e6).describe("Samples waited after each P&O move (speed loop settling)"),
+        po_slew = real_parameter(20.0, "rad/s").min(1e-3).max(1e6).describe("Slew rate of theta_comp toward the P&O target (> 0)"),
+        po_tol = real_parameter(0.2f64.to_radians(), "rad").min(0.0).max(PI).display("deg").describe("P&O converged when the probed optimum moves less than this"),
+        po_probe_rounds = integer_parameter(8).min(1.0).max(1000.0).describe("Largest number of symmetric probe rounds"),
+        po_timeout = real_parameter(1.0, "s").min(1e-3).max(1e6).describe("Time after t_terminal3 after which P&O stops at its best point"),
+        i_max = real_parameter(15.0, "A").min(1e-3).max(1e5).describe("Over-current threshold on each measured phase current and on i_dc (> 0)"),
+        los_speed_error = real_parameter(150.0, "rpm").min(1e-3).max(1e5).describe("Loss of synchronism: largest |speed_est - commanded speed|"),
+        los_emf_ratio_min = real_parameter(0.5, "").min(0.0).max(100.0).describe("Loss of synchronism: least |e_est|/(psi_f_est |w_e_est|)"),
+        los_emf_ratio_max = real_parameter(2.0, "").min(1e-3).max(1e3).describe("Loss of synchronism: largest |e_est|/(psi_f_est |w_e_est|)"),
+        los_time = real_parameter(0.2, "s").min(1e-6).max(1e6).describe("Loss of synchronism: how long a violation must last"),
+        los_min_speed = real_parameter(100.0, "rpm").min(0.0).max(1e5).describe("Loss-of-synchronism checks run only above this commanded speed"),
+        i_a = real_input(0.0, "A").min(-MAX_CURRENT).max(MAX_CURRENT).describe("Measured line current into the cable, phase a (plant output i_a)"),
+        i_b = real_input(0.0, "A").min(-MAX_CURRENT).max(MAX_CURRENT).describe("Measured line current, phase b"),
+        i_c = real_input(0.0, "A").min(-MAX_CURRENT).max(MAX_CURRENT).describe("Measured line current, phase c"),
+        v_a = real_input(0.0, "V").min(-MAX_VOLTAGE).max(MAX_VOLTAGE).describe("Measured filter capacitor voltage, phase a (plant output v_a)"),
+        v_b = real_input(0.0, "V").min(-MAX_VOLTAGE).max(MAX_VOLTAGE).describe("Measured filter capacitor voltage, phase b"),
+        v_c = real_input(0.0, "V").min(-MAX_VOLTAGE).max(MAX_VOLTAGE).describe("Measured filter capacitor voltage, phase c"),
+        i_dc = real_input(0.0, "A").min(-MAX_CURRENT).max(MAX_CURRENT).describe("Measured DC-link current"),
+        speed_ref = real_input(300.0, "rpm").min(-MAX_SPEED_REF).max(MAX_SPEED_REF).describe("Speed reference (closed loop)"),
         enable = boolean_input(true).describe("Run command: a rising edge starts from standstill (also after a fault); false stops"),
         m_a = discrete_real_output("").describe("CSI modulation, phase a"),
         m_b = discrete_real_output("").describe("CSI modulation, phase b"),
@@ -100,7 +105,7 @@ variables! {
         iq_ref = discrete_real_output("A").describe("q current reference in the control frame"),
         i_dc_ref = discrete_real_output("A").describe("DC-link current reference"),
         mode = integer_output().describe("0 stopped, 1 align, 2 if, 3 compensate, 4 terminal2, 5 terminal3, 6 sensorless, 7 fault"),
-        fault = integer_output().describe("0 none, 1 loss of synchronism, 2 over-current, 3 invalid input (see documentation)"),
+        fault = integer_output().describe("0 none, 1 loss of synchronism, 2 over-current, 3 invalid input, 4 non-finite computation (see documentation)"),
     }
 }
 
@@ -137,16 +142,51 @@ sensorless control at t_terminal2.</p>
 <p>In fault the outputs go to a safe state: zero modulation, the DC-link current ramped down. The fault stays
 latched until <code>enable</code> goes false; true again starts afresh from standstill. Each fault is logged as a
 warning (<code>logStatusWarning</code>, <code>fmi2DoStep</code> returns <code>fmi2Warning</code>). A non-finite value set
-on an input is refused with <code>fmi2Error</code> and drives the controller into fault 3 at its next sample.</p>"#;
+on an input is refused with <code>fmi2Error</code> and drives the controller into fault 3 at its next sample.
+The controller checks its own outputs at every sample: an output that is not finite (an overflow at the edge of
+the ranges below) is fault 4 with the safe outputs, never a result.</p>
+<h2>Ranges</h2>
+<p>Every parameter has a declared range (<code>min</code>/<code>max</code> in the variable table) inside which every value
+is workable on its own; <code>fmi2SetReal</code>/<code>fmi2SetInteger</code> refuse a value outside with
+<code>fmi2Error</code> and a log line naming the parameter and its range, and store nothing. On top of that,
+<code>fmi2ExitInitializationMode</code> cross-checks the parameters (e.g. <code>t_align_ramp &le; t_align</code>,
+the startup times in order <code>t_align + if_speed/ramp_rate &le; t_compensate &le; t_terminal2 &le; t_terminal3</code>,
+<code>i_start &lt; i_max</code>, the bandwidths below &pi;/(2&middot;Ts), <code>dc_kp&middot;Ts/L_dc_est &lt; 1</code>)
+and refuses an inconsistent set with <code>fmi2Error</code> naming the parameter. The measurement inputs have
+physical ranges: currents <code>i_a i_b i_c i_dc</code> within &plusmn;1e4 A, voltages <code>v_a v_b v_c</code> within
+&plusmn;1e5 V, <code>speed_ref</code> within &plusmn;1e5 rpm; a value outside is refused by <code>fmi2SetReal</code> with
+<code>fmi2Error</code> and the input keeps its value. A serialized state is checked as strictly when it is
+deserialized (parameters, their cross-checks, the controller's state) and refused with <code>fmi2Error</code>
+otherwise.</p>
+<h2>Step size and time</h2>
+<p>One <code>fmi2DoStep</code> call runs at most 1e7 control cycles (1000 s with the default <code>Ts</code>): a longer
+communication step returns <code>fmi2Discard</code> at once with a log line giving the step and the bound; nothing is
+computed and the instance stays at the same communication point, ready for a shorter step (no
+<code>fmi2SetFMUstate</code> needed). The controller counts its sample instants from <code>startTime</code>
+(k&middot;Ts after it, with the time since the start summed from the communication steps), so its results do not
+depend on the start time, however large; log lines show the absolute time.</p>"#;
 
 /// The controller FMU's model.
+///
+/// Time: the controller runs on the time since the start time — the sum of the
+/// communication steps, from 0 — so its sample instants are exact multiples of `Ts`
+/// whatever `startTime` is (an absolute time of 1e12 s has a resolution of about 1e-4 s,
+/// a whole sample). Results are therefore the same for every start time; log lines show
+/// the absolute time.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct ControllerModel {
     controller: Controller,
     /// An input the importer tried to set to a non-finite value: fed to the controller as
     /// NaN at its next sample, which latches fault InvalidInput.
     poisoned: Option<String>,
+    /// `startTime` of fmi2SetupExperiment (s), for log lines only.
+    start_time: f64,
+    /// Time since the start (s): the sum of the communication steps taken.
+    elapsed: f64,
 }
+
+/// Names of the inputs `on_invalid_input` may poison.
+const POISONABLE: [&str; 8] = ["i_a", "i_b", "i_c", "v_a", "v_b", "v_c", "i_dc", "speed_ref"];
 
 fn params(v: &Values) -> Result<ControllerParams, String> {
     use ControllerVar::*;
@@ -253,8 +293,29 @@ impl Model for ControllerModel {
     }
 
     fn initialize(values: &Values, start_time: f64, _log: &mut StepLog) -> Result<Self, String> {
-        let controller = Controller::new(params(values)?, start_time).map_err(|e| e.to_string())?;
-        Ok(ControllerModel { controller, poisoned: None })
+        let controller = Controller::new(params(values)?, 0.0).map_err(|e| e.to_string())?;
+        Ok(ControllerModel { controller, poisoned: None, start_time, elapsed: 0.0 })
+    }
+
+    /// One control cycle per sample instant in the step, plus one.
+    fn step_cost(&self, h: f64) -> f64 {
+        (h / self.controller.params().ts).ceil() + 1.0
+    }
+
+    fn validate(&self, values: &Values) -> Result<(), String> {
+        self.controller.validate().map_err(|e| e.to_string())?;
+        if params(values)? != *self.controller.params() {
+            return Err("the controller's parameters differ from the parameter values stored with it".into());
+        }
+        if !(self.start_time.is_finite() && self.elapsed.is_finite() && self.elapsed >= 0.0) {
+            return Err(format!("start time {} or elapsed time {} is not valid", self.start_time, self.elapsed));
+        }
+        if let Some(name) = &self.poisoned
+            && !POISONABLE.contains(&name.as_str())
+        {
+            return Err(format!("`{name}` is not an input that can be poisoned"));
+        }
+        Ok(())
     }
 
     fn write_outputs(&self, v: &mut Values) {
@@ -281,14 +342,18 @@ impl Model for ControllerModel {
         v.set_integer(fault, o.fault as i32);
     }
 
-    fn do_step(&mut self, t: f64, h: f64, values: &Values, log: &mut StepLog) -> Result<(), String> {
+    fn do_step(&mut self, _t: f64, h: f64, values: &Values, log: &mut StepLog) -> Result<(), String> {
         let mut events = Vec::new();
         let inputs = inputs(values, self.poisoned.as_deref());
-        self.controller.do_step(t, h, &inputs, &mut events);
+        // The layer has checked that the importer's t continues from the last step, so the
+        // controller runs on the elapsed time (see the type's documentation).
+        self.controller.do_step(self.elapsed, h, &inputs, &mut events);
+        self.elapsed += h;
         if self.controller.mode() == Mode::Fault {
             self.poisoned = None;
         }
         for e in events {
+            let e = e.shifted(self.start_time);
             match e {
                 ControllerEvent::Fault { .. } => log.warning(e.to_string()),
                 _ => log.event(e.to_string()),
@@ -298,7 +363,7 @@ impl Model for ControllerModel {
     }
 
     fn on_invalid_input(&mut self, name: &str, value: f64) -> Option<String> {
-        if name == "enable" {
+        if !POISONABLE.contains(&name) {
             return None;
         }
         self.poisoned = Some(name.to_string());
@@ -319,6 +384,56 @@ mod tests {
         validate_table(ControllerVar::TABLE).unwrap();
         let p = params(&Values::from_table(ControllerVar::TABLE)).unwrap();
         assert_eq!(p, ControllerParams::default());
+    }
+
+    #[test]
+    fn every_parameter_and_measurement_input_declares_a_range_the_controller_checks_alike() {
+        use csifoc_fmi2::{Causality, VarType};
+        for r in csifoc_controller::params::RANGES {
+            let d = ControllerVar::TABLE.iter().find(|d| d.name == r.name).unwrap_or_else(|| panic!("{}", r.name));
+            assert_eq!((d.min, d.max), (Some(r.min), Some(r.max)), "range of `{}`", r.name);
+        }
+        for d in ControllerVar::TABLE {
+            let bounded = d.min.is_some() && d.max.is_some();
+            if d.ty != VarType::Boolean && matches!(d.causality, Causality::Parameter | Causality::Input) {
+                assert!(bounded, "`{}` has no declared range", d.name);
+            }
+        }
+        // the bounds are exactly what the controller accepts: a value at a bound initializes
+        for r in csifoc_controller::params::RANGES {
+            let at = ControllerVar::TABLE.iter().position(|d| d.name == r.name).unwrap();
+            for v in [r.min, r.max] {
+                let mut values = Values::from_table(ControllerVar::TABLE);
+                values.set(at, v);
+                if let Err(e) = params(&values).and_then(|p| p.validate().map_err(|e| e.to_string())) {
+                    // only a cross-check with another parameter may refuse a bound
+                    assert!(!e.starts_with(&format!("parameter `{}`: must be in", r.name)), "{e}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn step_cost_counts_control_cycles() {
+        let m = ControllerModel::initialize(&Values::from_table(ControllerVar::TABLE), 0.0, &mut StepLog::default())
+            .unwrap();
+        assert_eq!(m.step_cost(1e-4), 2.0);
+        assert_eq!(m.step_cost(1.0), 10_001.0);
+        assert!(m.step_cost(1e9) > csifoc_fmi2::MAX_STEP_COST);
+        assert!(m.step_cost(1e300) > csifoc_fmi2::MAX_STEP_COST);
+    }
+
+    #[test]
+    fn validate_refuses_a_model_whose_parameters_differ_from_the_values() {
+        let values = Values::from_table(ControllerVar::TABLE);
+        let m = ControllerModel::initialize(&values, 0.0, &mut StepLog::default()).unwrap();
+        m.validate(&values).unwrap();
+        let mut other = values.clone();
+        other.set_real(ControllerVar::R_est, 10.0);
+        assert!(m.validate(&other).unwrap_err().contains("differ"));
+        let mut bad = m.clone();
+        bad.poisoned = Some("enable".into());
+        assert!(bad.validate(&values).is_err());
     }
 
     #[test]

@@ -11,31 +11,35 @@
 use serde::{Deserialize, Serialize};
 
 use csifoc_fmi2::{DefaultExperiment, Model, ModelInfo, StepLog, Values, VarDecl, variables};
-use csifoc_plant::{CableModel, Plant, PlantInputs, PlantParams};
+use csifoc_plant::{CableModel, Plant, PlantInputs, PlantParams, ranges as R};
 
 variables! {
-    /// Variables of `CsiPmsmPlant`; the discriminant is the value reference.
+    /// Variables of `CsiPmsmPlant`; the discriminant is the value reference. Parameter
+    /// bounds are the plant's accepted ranges ([`csifoc_plant::ranges`]), except that the
+    /// strictly positive physical quantities declare min = 0 (an inclusive bound cannot say
+    /// "> 0"): the plant refuses them below their floor (in the description) at
+    /// fmi2ExitInitializationMode, naming them.
     pub enum PlantVar {
-        R_s = real_parameter(2.16, "Ohm").min(0.0).describe("Stator resistance per phase"),
-        L_s = real_parameter(4.56e-3, "H").min(0.0).display("mH").describe("Stator inductance per phase (> 0)"),
-        R_c = real_parameter(11.76, "Ohm").min(0.0).describe("Cable series resistance per phase"),
-        L_c = real_parameter(9.7e-3, "H").min(0.0).display("mH").describe("Cable series inductance per phase (> 0)"),
-        C_c = real_parameter(111e-9, "F").min(0.0).display("uF").describe("Cable shunt capacitance per phase (pi section: half at each end)"),
-        pole_pairs = integer_parameter(6).min(1.0).describe("Motor pole pairs P"),
-        V_grid = real_parameter(480.0, "V").min(0.0).describe("Grid line-to-line rms voltage; v_rect = 1.35 V_grid (> 0)"),
-        f_grid = real_parameter(60.0, "Hz").min(0.0).describe("Grid frequency (> 0)"),
-        L_dc = real_parameter(10e-3, "H").min(0.0).display("mH").describe("DC-link inductance (> 0)"),
-        C_o = real_parameter(50e-6, "F").min(0.0).display("uF").describe("CSI output filter capacitance per phase, Y-equivalent (> 0)"),
-        psi_f = real_parameter(0.7, "Wb").min(0.0).describe("Permanent-magnet flux linkage (> 0)"),
-        J = real_parameter(0.08, "kg.m2").min(0.0).describe("Rotor plus pump inertia (> 0)"),
-        B = real_parameter(0.005, "N.m.s/rad").min(0.0).describe("Viscous friction"),
-        k_pump = real_parameter(0.011, "N.m.s2/rad2").min(0.0).describe("Pump load coefficient: T = k_pump w|w|"),
-        T_break = real_parameter(2.2, "N.m").min(0.0).describe("Breakaway (Coulomb) friction torque"),
-        R_dc = real_parameter(0.1, "Ohm").min(0.0).describe("DC-link resistance"),
-        theta0 = real_parameter(0.3, "rad").display("deg").describe("Initial electrical rotor angle"),
+        R_s = real_parameter(2.16, "Ohm").min(R::R_S.0).max(R::R_S.1).describe("Stator resistance per phase"),
+        L_s = real_parameter(4.56e-3, "H").min(0.0).max(R::L_S.1).display("mH").describe("Stator inductance per phase (>= 1e-6 H)"),
+        R_c = real_parameter(11.76, "Ohm").min(R::R_C.0).max(R::R_C.1).describe("Cable series resistance per phase"),
+        L_c = real_parameter(9.7e-3, "H").min(0.0).max(R::L_C.1).display("mH").describe("Cable series inductance per phase (>= 1e-6 H)"),
+        C_c = real_parameter(111e-9, "F").min(R::C_C.0).max(R::C_C.1).display("uF").describe("Cable shunt capacitance per phase (pi section: half at each end; > 0 with cable_model = 1)"),
+        pole_pairs = integer_parameter(6).min(R::POLE_PAIRS.0).max(R::POLE_PAIRS.1).describe("Motor pole pairs P"),
+        V_grid = real_parameter(480.0, "V").min(0.0).max(R::V_GRID.1).describe("Grid line-to-line rms voltage; v_rect = 1.35 V_grid (>= 1 V)"),
+        f_grid = real_parameter(60.0, "Hz").min(0.0).max(R::F_GRID.1).describe("Grid frequency (>= 1 Hz)"),
+        L_dc = real_parameter(10e-3, "H").min(0.0).max(R::L_DC.1).display("mH").describe("DC-link inductance (>= 1e-6 H)"),
+        C_o = real_parameter(50e-6, "F").min(0.0).max(R::C_O.1).display("uF").describe("CSI output filter capacitance per phase, Y-equivalent (>= 1e-9 F)"),
+        psi_f = real_parameter(0.7, "Wb").min(0.0).max(R::PSI_F.1).describe("Permanent-magnet flux linkage (>= 1e-4 Wb)"),
+        J = real_parameter(0.08, "kg.m2").min(0.0).max(R::J.1).describe("Rotor plus pump inertia (>= 1e-6 kg.m2)"),
+        B = real_parameter(0.005, "N.m.s/rad").min(R::B.0).max(R::B.1).describe("Viscous friction"),
+        k_pump = real_parameter(0.011, "N.m.s2/rad2").min(R::K_PUMP.0).max(R::K_PUMP.1).describe("Pump load coefficient: T = k_pump w|w|"),
+        T_break = real_parameter(2.2, "N.m").min(R::T_BREAK.0).max(R::T_BREAK.1).describe("Breakaway (Coulomb) friction torque"),
+        R_dc = real_parameter(0.1, "Ohm").min(R::R_DC.0).max(R::R_DC.1).describe("DC-link resistance"),
+        theta0 = real_parameter(0.3, "rad").min(R::THETA0.0).max(R::THETA0.1).display("deg").describe("Initial electrical rotor angle"),
         cable_model = integer_parameter(0).min(0.0).max(1.0).describe("0: series R-L cable; 1: one pi section"),
-        h_max = real_parameter(5e-6, "s").min(0.0).max(1e-3).describe("Largest internal integration step (> 0)"),
-        m_a = real_input(0.0, "").describe("CSI modulation, phase a (common mode removed, |m_alphabeta| limited to 1)"),
+        h_max = real_parameter(5e-5, "s").min(R::H_MAX.0).max(R::H_MAX.1).describe("Upper bound on the internal step: ceil(h/h_max) equal steps per communication step h, shorter ones around stick/slip and diode events"),
+        m_a = real_input(0.0, "").describe("CSI modulation, phase a (any finite value: common mode removed, |m_alphabeta| limited to 1)"),
         m_b = real_input(0.0, "").describe("CSI modulation, phase b"),
         m_c = real_input(0.0, "").describe("CSI modulation, phase c"),
         duty_dc = real_input(0.0, "").min(-1.0).max(1.0).describe("Duty of the asymmetric H-bridge on the DC link"),
@@ -77,11 +81,29 @@ speed is mechanical, in rpm; &omega;<sub>e</sub> = P&omega;<sub>m</sub>.</li>
 (output <code>m_limited</code>, and a <code>logEvents</code> line when it starts).</li>
 <li>Inputs are held constant over each communication step. Outputs depend only on the state
 (no direct feedthrough), so the plant can be stepped in any order.</li>
-<li>Each <code>fmi2DoStep</code> of size h runs ceil(h/h_max) equal RK4 steps; any step size is accepted.</li>
+<li>Integration: each <code>fmi2DoStep</code> of size h is cut into ceil(h/h_max) equal internal steps, so
+<code>h_max</code> is an upper bound on the internal step, not the step the plant must use: it goes below it
+around events. Each internal step propagates the linear filter/cable network exactly (its matrix exponential)
+and the DC link, back-EMF, torque and mechanics by an explicit 4th-order exponential Runge&ndash;Kutta scheme.
+A step across an event &mdash; the speed crossing zero, a stuck rotor breaking away, i_dc reaching 0 (diode
+clamp), a blocked DC link starting to conduct &mdash; is redone in short RK4 pieces, cut at the event (located
+to machine precision); the event's variable is set exactly and the regime is decided again there.
+Any communication step size is accepted; equal internal steps give the same results whatever the
+communication steps.</li>
+<li>h_max is accepted within [1e-7, 1e-3] s (the lower bound bounds the work of a step); at initialization it
+is also refused, with the largest workable value in the message, when the explicit part would be unstable or
+when it is longer than one period of the fastest filter/cable mode (about 8.8e4 rad/s for cable_model = 1 with
+the defaults, hence h_max &le; 7.1e-5 s there).</li>
+<li>Every parameter has a declared range (min/max); values outside it are refused by fmi2SetReal/Integer, and
+fmi2ExitInitializationMode refuses a parameter set that is not workable or whose initial outputs are not
+finite, naming the parameters. Inputs must be finite; m_a, m_b, m_c may have any magnitude.</li>
 <li>cable_model = 1 (one &pi; section): the sending-end half of C_c is lumped with C_o on the surface side of
 the current sensor, so i_a, i_b, i_c are the currents in the cable's series branch; i_d, i_q and torque use the
 motor current after the motor-end half of C_c.</li>
-<li>Breakaway: at standstill the rotor stays put while |T_e &minus; load_torque| &le; T_break.</li>
+<li>Breakaway (stick/slip): at standstill the rotor stays exactly at rest while |T_e &minus; load_torque| &le;
+T_break and breaks away, with T_break opposing it, when the net torque exceeds T_break. Within an internal step
+the friction sign is that of the motion at its start; a zero crossing of the speed ends the step there and stick
+or slip is decided again (a decelerating rotor stops and stays stopped).</li>
 </ul>"#;
 
 /// The plant FMU's model: the plant plus what the binding remembers between steps.
@@ -143,6 +165,23 @@ impl Model for PlantModel {
         Ok(PlantModel { plant })
     }
 
+    /// Internal steps of a communication step: ceil(h/h_max) exponential-RK4 steps (a step
+    /// with a stick/slip or diode event adds a bounded number of short pieces).
+    fn step_cost(&self, h: f64) -> f64 {
+        (h / self.plant.params().h_max).ceil()
+    }
+
+    fn validate(&self, values: &Values) -> Result<(), String> {
+        self.plant.params().validate().map_err(|e| e.to_string())?;
+        if params(values)? != *self.plant.params() {
+            return Err("the plant's parameters differ from the parameter values stored with it".into());
+        }
+        if !self.plant.state_is_finite() {
+            return Err("the plant's state is not finite".into());
+        }
+        Ok(())
+    }
+
     fn write_outputs(&self, v: &mut Values) {
         use PlantVar::*;
         let o = self.plant.outputs();
@@ -167,18 +206,14 @@ impl Model for PlantModel {
     }
 
     fn do_step(&mut self, t: f64, h: f64, values: &Values, log: &mut StepLog) -> Result<(), String> {
-        let was_limited = self.plant.outputs().m_limited;
-        self.plant.step(&inputs(values), h);
-        let o = self.plant.outputs();
-        if o.m_limited && !was_limited {
+        let was_limited = self.plant.m_limited();
+        self.plant.try_step(&inputs(values), h).map_err(|e| format!("t = {t}: {e}"))?;
+        if self.plant.m_limited() && !was_limited {
             log.event(format!(
                 "t = {t}: |m_alphabeta| > 1 after removing the common mode; the modulation was limited to 1"
             ));
         }
-        let finite = [o.i_a, o.i_b, o.i_c, o.v_a, o.v_b, o.v_c, o.i_dc, o.theta_e, o.speed, o.torque, o.v_dc]
-            .iter()
-            .all(|x| x.is_finite());
-        if !finite {
+        if !self.plant.state_is_finite() {
             return Err(format!(
                 "the plant state became non-finite during the step to {}; check the parameters (e.g. a very small \
                  L or C with a large h_max) and reduce h_max",
@@ -199,5 +234,97 @@ mod tests {
         validate_table(PlantVar::TABLE).unwrap();
         let p = params(&Values::from_table(PlantVar::TABLE)).unwrap();
         assert_eq!(p, PlantParams::default());
+    }
+
+    /// Every parameter declares min and max: the max is the plant's, the min too, or 0 for
+    /// a strictly positive quantity (whose floor the plant checks); just beyond either of the
+    /// plant's bounds the plant refuses the value, naming the parameter.
+    #[test]
+    fn step_cost_counts_internal_steps_and_validate_refuses_parameters_that_differ() {
+        let values = Values::from_table(PlantVar::TABLE);
+        let m = PlantModel::initialize(&values, 0.0, &mut StepLog::default()).unwrap();
+        assert_eq!(m.step_cost(1e-4), (1e-4 / m.plant.params().h_max).ceil());
+        assert!(m.step_cost(1e9) > csifoc_fmi2::MAX_STEP_COST);
+        m.validate(&values).unwrap();
+        let mut other = values.clone();
+        other.set_real(PlantVar::h_max, 1e-6);
+        assert!(m.validate(&other).unwrap_err().contains("differ"));
+    }
+
+    #[test]
+    fn every_parameter_declares_the_range_the_plant_accepts() {
+        use PlantVar::*;
+        let declared = |v: PlantVar| {
+            let d = PlantVar::TABLE[v as usize];
+            (
+                d.min.unwrap_or_else(|| panic!("{} has no min", d.name)),
+                d.max.unwrap_or_else(|| panic!("{} has no max", d.name)),
+            )
+        };
+        let cases = [
+            (R_s, R::R_S),
+            (L_s, R::L_S),
+            (R_c, R::R_C),
+            (L_c, R::L_C),
+            (C_c, R::C_C),
+            (pole_pairs, R::POLE_PAIRS),
+            (V_grid, R::V_GRID),
+            (f_grid, R::F_GRID),
+            (L_dc, R::L_DC),
+            (C_o, R::C_O),
+            (psi_f, R::PSI_F),
+            (J, R::J),
+            (B, R::B),
+            (k_pump, R::K_PUMP),
+            (T_break, R::T_BREAK),
+            (R_dc, R::R_DC),
+            (theta0, R::THETA0),
+            (cable_model, (0.0, 1.0)),
+            (h_max, R::H_MAX),
+        ];
+        let strictly_positive = [L_s, L_c, V_grid, f_grid, L_dc, C_o, psi_f, J];
+        for (var, (lo, hi)) in cases {
+            let want = if strictly_positive.contains(&var) { (0.0, hi) } else { (lo, hi) };
+            assert_eq!(declared(var), want, "{var:?}");
+            if strictly_positive.contains(&var) {
+                assert!(lo > 0.0, "{var:?}: the plant's floor must be positive");
+            }
+        }
+        for d in PlantVar::TABLE.iter().filter(|d| d.causality == csifoc_fmi2::Causality::Parameter) {
+            assert!(d.min.is_some() && d.max.is_some(), "{} has no declared range", d.name);
+        }
+        // Just outside a bound: the plant refuses it, naming the parameter.
+        for (var, (lo, hi)) in cases {
+            if var == cable_model {
+                continue;
+            }
+            for bad in [lo - (lo.abs() * 1e-3).max(1e-12), hi * (1.0 + 1e-3)] {
+                let mut v = Values::from_table(PlantVar::TABLE);
+                if var == pole_pairs {
+                    v.set_integer(var, bad.round() as i32 + if bad > hi { 1 } else { -1 });
+                } else {
+                    v.set_real(var, bad);
+                }
+                let name = PlantVar::TABLE[var as usize].name;
+                let err = params(&v).and_then(|p| Plant::new(p).map_err(|e| e.to_string()));
+                let msg = err.expect_err(&format!("{name} = {bad} accepted"));
+                assert!(msg.contains(name), "{name} = {bad}: {msg}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_non_finite_input_fails_the_step_naming_it_and_leaves_the_plant_unchanged() {
+        let mut v = Values::from_table(PlantVar::TABLE);
+        let mut log = StepLog::default();
+        let mut m = PlantModel::initialize(&v, 0.0, &mut log).unwrap();
+        v.set_real(PlantVar::duty_dc, 0.2);
+        v.set_real(PlantVar::m_a, 0.5);
+        m.do_step(0.0, 1e-4, &v, &mut log).unwrap();
+        let before = m.clone();
+        v.set_real(PlantVar::load_torque, f64::NAN);
+        let err = m.do_step(1e-4, 1e-4, &v, &mut log).unwrap_err();
+        assert!(err.contains("load_torque = NaN"), "{err}");
+        assert_eq!(m.plant, before.plant);
     }
 }
