@@ -654,11 +654,13 @@ fn integrate<const N: usize, const M: usize, L: Layout<M>>(
 ) {
     for _ in 0..n {
         st.internal_step(x, dt, e);
+        // Keep |ψ| = ψ_f (the rotation is integrated to 5th order; this removes the drift),
+        // after every internal step, so the trajectory does not depend on how the importer
+        // groups internal steps into communication steps.
+        let scale = st.c.psi_f / (x[PSI_A] * x[PSI_A] + x[PSI_B] * x[PSI_B]).sqrt();
+        x[PSI_A] *= scale;
+        x[PSI_B] *= scale;
     }
-    // Keep |ψ| = ψ_f (the rotation is integrated to 5th order; this removes the drift).
-    let scale = st.c.psi_f / (x[PSI_A] * x[PSI_A] + x[PSI_B] * x[PSI_B]).sqrt();
-    x[PSI_A] *= scale;
-    x[PSI_B] *= scale;
 }
 
 /// The CSI-fed PMSM drive with its parameters and state.
