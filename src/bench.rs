@@ -1,20 +1,35 @@
 //! `csifoc bench`: the speed figures, measured in one run on this machine.
 //!
-//! 1. the closed loop of scenario "paper" through the Rust master (real-time factor), which
-//!    also records the signals the next two rows replay;
-//! 2. the controller FMU alone, `fmi2DoStep` with h = Ts, fed the recorded plant outputs
-//!    (ns per control cycle: set + step, and the step alone = set + step − set);
-//! 3. the plant FMU alone, fed the recorded modulation and duty (real-time factor);
-//! 4. the same closed loop in fmpy, when the test venv `.venv` exists.
+//! 1. the closed loop of scenario "paper" through the Rust master (real-time factor),
+//!    whose every-step recording of the signals between the FMUs the next rows replay;
+//! 2. the plant FMU alone for each cable model (`cable_model` 0 and 1, set as a
+//!    parameter), fed the recorded modulation and duty (real-time factor);
+//! 3. the controller FMU alone, `fmi2DoStep` with h = Ts, fed the recorded plant outputs
+//!    (ns per control cycle: set + step, the sets alone, and the step = the difference);
+//! 4. the same closed loop in fmpy (`tools/bench_fmpy.py`), when the test venv `.venv`
+//!    exists, and the ratio of the two masters;
+//! 5. heap allocations per communication step on the master side, from the counting
+//!    allocator this library installs ([`CountingAlloc`]): the difference between a run of the
+//!    whole scenario and one of half its length, over the difference in steps (the FMUs are
+//!    separate libraries with their own allocator; `tests/no_alloc.rs` covers them).
 //!
-//! Owns: the measurements and the table. Must not be used by tests for timing assertions.
+//! Every time is the median of [`REPEATS`] repetitions, as wall time and as CPU time of the
+//! measuring thread (`/proc/thread-self/schedstat`; the FMUs run on the calling thread, so
+//! it includes their work; fmpy reports `time.thread_time()`). The machine may be shared:
+//! CPU time is the steadier figure, wall time what a user waits.
+//!
+//! Owns: the measurements, the table and the counting allocator. Must not be used by tests
+//! for timing assertions.
 
+use std::fmt::Write as _;
 use std::path::Path;
 use std::process::Command;
 use std::time::Instant;
 
+use crate::fmi2::Status;
+use crate::fmi2::abi::{CountingAlloc, counted_allocations};
 use crate::master::Fmu;
-use crate::master::cosim::Trace;
+use crate::master::cosim::{CoSim, Trace, VarRef};
 use crate::master::scenario::Scenario;
 use crate::packager;
 use crate::study;
@@ -35,55 +50,187 @@ fn err<E: std::fmt::Display>(e: E) -> BenchError {
     BenchError(e.to_string())
 }
 
+// ------------------------------------------------------------------ counting allocator
+
+/// The global allocator of every program linking this library (the `csifoc` binary, its
+/// tests): the system allocator counting the allocations of each thread (one thread-local
+/// increment per allocation; the type lives in the FMI layer's `abi`, where `unsafe` is
+/// allowed).
+#[global_allocator]
+static GLOBAL: CountingAlloc = CountingAlloc;
+
+/// Heap allocations made by the calling thread so far (in this program's allocator: an
+/// FMU binary allocates with its own).
+pub fn thread_allocations() -> u64 {
+    counted_allocations()
+}
+
+// ------------------------------------------------------------------ clocks
+
+/// CPU time consumed by the calling thread [s], from `/proc/thread-self/schedstat` (ns),
+/// or `None` where that file does not exist.
+pub fn thread_cpu_time() -> Option<f64> {
+    let text = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    let ns: u64 = text.split_whitespace().next()?.parse().ok()?;
+    Some(ns as f64 * 1e-9)
+}
+
+/// Wall and thread CPU time of one repetition of a workload [s].
+#[derive(Clone, Copy, Debug)]
+struct Timing {
+    wall: f64,
+    cpu: Option<f64>,
+}
+
+/// Shortest wall time of one sample [s]: the kernel updates a running thread's CPU time
+/// in `schedstat` at its scheduler tick (4 ms at HZ = 250), so a sample repeats the
+/// workload until it lasted this long, which keeps that granularity near 1 %.
+const MIN_SAMPLE: f64 = 0.3;
+
+/// One sample: `once` repeated until [`MIN_SAMPLE`] has passed; the time per repetition.
+fn sampled(mut once: impl FnMut() -> Result<(), BenchError>) -> Result<Timing, BenchError> {
+    let c0 = thread_cpu_time();
+    let t0 = Instant::now();
+    let mut n = 0u32;
+    while n == 0 || t0.elapsed().as_secs_f64() < MIN_SAMPLE {
+        once()?;
+        n += 1;
+    }
+    let wall = t0.elapsed().as_secs_f64() / f64::from(n);
+    let cpu = c0.zip(thread_cpu_time()).map(|(a, b)| (b - a) / f64::from(n));
+    Ok(Timing { wall, cpu })
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n == 0 {
+        f64::NAN
+    } else if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
+/// Medians of wall and CPU time over the repetitions.
+fn medians(ts: &[Timing]) -> Timing {
+    let cpu = ts.iter().map(|t| t.cpu).collect::<Option<Vec<f64>>>().map(median);
+    Timing { wall: median(ts.iter().map(|t| t.wall).collect()), cpu }
+}
+
+/// Each figure is the median of this many samples.
+pub const REPEATS: usize = 5;
+
+/// The medians of [`REPEATS`] samples of `once`.
+fn repeat(mut once: impl FnMut() -> Result<(), BenchError>) -> Result<Timing, BenchError> {
+    let ts = (0..REPEATS).map(|_| sampled(&mut once)).collect::<Result<Vec<_>, _>>()?;
+    Ok(medians(&ts))
+}
+
+// ------------------------------------------------------------------ replays
+
 const CONTROLLER_INPUTS: [&str; 7] = ["i_a", "i_b", "i_c", "v_a", "v_b", "v_c", "i_dc"];
 const PLANT_INPUTS: [&str; 4] = ["m_a", "m_b", "m_c", "duty_dc"];
 
-fn columns(trace: &Trace, prefix: &str, names: &[&str]) -> Result<Vec<Vec<f64>>, BenchError> {
-    names
+fn var(instance: &str, variable: &str) -> VarRef {
+    VarRef { instance: instance.into(), variable: variable.into() }
+}
+
+/// The columns `prefix.name` of `trace` as one flat row-major array (one row per step).
+fn replay_rows(trace: &Trace, prefix: &str, names: &[&str]) -> Result<Vec<f64>, BenchError> {
+    let idx: Vec<usize> = names
         .iter()
-        .map(|n| trace.column(&format!("{prefix}.{n}")).ok_or_else(|| BenchError(format!("trace lacks {prefix}.{n}"))))
-        .collect()
-}
-
-/// Feed `inputs` (one column per variable, one row per step) to a lone FMU. Returns
-/// (seconds for fmi2SetReal + fmi2DoStep over all steps, seconds for the fmi2SetReal
-/// calls alone on a second instance).
-fn replay(fmu: &Fmu, names: &[&str], inputs: &[Vec<f64>], h: f64) -> Result<(f64, f64), BenchError> {
-    let vrs: Vec<u32> = names.iter().map(|n| fmu.vr(n)).collect::<Result<_, _>>().map_err(err)?;
-    let steps = inputs.first().map_or(0, Vec::len);
-    let run = |with_steps: bool| -> Result<f64, BenchError> {
-        let mut s = fmu.instantiate("bench", false, false).map_err(err)?;
-        s.setup_experiment(None, 0.0, None);
-        s.enter_initialization_mode();
-        s.exit_initialization_mode();
-        let mut row = vec![0.0; names.len()];
-        let t0 = Instant::now();
-        for k in 0..steps {
-            for (j, c) in inputs.iter().enumerate() {
-                row[j] = c[k];
-            }
-            s.set_real(&vrs, &row);
-            if with_steps {
-                let st = s.do_step(k as f64 * h, h);
-                if st > crate::fmi2::Status::Warning {
-                    return Err(BenchError(format!("fmi2DoStep failed at step {k}: {}", s.log().text())));
-                }
-            }
-        }
-        Ok(t0.elapsed().as_secs_f64())
-    };
-    Ok((best_of(REPEATS, || run(true))?, best_of(REPEATS, || run(false))?))
-}
-
-/// Each figure is the best of this many repetitions (the least disturbed by the machine).
-const REPEATS: usize = 3;
-
-fn best_of(n: usize, mut f: impl FnMut() -> Result<f64, BenchError>) -> Result<f64, BenchError> {
-    let mut best = f64::INFINITY;
-    for _ in 0..n {
-        best = best.min(f()?);
+        .map(|n| {
+            trace.column_index(&format!("{prefix}.{n}")).ok_or_else(|| BenchError(format!("trace lacks {prefix}.{n}")))
+        })
+        .collect::<Result<_, _>>()?;
+    let mut out = Vec::with_capacity(trace.len() * names.len());
+    for r in trace.rows() {
+        out.extend(idx.iter().map(|&i| r[i]));
     }
-    Ok(best)
+    Ok(out)
+}
+
+/// Feed `rows` (`names.len()` values per step) to a new instance of a lone FMU with the
+/// integer parameters `ints` set before initialization; `with_steps = false` makes only
+/// the fmi2SetReal calls.
+fn replay(
+    fmu: &Fmu,
+    names: &[&str],
+    ints: &[(&str, i32)],
+    rows: &[f64],
+    h: f64,
+    with_steps: bool,
+) -> Result<(), BenchError> {
+    let vrs: Vec<u32> = names.iter().map(|n| fmu.vr(n)).collect::<Result<_, _>>().map_err(err)?;
+    let mut s = fmu.instantiate("bench", false, false).map_err(err)?;
+    for (n, v) in ints {
+        let vr = fmu.vr(n).map_err(err)?;
+        if s.set_integer(&[vr], &[*v]) > Status::Warning {
+            return Err(BenchError(format!("fmi2SetInteger({n} = {v}) failed: {}", s.log().text())));
+        }
+    }
+    s.setup_experiment(None, 0.0, None);
+    s.enter_initialization_mode();
+    if s.exit_initialization_mode() > Status::Warning {
+        return Err(BenchError(format!("fmi2ExitInitializationMode failed: {}", s.log().text())));
+    }
+    for (n, v) in ints {
+        let mut x = [0];
+        if s.get_integer(&[fmu.vr(n).map_err(err)?], &mut x) > Status::Warning || x[0] != *v {
+            return Err(BenchError(format!("{n} = {v} did not take: the FMU has {}", x[0])));
+        }
+    }
+    for (k, row) in rows.chunks_exact(names.len()).enumerate() {
+        s.set_real(&vrs, row);
+        if with_steps && s.do_step(k as f64 * h, h) > Status::Warning {
+            return Err(BenchError(format!("fmi2DoStep failed at step {k}: {}", s.log().text())));
+        }
+    }
+    Ok(())
+}
+
+// ------------------------------------------------------------------ the table
+
+fn rtf(span: f64, t: f64) -> f64 {
+    span / t
+}
+
+/// One table line: what, wall, CPU, the figure from the CPU time (wall when none), target.
+fn line(out: &mut String, what: &str, t: Timing, figure: &str, target: &str) {
+    let cpu = t.cpu.map_or("n/a".to_string(), |c| format!("{c:.4}"));
+    let _ = writeln!(out, "{what:<62} {:>9.4} {cpu:>9} {figure:>16}  {target}", t.wall);
+}
+
+fn verdict(ok: bool) -> &'static str {
+    if ok { "met" } else { "NOT met" }
+}
+
+/// The closed loop through the Rust master, as `study` runs it (instantiation, then the
+/// run); `stop` overrides the stop time. Returns the every-step recording and the
+/// allocations this thread made.
+fn closed_loop(
+    sc: &Scenario,
+    fmus: &[(String, &Fmu)],
+    every_step: &[VarRef],
+    stop: f64,
+) -> Result<(Trace, u64), BenchError> {
+    let connections = study::connect_by_name(fmus);
+    let record: Vec<VarRef> = fmus
+        .iter()
+        .flat_map(|(n, f)| f.md.variables.iter().filter(|v| v.causality == "output").map(|v| var(n, &v.name)))
+        .collect();
+    let order: Vec<(&str, &Fmu)> = fmus.iter().map(|(n, f)| (n.as_str(), *f)).collect();
+    let mut cfg = sc.config(None, record, connections);
+    cfg.output_interval = sc.output_interval;
+    cfg.stop_time = stop;
+    let a0 = thread_allocations();
+    let rec = CoSim::new(&order, cfg)
+        .and_then(|c| c.record_every_step(every_step.to_vec()).run_recording(&mut |_| {}))
+        .map_err(err)?;
+    let allocs = thread_allocations() - a0;
+    Ok((rec.every_step, allocs))
 }
 
 /// Run every benchmark; returns the table.
@@ -92,80 +239,146 @@ pub fn run() -> Result<String, BenchError> {
     let root = packager::repo_root();
     let sc = Scenario::load(&root.join("scenarios/paper.toml")).map_err(err)?;
     let span = sc.stop_time - sc.start_time;
+    let steps = (span / sc.step).round() as usize;
     let fmu_dir = packager::fmu_dir();
-    let mut only_method = sc.clone();
-    only_method.variants.clear();
-    let mut runs = Vec::new();
-    for _ in 0..REPEATS {
-        runs.push(study::run(&only_method, &fmu_dir, &mut |_, _| {}).map_err(err)?.remove(0));
-    }
-    let method = runs.iter().min_by(|a, b| a.wall.total_cmp(&b.wall)).expect("REPEATS > 0");
-    let steps = method.trace.rows.len();
-    let mut out = String::new();
-    out.push_str(&format!("csifoc bench — scenario paper, {span} s at h = {} s ({steps} steps)\n\n", sc.step));
-    out.push_str(&format!("{:<58} {:>14}   (best of {REPEATS})\n", "what", "figure"));
-    out.push_str(&format!(
-        "{:<58} {:>12.1} x  ({:.3} s wall)\n",
-        "closed loop, Rust master (both FMUs, Gauss-Seidel)",
-        span / method.wall,
-        method.wall
-    ));
-
     let ctrl = Fmu::open(&fmu_dir.join("CsiFocController.fmu")).map_err(err)?;
     let plant = Fmu::open(&fmu_dir.join("CsiPmsmPlant.fmu")).map_err(err)?;
-    let c_in = columns(&method.trace, "plant", &CONTROLLER_INPUTS)?;
-    let (with_sets, sets_only) = replay(&ctrl, &CONTROLLER_INPUTS, &c_in, sc.step)?;
-    out.push_str(&format!(
-        "{:<58} {:>11.0} ns\n",
-        "controller FMU: fmi2SetReal(7 inputs) + fmi2DoStep(h = Ts)",
-        with_sets / steps as f64 * 1e9
-    ));
-    out.push_str(&format!(
-        "{:<58} {:>11.0} ns\n",
-        "  of which fmi2DoStep, i.e. one control cycle",
-        (with_sets - sets_only) / steps as f64 * 1e9
-    ));
-    let p_in = columns(&method.trace, "controller", &PLANT_INPUTS)?;
-    let (p_with, _) = replay(&plant, &PLANT_INPUTS, &p_in, sc.step)?;
-    out.push_str(&format!(
-        "{:<58} {:>12.1} x  ({:.3} s wall; {:.0} ns per internal step)\n",
-        "plant FMU alone (h_max = 5 us, recorded inputs)",
-        span / p_with,
-        p_with,
-        p_with / (steps as f64 * (sc.step / 5e-6).round()) * 1e9
-    ));
+    let fmus: Vec<(String, &Fmu)> = vec![("controller".into(), &ctrl), ("plant".into(), &plant)];
+    let every_step: Vec<VarRef> = CONTROLLER_INPUTS
+        .iter()
+        .map(|n| var("plant", n))
+        .chain(PLANT_INPUTS.iter().map(|n| var("controller", n)))
+        .collect();
 
-    let venv = root.join(".venv/bin/python");
-    if venv.is_file() {
-        let script = root.join("tools/bench_fmpy.py");
-        let best = (0..REPEATS).map(|_| fmpy_closed_loop(&venv, &fmu_dir, &script)).min_by(|a, b| match (a, b) {
-            (Ok(x), Ok(y)) => x.total_cmp(y),
-            (Ok(_), Err(_)) => std::cmp::Ordering::Less,
-            _ => std::cmp::Ordering::Greater,
-        });
-        match best.expect("REPEATS > 0") {
-            Ok(wall) => out.push_str(&format!(
-                "{:<58} {:>12.1} x  ({:.3} s wall)\n",
-                "closed loop, fmpy (both FMUs, same order)",
-                span / wall,
-                wall
-            )),
-            Err(e) => out.push_str(&format!("{:<58} {:>14}\n  ({e})\n", "closed loop, fmpy", "failed")),
-        }
-    } else {
-        out.push_str(&format!("{:<58} {:>14}\n", "closed loop, fmpy", "skipped (no .venv: run tools/test.sh once)"));
+    // 1. closed loop, Rust master (a first run's recording feeds the replays)
+    let (recording, _) = closed_loop(&sc, &fmus, &every_step, sc.stop_time)?;
+    let master = repeat(|| closed_loop(&sc, &fmus, &every_step, sc.stop_time).map(|_| ()))?;
+    if recording.len() != steps {
+        return Err(BenchError(format!("the recording has {} rows for {steps} steps", recording.len())));
     }
+
+    // 5. allocations per step on the master side: full run against a half-length run
+    let half = sc.start_time + 0.5 * span;
+    let (_, a_full) = closed_loop(&sc, &fmus, &every_step, sc.stop_time)?;
+    let (_, a_half) = closed_loop(&sc, &fmus, &every_step, half)?;
+    let half_steps = ((half - sc.start_time) / sc.step).round() as usize;
+    let per_step = a_full.saturating_sub(a_half) as f64 / (steps - half_steps) as f64;
+
+    // 2. plant alone, per cable model
+    let p_rows = replay_rows(&recording, "controller", &PLANT_INPUTS)?;
+    let mut plants = Vec::new();
+    for cable in [0, 1] {
+        let t = repeat(|| replay(&plant, &PLANT_INPUTS, &[("cable_model", cable)], &p_rows, sc.step, true))?;
+        plants.push((cable, t));
+    }
+
+    // 3. controller alone
+    let c_rows = replay_rows(&recording, "plant", &CONTROLLER_INPUTS)?;
+    let with_sets = repeat(|| replay(&ctrl, &CONTROLLER_INPUTS, &[], &c_rows, sc.step, true))?;
+    let sets_only = repeat(|| replay(&ctrl, &CONTROLLER_INPUTS, &[], &c_rows, sc.step, false))?;
+
+    // 4. fmpy
+    let venv = root.join(".venv/bin/python");
+    let fmpy = if venv.is_file() {
+        let script = root.join("tools/bench_fmpy.py");
+        Some(
+            (0..REPEATS)
+                .map(|_| fmpy_closed_loop(&venv, &fmu_dir, &script))
+                .collect::<Result<Vec<_>, _>>()
+                .map(|v| medians(&v)),
+        )
+    } else {
+        None
+    };
+
+    let mut out = String::new();
+    let _ = writeln!(out, "csifoc bench — scenario paper, {span} s at h = {} s ({steps} steps)", sc.step);
+    let _ = writeln!(
+        out,
+        "times per run: median of {REPEATS} samples (each repeats the run for >= {MIN_SAMPLE} s), wall time and CPU \
+         time of the\nmeasuring thread (/proc/thread-self/schedstat; fmpy: time.thread_time()); figures from the CPU \
+         time\n"
+    );
+    let _ = writeln!(out, "{:<62} {:>9} {:>9} {:>16}  target", "what", "wall [s]", "CPU [s]", "figure");
+    let cpu_or_wall = |t: Timing| t.cpu.unwrap_or(t.wall);
+    let m = rtf(span, cpu_or_wall(master));
+    line(
+        &mut out,
+        "closed loop, Rust master (both FMUs, Gauss-Seidel)",
+        master,
+        &format!("{m:.1} x RT"),
+        &format!(">= 200 x: {}", verdict(m >= 200.0)),
+    );
+    for (cable, t) in &plants {
+        let f = rtf(span, cpu_or_wall(*t));
+        let name = if *cable == 0 { "series R-L" } else { "pi section" };
+        line(
+            &mut out,
+            &format!("plant FMU alone, cable_model = {cable} ({name}), recorded inputs"),
+            *t,
+            &format!("{f:.1} x RT"),
+            &format!(">= 500 x: {}", verdict(f >= 500.0)),
+        );
+    }
+    let ns = |t: Timing| cpu_or_wall(t) / steps as f64 * 1e9;
+    let step_only =
+        Timing { wall: with_sets.wall - sets_only.wall, cpu: with_sets.cpu.zip(sets_only.cpu).map(|(a, b)| a - b) };
+    line(
+        &mut out,
+        "controller FMU: fmi2SetReal(7 inputs) + fmi2DoStep(Ts)",
+        with_sets,
+        &format!("{:.0} ns/cycle", ns(with_sets)),
+        "",
+    );
+    line(&mut out, "  fmi2SetReal(7 inputs) alone", sets_only, &format!("{:.0} ns/cycle", ns(sets_only)), "");
+    let c = ns(step_only);
+    line(
+        &mut out,
+        "  fmi2DoStep alone (the difference): one control cycle",
+        step_only,
+        &format!("{c:.0} ns/cycle"),
+        &format!("<= 200 ns: {}", verdict(c <= 200.0)),
+    );
+    match &fmpy {
+        Some(Ok(t)) => {
+            let f = rtf(span, cpu_or_wall(*t));
+            line(&mut out, "closed loop, fmpy (both FMUs, same order)", *t, &format!("{f:.1} x RT"), "");
+            let _ = writeln!(
+                out,
+                "{:<62} {:>9.1} {:>9} {:>16}",
+                "ratio fmpy time / Rust master time (Rust faster by)",
+                t.wall / master.wall,
+                t.cpu.zip(master.cpu).map_or("n/a".into(), |(a, b)| format!("{:.1}", a / b)),
+                "x"
+            );
+        }
+        Some(Err(e)) => {
+            let _ = writeln!(out, "{:<62} {:>9}\n  ({e})", "closed loop, fmpy", "failed");
+        }
+        None => {
+            let _ = writeln!(out, "{:<62} {:>9}", "closed loop, fmpy", "skipped (no .venv: run tools/test.sh once)");
+        }
+    }
+    let _ = writeln!(
+        out,
+        "{:<62} {:>9} {:>9} {:>16}  0: {}",
+        "heap allocations per step, master side",
+        "",
+        "",
+        format!("{per_step:.3}"),
+        verdict(per_step == 0.0)
+    );
+    let _ = writeln!(out, "  (whole run {a_full}, half run {a_half}: setup and the trace's one reservation included)");
     Ok(out)
 }
 
-fn fmpy_closed_loop(python: &Path, fmu_dir: &Path, script: &Path) -> Result<f64, String> {
+fn fmpy_closed_loop(python: &Path, fmu_dir: &Path, script: &Path) -> Result<Timing, String> {
     let o = Command::new(python).arg(script).arg(fmu_dir).output().map_err(|e| e.to_string())?;
     if !o.status.success() {
         return Err(String::from_utf8_lossy(&o.stderr).lines().last().unwrap_or("fmpy run failed").to_string());
     }
     let text = String::from_utf8_lossy(&o.stdout);
-    text.lines()
-        .find_map(|l| l.strip_prefix("wall_s="))
-        .and_then(|v| v.trim().parse().ok())
-        .ok_or_else(|| format!("unexpected output from {}: {text}", script.display()))
+    let field = |key: &str| text.lines().find_map(|l| l.strip_prefix(key)).and_then(|v| v.trim().parse::<f64>().ok());
+    let wall = field("wall_s=").ok_or_else(|| format!("unexpected output from {}: {text}", script.display()))?;
+    Ok(Timing { wall, cpu: field("cpu_s=") })
 }

@@ -1,11 +1,14 @@
 #!/usr/bin/env python3
-"""Wall time of scenario "paper" (method only) with both FMUs in fmpy.
+"""Wall and CPU time of scenario "paper" (method only) with both FMUs in fmpy.
 
 Usage: ``.venv/bin/python tools/bench_fmpy.py FMU_DIR``. Runs
 ``cosim.run_two_fmus_fmpy`` (tests/python/cosim.py: Gauss–Seidel, controller first,
-h = 100 µs, 0 → 5 s, every communication point recorded, as the Rust master does) on
+h = 100 µs, 0 → 5 s, every 10th communication point recorded (1 ms), as the Rust
+master records trace.csv) on
 ``FMU_DIR/CsiFocController.fmu`` and ``FMU_DIR/CsiPmsmPlant.fmu`` and prints
-``wall_s=<seconds>`` as the last and only line on stdout (``csifoc bench`` parses it).
+``wall_s=<seconds>`` and ``cpu_s=<seconds>`` (CPU time of the calling thread,
+``time.thread_time()``: the FMUs run on it) as the only lines on stdout (``csifoc bench``
+parses them).
 The time covers instantiation, initialization and the 50,000 steps, not the one-off
 extraction of the archives. Anything the FMUs or fmpy print goes to stderr.
 """
@@ -40,9 +43,11 @@ def main(argv):
 
         cosim.load(ctrl)
         cosim.load(plant)
+        c0 = time.thread_time()
         t0 = time.perf_counter()
-        res = cosim.run_two_fmus_fmpy(str(ctrl), str(plant))
+        res = cosim.run_two_fmus_fmpy(str(ctrl), str(plant), record_every=10)
         wall = time.perf_counter() - t0
+        cpu = time.thread_time() - c0
         if res["fault"].any():
             print(f"warning: the run faulted (codes {sorted(set(res['fault']))})", file=sys.stderr)
     finally:
@@ -51,6 +56,7 @@ def main(argv):
         os.dup2(saved, 1)
         os.close(saved)
     print(f"wall_s={wall:.6f}")
+    print(f"cpu_s={cpu:.6f}")
     return 0
 
 

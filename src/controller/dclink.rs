@@ -68,7 +68,15 @@ impl DcLink {
         if !p.delay {
             return i_dc;
         }
-        let v_mid = v * Cplx::expj(0.5 * omega * p.ts);
+        self.predict_rot(i_dc, v, Cplx::expj(0.5 * omega * p.ts), p)
+    }
+
+    /// [`DcLink::predict`] with `half = e^{j·0.5·ω·Ts}` given by the caller.
+    pub fn predict_rot(&self, i_dc: f64, v: Cplx, half: Cplx, p: &DcLinkModel) -> f64 {
+        if !p.delay {
+            return i_dc;
+        }
+        let v_mid = v * half;
         let v_inv = POWER_FACTOR * self.m_applied.dot(v_mid);
         let di = (self.duty_applied * p.v_rect - v_inv - p.r_dc * i_dc) * p.ts / p.l_dc;
         (i_dc + di).max(0.0)
@@ -78,8 +86,14 @@ impl DcLink {
     /// `i_hat`; `v` is the measured `v_c,αβ` and `omega` its rotation speed (rad/s).
     /// Records `m` and the duty as the outputs that will be applied next.
     pub fn duty(&mut self, i_ref: f64, i_hat: f64, m: Cplx, v: Cplx, omega: f64, p: &DcLinkModel) -> f64 {
+        self.duty_rot(i_ref, i_hat, m, v, Cplx::expj(p.lead() * omega * p.ts), p)
+    }
+
+    /// [`DcLink::duty`] with `lead = e^{j·lead·ω·Ts}` (the rotation to the middle of the
+    /// application interval, [`DcLinkModel::lead`]) given by the caller.
+    pub fn duty_rot(&mut self, i_ref: f64, i_hat: f64, m: Cplx, v: Cplx, lead: Cplx, p: &DcLinkModel) -> f64 {
         // DESIGN §3: v_inv = 1.5 Re(m·conj(v)) at the middle of the application interval.
-        let v_mid = v * Cplx::expj(p.lead() * omega * p.ts);
+        let v_mid = v * lead;
         let ff = POWER_FACTOR * m.dot(v_mid) + p.r_dc * i_hat;
         let u = self.pi.update(i_ref - i_hat, p.kp, p.ki, p.ts, -p.v_rect - ff, p.v_rect - ff);
         let duty = ((ff + u) / p.v_rect).clamp(-1.0, 1.0);

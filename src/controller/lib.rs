@@ -424,6 +424,22 @@ impl Derived {
     }
 }
 
+/// `e^{j·theta_comp}` for the last `theta_comp` it was asked for: a cache, not state —
+/// not serialized, and equal to any other (so two controllers in the same state compare
+/// equal whatever they computed before).
+#[derive(Clone, Copy, Debug, Default)]
+struct RotCache {
+    valid: bool,
+    angle: f64,
+    rot: Cplx,
+}
+
+impl PartialEq for RotCache {
+    fn eq(&self, _: &RotCache) -> bool {
+        true
+    }
+}
+
 /// The controller: all state is serializable and cloneable (FMU get/set/serialize state).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Controller {
@@ -462,6 +478,8 @@ pub struct Controller {
     pending_m: Cplx,
     pending_duty: f64,
     out: ControllerOutputs,
+    #[serde(skip)]
+    comp_rot: RotCache,
 }
 
 impl Controller {
@@ -500,6 +518,7 @@ impl Controller {
             pending_m: Cplx::ZERO,
             pending_duty: 0.0,
             out: ControllerOutputs::default(),
+            comp_rot: RotCache::default(),
             params,
         })
     }
@@ -550,6 +569,16 @@ impl Controller {
             }
         }
         Ok(())
+    }
+
+    /// `e^{j·theta_comp}`, computed again only when `theta_comp` changed (it is constant
+    /// in most modes); bit for bit `Cplx::expj(theta_comp)`.
+    fn comp_rot(&mut self) -> Cplx {
+        let a = self.theta_comp;
+        if !(self.comp_rot.valid && self.comp_rot.angle.to_bits() == a.to_bits()) {
+            self.comp_rot = RotCache { valid: true, angle: a, rot: Cplx::expj(a) };
+        }
+        self.comp_rot.rot
     }
 
     /// The parameters in use.
@@ -676,7 +705,9 @@ impl Controller {
         let p = &self.params;
         let obs_model = ObserverModel { r: p.r_est, l: p.l_est, ts, a: self.derived.obs_a };
         let e_hat = self.obs.update(i, v, self.pll.omega(), &obs_model);
-        let theta_est = self.pll.update(e_hat, self.derived.pll_kp, self.derived.pll_ki, ts, p.pll_e_floor);
+        let e_mag = e_hat.norm();
+        let (theta_est, est_rot) =
+            self.pll.update_with(e_hat, e_mag, self.derived.pll_kp, self.derived.pll_ki, ts, p.pll_e_floor);
         if self.mode == Mode::Align {
             // The align current holds the rotor: no speed to estimate (keeps the PLL from
             // drifting on the vanishing EMF at standstill).
@@ -684,7 +715,6 @@ impl Controller {
         }
         self.omega_f += self.derived.speed_a * (self.pll.omega() - self.omega_f);
         let n_est = self.omega_f * self.derived.rpm_per_rad;
-        let e_mag = e_hat.norm();
 
         // Sequencer (DESIGN §4 steps 1–6).
         self.sequence(tk, tau, e_mag, n_est, ev);
@@ -712,7 +742,12 @@ impl Controller {
             Mode::Terminal2 => (theta_est + self.theta_comp, self.omega_f, Some(p.i_start)),
             _ => (theta_est + self.theta_comp, self.omega_f, None),
         };
-        let rot = Cplx::expj(theta_ctrl);
+        // e^{j·theta_ctrl}: from the PLL's e^{j·theta_est} rotated by theta_comp where the
+        // control frame is theta_est + theta_comp (no sine or cosine of its own)
+        let rot = match self.mode {
+            Mode::Align | Mode::If | Mode::Compensate => Cplx::expj(theta_ctrl),
+            _ => est_rot * self.comp_rot(),
+        };
         let i_dq = park(i, rot);
         let v_dq = park(v, rot);
 
@@ -740,13 +775,18 @@ impl Controller {
 
         // Modulation (DESIGN §4): m = i_w*/i_dc with i_dc predicted at application, |m| ≤ 1,
         // rotated to the middle of the interval in which it is applied.
-        let i_hat = self.dc.predict(inp.i_dc, v, omega_ctrl, &model);
+        // One sine and cosine for the three rotations along omega_ctrl: half a sample (the
+        // prediction of i_dc) and the lead of `model.lead()` samples (1.5 = three halves with
+        // the delay, else 0.5) of the modulation and the feed-forward.
+        let half = Cplx::expj(0.5 * omega_ctrl * ts);
+        let lead = if model.delay { half * half * half } else { half };
+        let i_hat = self.dc.predict_rot(inp.i_dc, v, half, &model);
         let (m_dq, limited) = i_w.scale(1.0 / i_hat.max(I_DC_DIVISOR_MIN)).limit(1.0);
         self.cur.set_limited(limited);
-        let m_ab = inv_park(m_dq, Cplx::expj(theta_ctrl + model.lead() * omega_ctrl * ts));
+        let m_ab = inv_park(m_dq, rot * lead);
 
         // DC-link PI with v_inv feed-forward and delay compensation (DESIGN §7).
-        let duty = self.dc.duty(self.i_dc_ref, i_hat, m_ab, v, omega_ctrl, &model);
+        let duty = self.dc.duty_rot(self.i_dc_ref, i_hat, m_ab, v, lead, &model);
 
         let (m_out, duty_out) = if p.computation_delay {
             let prev = (self.pending_m, self.pending_duty);
@@ -803,7 +843,7 @@ impl Controller {
                         let why = "t_terminal2 reached: direct switch to sensorless (baseline)".into();
                         self.change_mode(tk, Mode::Sensorless, why, ev);
                     } else {
-                        self.wait(tk, emf_msg(), ev);
+                        self.wait(tk, emf_msg, ev);
                     }
                 }
                 _ => {}
@@ -818,14 +858,16 @@ impl Controller {
                     );
                     self.change_mode(tk, Mode::Terminal2, why, ev);
                 } else {
-                    let what = if converged {
-                        emf_msg()
-                    } else {
-                        format!(
-                            "compensator not converged (|residual| {:.3} deg >= comp_tol {:.3} deg)",
-                            self.comp_err.abs().to_degrees(),
-                            comp_tol.to_degrees()
-                        )
+                    let residual = self.comp_err.abs().to_degrees();
+                    let what = move || {
+                        if converged {
+                            emf_msg()
+                        } else {
+                            format!(
+                                "compensator not converged (|residual| {residual:.3} deg >= comp_tol {:.3} deg)",
+                                comp_tol.to_degrees()
+                            )
+                        }
                     };
                     self.wait(tk, what, ev);
                 }
@@ -837,7 +879,7 @@ impl Controller {
                     let why = "t_terminal3 reached: speed loop closed, P&O on theta_comp starts".into();
                     self.change_mode(tk, Mode::Terminal3, why, ev);
                 } else {
-                    self.wait(tk, emf_msg(), ev);
+                    self.wait(tk, emf_msg, ev);
                 }
             }
             Mode::Terminal3 => {
@@ -854,10 +896,12 @@ impl Controller {
                     }
                 } else if tau >= t_terminal3 + po_timeout {
                     self.po.finish_at_best();
-                    let what = format!(
-                        "P&O not converged within po_timeout {po_timeout} s; stopping at its best point {:.2} deg",
-                        self.po.target().to_degrees()
-                    );
+                    let best = self.po.target().to_degrees();
+                    let what = move || {
+                        format!(
+                            "P&O not converged within po_timeout {po_timeout} s; stopping at its best point {best:.2} deg"
+                        )
+                    };
                     self.wait(tk, what, ev);
                 }
             }
@@ -883,12 +927,13 @@ impl Controller {
     /// Speed PI (DESIGN §4, §7): torque current from the speed error, divided by
     /// `cos(theta_comp)` because the control frame leads the rotor by `theta_comp`.
     fn speed_cycle(&mut self, speed_ref: f64, n_est: f64) -> f64 {
+        let cos_comp = self.comp_rot().re;
         let p = &self.params;
         let target = speed_ref.clamp(p.speed_ref_min, p.speed_ref_max);
         let dn = p.speed_ref_rate * p.ts;
         self.n_ref += (target - self.n_ref).clamp(-dn, dn);
         let i_t = self.speed_pi.update(self.n_ref - n_est, p.speed_kp, p.speed_ki, p.ts, -p.iq_max, p.iq_max);
-        (i_t / self.theta_comp.cos().max(p.cos_min)).clamp(-p.iq_max, p.iq_max)
+        (i_t / cos_comp.max(p.cos_min)).clamp(-p.iq_max, p.iq_max)
     }
 
     /// P&O cycle of terminal 3 (DESIGN §4 step 5): observes
@@ -1005,10 +1050,11 @@ impl Controller {
         }
     }
 
-    /// Emits a guard-waiting event once per wait.
-    fn wait(&mut self, tk: f64, what: String, ev: &mut Vec<ControllerEvent>) {
+    /// Emits a guard-waiting event once per wait (the text is made only then: a wait
+    /// lasts many cycles, which must not allocate).
+    fn wait(&mut self, tk: f64, what: impl FnOnce() -> String, ev: &mut Vec<ControllerEvent>) {
         if !self.waiting {
-            ev.push(ControllerEvent::GuardWaiting { time: tk, mode: self.mode, what });
+            ev.push(ControllerEvent::GuardWaiting { time: tk, mode: self.mode, what: what() });
             self.waiting = true;
         }
     }
@@ -1068,7 +1114,8 @@ impl Controller {
         } else {
             // Outputs of the safe state apply at once (no delay), with m = 0.
             let model = self.dc_model(false);
-            self.dc.duty(self.i_dc_ref, i_dc, Cplx::ZERO, Cplx::ZERO, 0.0, &model)
+            // (no rotation at ω = 0: e^{j0} = 1 exactly)
+            self.dc.duty_rot(self.i_dc_ref, i_dc, Cplx::ZERO, Cplx::ZERO, Cplx::new(1.0, 0.0), &model)
         };
         self.pending_m = Cplx::ZERO;
         self.pending_duty = 0.0;

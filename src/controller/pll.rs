@@ -54,14 +54,21 @@ impl Pll {
     /// by `min(1, |ê|/e_floor)` so a vanishing EMF (standstill) does not drive the loop.
     /// Returns the angle used at this sample.
     pub fn update(&mut self, e_hat: Cplx, kp: f64, ki: f64, ts: f64, e_floor: f64) -> f64 {
+        self.update_with(e_hat, e_hat.norm(), kp, ki, ts, e_floor).0
+    }
+
+    /// [`Pll::update`] with `mag = |e_hat|` computed by the caller (who needs it too);
+    /// returns also `e^{jθ}` of the angle used at this sample, for the caller to rotate
+    /// instead of recomputing its sine and cosine.
+    pub fn update_with(&mut self, e_hat: Cplx, mag: f64, kp: f64, ki: f64, ts: f64, e_floor: f64) -> (f64, Cplx) {
         let theta_now = self.theta;
-        let e_dq = park(e_hat, Cplx::expj(theta_now));
-        let mag = e_hat.norm();
+        let rot = Cplx::expj(theta_now);
+        let e_dq = park(e_hat, rot);
         let eps = if mag > 0.0 { (-e_dq.re).atan2(e_dq.im) * (mag / e_floor).min(1.0) } else { 0.0 };
         self.integ += ki * ts * eps;
         self.omega = self.integ + kp * eps;
         self.theta = wrap(theta_now + self.omega * ts);
-        theta_now
+        (theta_now, rot)
     }
 }
 

@@ -34,9 +34,15 @@ impl Cplx {
         Cplx { re: c, im: s }
     }
 
-    /// Magnitude `|x|`.
+    /// Magnitude `|x|`, as `sqrt(re² + im²)`: the controller's vectors are bounded (its
+    /// inputs are range-checked, |i| ≤ 1e4 A, |v| ≤ 1e5 V, and its gains and limits have
+    /// declared ranges), far from where the squares could overflow or underflow, so it
+    /// needs no `hypot` (several times slower). An overflow at the very edge of the
+    /// ranges gives a non-finite output, which the controller turns into its
+    /// `NonFinite` fault.
+    #[inline]
     pub fn norm(self) -> f64 {
-        self.re.hypot(self.im)
+        (self.re * self.re + self.im * self.im).sqrt()
     }
 
     /// Squared magnitude `|x|²`.

@@ -238,6 +238,9 @@ pub struct Slave {
     comp: Comp,
     log: Arc<LogBook>,
     callbacks: Box<Fmi2CallbackFunctions>,
+    /// The fmi2Boolean (C int) values of the last Boolean get/set, kept so that a call
+    /// allocates only when it passes more than 64 values, and more than any call before it.
+    booleans: Vec<c_int>,
 }
 
 // SAFETY: an FMI 2.0 instance may be used from any thread as long as calls are not
@@ -303,7 +306,7 @@ impl Slave {
                 text
             });
         }
-        Ok(Slave { lib: lib.clone(), comp, log, callbacks })
+        Ok(Slave { lib: lib.clone(), comp, log, callbacks, booleans: Vec::with_capacity(64) })
     }
 
     /// The instance's log.
@@ -394,12 +397,15 @@ impl Slave {
 
     /// `fmi2GetBoolean`.
     pub fn get_boolean(&mut self, vr: &[u32], out: &mut [bool]) -> Status {
-        let mut raw = vec![0 as c_int; vr.len()];
+        let mut raw = std::mem::take(&mut self.booleans);
+        raw.clear();
+        raw.resize(vr.len(), 0);
         // SAFETY: both buffers hold vr.len() elements.
         let s = status(unsafe { (self.f().get_boolean)(self.comp, vr.as_ptr(), vr.len(), raw.as_mut_ptr()) });
-        for (o, r) in out.iter_mut().zip(raw) {
-            *o = r != 0;
+        for (o, r) in out.iter_mut().zip(&raw) {
+            *o = *r != 0;
         }
+        self.booleans = raw;
         s
     }
 
@@ -419,9 +425,14 @@ impl Slave {
 
     /// `fmi2SetBoolean`.
     pub fn set_boolean(&mut self, vr: &[u32], v: &[bool]) -> Status {
-        let raw: Vec<c_int> = v.iter().map(|&b| c_int::from(b)).collect();
+        assert_eq!(vr.len(), v.len());
+        let mut raw = std::mem::take(&mut self.booleans);
+        raw.clear();
+        raw.extend(v.iter().map(|&b| c_int::from(b)));
         // SAFETY: both buffers hold vr.len() elements.
-        status(unsafe { (self.f().set_boolean)(self.comp, vr.as_ptr(), vr.len(), raw.as_ptr()) })
+        let s = status(unsafe { (self.f().set_boolean)(self.comp, vr.as_ptr(), vr.len(), raw.as_ptr()) });
+        self.booleans = raw;
+        s
     }
 
     /// `fmi2GetFMUstate` into a new state.

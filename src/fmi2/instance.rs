@@ -337,12 +337,18 @@ impl<M: Model> Instance<M> {
     }
 
     /// The calling-sequence check, in one place for every function.
+    #[inline]
     fn enter(&self, call: Call, function: &str) -> Res {
         if call.allowed() & self.core.state.bit() == 0 {
-            return self
-                .fail(&format!("{function}: illegal call sequence: not allowed in state {}", self.core.state.name()));
+            return self.illegal_call(function);
         }
         Ok(())
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn illegal_call(&self, function: &str) -> Res {
+        self.fail(&format!("{function}: illegal call sequence: not allowed in state {}", self.core.state.name()))
     }
 
     fn finish(r: Res<Status>) -> Status {
@@ -495,24 +501,35 @@ impl<M: Model> Instance<M> {
 
     // ---------------------------------------------------------------- values
 
+    /// The declaration behind `vr`, which must be of type `ty`. The check is inline; the
+    /// message is made only on the error path ([`Instance::bad_reference`]).
+    #[inline]
     fn lookup(&self, function: &str, vr: u32, ty: VarType) -> Res<&'static VarDecl> {
-        let table = M::variables();
-        let Some(decl) = table.get(vr as usize) else {
-            return self.fail(&format!(
+        match M::variables().get(vr as usize) {
+            Some(decl) if decl.ty == ty => Ok(decl),
+            found => Err(self.bad_reference(function, vr, ty, found)),
+        }
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn bad_reference(&self, function: &str, vr: u32, ty: VarType, found: Option<&VarDecl>) -> Status {
+        let Some(decl) = found else {
+            let table = M::variables();
+            self.error(&format!(
                 "{function}: unknown value reference {vr}; {} has value references 0..={}",
                 M::info().model_identifier,
                 table.len().saturating_sub(1)
             ));
+            return Status::Error;
         };
-        if decl.ty != ty {
-            return self.fail(&format!(
-                "{function}: value reference {vr} is `{}`, a {} variable, not {}",
-                decl.name,
-                decl.ty.name(),
-                ty.name()
-            ));
-        }
-        Ok(decl)
+        self.error(&format!(
+            "{function}: value reference {vr} is `{}`, a {} variable, not {}",
+            decl.name,
+            decl.ty.name(),
+            ty.name()
+        ));
+        Status::Error
     }
 
     /// In initialization mode, outputs are computed from the current parameters.
@@ -563,7 +580,24 @@ impl<M: Model> Instance<M> {
         })())
     }
 
+    /// Whether `value` may be stored in `decl` now; inline, the messages are made only
+    /// on the error path ([`Instance::refuse_set`]).
+    #[inline]
     fn check_settable(&self, function: &str, vr: u32, decl: &VarDecl, value: f64) -> Res {
+        let fixed_after_init = self.core.state == FmuState::StepComplete
+            && decl.causality == Causality::Parameter
+            && decl.variability != Variability::Tunable;
+        let ok = decl.is_settable()
+            && !fixed_after_init
+            && value.is_finite()
+            && decl.min.is_none_or(|min| value >= min)
+            && decl.max.is_none_or(|max| value <= max);
+        if ok { Ok(()) } else { self.refuse_set(function, vr, decl, value) }
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn refuse_set(&self, function: &str, vr: u32, decl: &VarDecl, value: f64) -> Res {
         let state = self.core.state;
         if !decl.is_settable() {
             let what = if decl.causality == Causality::Output { "an output" } else { "a local variable" };

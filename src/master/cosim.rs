@@ -9,6 +9,13 @@
 //! sampled controller's outputs pair with the plant state at the same sample instant
 //! (then there is no row at the stop time itself, where nothing steps).
 //!
+//! Speed: every name is resolved and every buffer (the per-call value arrays, the
+//! connection buffers, the trace, reserved for all its rows from the stop time and the
+//! output interval) is made before the first step, so the loop itself allocates nothing
+//! on the master side. The trace is one flat `Vec<f64>` with a row stride; variables
+//! needed at every communication point (the startup metrics) are recorded separately with
+//! [`CoSim::record_every_step`].
+//!
 //! Owns: [`CoSim`], [`Trace`], the start-value/connection/event plumbing. Must not know
 //! any model: everything goes through variable names of the modelDescriptions.
 
@@ -98,32 +105,103 @@ pub struct CoSimConfig {
     pub debug_log: bool,
 }
 
-/// Recorded values: one column per recorded variable, one row per output instant.
+/// Recorded values: one column per recorded variable, one row per output instant, stored
+/// flat: row `i` is `data[i * stride .. (i + 1) * stride]` with `stride = names.len()`.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Trace {
     /// Column names (`instance.variable`), the first being `time`.
     pub names: Vec<String>,
-    /// Rows.
-    pub rows: Vec<Vec<f64>>,
+    /// The values, row after row.
+    data: Vec<f64>,
 }
 
 impl Trace {
-    /// A column by name.
-    pub fn column(&self, name: &str) -> Option<Vec<f64>> {
-        let i = self.names.iter().position(|n| n == name)?;
-        Some(self.rows.iter().map(|r| r[i]).collect())
+    /// An empty trace with these columns, with room for `rows` rows.
+    pub fn with_capacity(names: Vec<String>, rows: usize) -> Trace {
+        let data = Vec::with_capacity(rows.saturating_mul(names.len()));
+        Trace { names, data }
     }
 
-    /// Write as CSV.
+    /// Values per row (the number of columns).
+    pub fn stride(&self) -> usize {
+        self.names.len()
+    }
+
+    /// Number of rows.
+    pub fn len(&self) -> usize {
+        self.data.len().checked_div(self.stride()).unwrap_or(0)
+    }
+
+    /// Whether there is no row.
+    pub fn is_empty(&self) -> bool {
+        self.data.is_empty()
+    }
+
+    /// Row `i`.
+    pub fn row(&self, i: usize) -> &[f64] {
+        let n = self.stride();
+        &self.data[i * n..(i + 1) * n]
+    }
+
+    /// The rows in order.
+    pub fn rows(&self) -> impl ExactSizeIterator<Item = &[f64]> + '_ {
+        self.data.chunks_exact(self.stride().max(1))
+    }
+
+    /// Append a row (`row.len()` must be the stride).
+    pub fn push_row(&mut self, row: &[f64]) {
+        assert_eq!(row.len(), self.stride(), "a trace row has one value per column");
+        self.data.extend_from_slice(row);
+    }
+
+    /// Index of a column by name.
+    pub fn column_index(&self, name: &str) -> Option<usize> {
+        self.names.iter().position(|n| n == name)
+    }
+
+    /// A column by name.
+    pub fn column(&self, name: &str) -> Option<Vec<f64>> {
+        let i = self.column_index(name)?;
+        Some(self.rows().map(|r| r[i]).collect())
+    }
+
+    /// Write as CSV: a header with the names, then one line per row with every value in
+    /// Rust's round-trip `{:?}` form.
     pub fn write_csv<W: std::io::Write>(&self, w: W) -> Result<(), csv::Error> {
+        use std::fmt::Write as _;
         let mut out = csv::Writer::from_writer(w);
         out.write_record(&self.names)?;
-        for r in &self.rows {
-            out.write_record(r.iter().map(|x| format!("{x:?}")))?;
+        let mut text = String::new();
+        let mut ends = Vec::with_capacity(self.stride());
+        for r in self.rows() {
+            text.clear();
+            ends.clear();
+            for x in r {
+                write!(text, "{x:?}").expect("writing to a String cannot fail");
+                ends.push(text.len());
+            }
+            let mut start = 0;
+            out.write_record(ends.iter().map(|&end| {
+                let field = &text[start..end];
+                start = end;
+                field
+            }))?;
         }
         out.flush()?;
         Ok(())
     }
+}
+
+/// What a run recorded: the trace at the output interval and, for the variables asked for
+/// with [`CoSim::record_every_step`], a trace at every communication point.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Recorded {
+    /// Every recorded variable at the output interval (what `trace.csv` holds).
+    pub trace: Trace,
+    /// `time` and the variables of [`CoSim::record_every_step`] at every communication
+    /// point (same rows rule as `trace`, output interval = step); no rows when none was
+    /// asked for.
+    pub every_step: Trace,
 }
 
 #[derive(Clone, Copy)]
@@ -133,34 +211,73 @@ struct Slot {
     ty: ScalarType,
 }
 
-/// Values of one type moved in one FMI call: from `vrs` of instance `inst` to `cols`.
+/// Values of one type moved in one FMI call: from `vrs` of instance `inst` to `cols`, with
+/// the scratch buffers of the call made once, so a step allocates nothing.
 struct Batch {
     inst: usize,
     ty: ScalarType,
     vrs: Vec<u32>,
     cols: Vec<usize>,
+    reals: Vec<f64>,
+    ints: Vec<i32>,
+    bools: Vec<bool>,
+}
+
+impl Batch {
+    fn new(inst: usize, ty: ScalarType) -> Batch {
+        Batch { inst, ty, vrs: Vec::new(), cols: Vec::new(), reals: Vec::new(), ints: Vec::new(), bools: Vec::new() }
+    }
+
+    fn one(s: Slot) -> Batch {
+        let mut b = Batch::new(s.inst, s.ty);
+        b.vrs.push(s.vr);
+        b.cols.push(0);
+        b.sized()
+    }
+
+    /// Size the scratch buffer of this batch's type.
+    fn sized(mut self) -> Batch {
+        let n = self.vrs.len();
+        match self.ty {
+            ScalarType::Real => self.reals = vec![0.0; n],
+            ScalarType::Integer => self.ints = vec![0; n],
+            ScalarType::Boolean => self.bools = vec![false; n],
+            ScalarType::String => {}
+        }
+        self
+    }
 }
 
 /// Group slots by (instance, type), remembering each slot's position.
 fn batches(slots: impl IntoIterator<Item = (usize, Slot)>) -> Vec<Batch> {
     let mut out: Vec<Batch> = Vec::new();
     for (col, s) in slots {
-        match out.iter_mut().find(|b| b.inst == s.inst && b.ty == s.ty) {
-            Some(b) => {
-                b.vrs.push(s.vr);
-                b.cols.push(col);
+        let b = match out.iter().position(|b| b.inst == s.inst && b.ty == s.ty) {
+            Some(i) => &mut out[i],
+            None => {
+                out.push(Batch::new(s.inst, s.ty));
+                out.last_mut().expect("just pushed")
             }
-            None => out.push(Batch { inst: s.inst, ty: s.ty, vrs: vec![s.vr], cols: vec![col] }),
-        }
+        };
+        b.vrs.push(s.vr);
+        b.cols.push(col);
     }
-    out
+    out.into_iter().map(Batch::sized).collect()
 }
 
-/// The connections into one instance: read `from` batches into a buffer, write `to` batches.
+/// The connections into one instance: read `from` batches into `buf`, write `to` batches.
 struct Transfer {
     from: Vec<Batch>,
     to: Vec<Batch>,
-    len: usize,
+    buf: Vec<f64>,
+}
+
+/// A timed set, resolved: when, the one-value batch, the value, the text for an error.
+struct Event {
+    time: f64,
+    batch: Batch,
+    value: [f64; 1],
+    what: String,
 }
 
 struct Member<'a> {
@@ -173,6 +290,7 @@ struct Member<'a> {
 pub struct CoSim<'a> {
     members: Vec<Member<'a>>,
     cfg: CoSimConfig,
+    every_step: Vec<VarRef>,
 }
 
 fn call_err(m: &Member<'_>, call: &str, s: Status) -> FmuError {
@@ -181,6 +299,16 @@ fn call_err(m: &Member<'_>, call: &str, s: Status) -> FmuError {
 
 fn check(m: &Member<'_>, call: &str, s: Status) -> Result<(), FmuError> {
     if s <= Status::Warning { Ok(()) } else { Err(call_err(m, call, s)) }
+}
+
+/// A recording: rows into `trace` every `every` steps (and at the last point without
+/// `record_after`), read with `batches` into `row`.
+struct Recorder {
+    trace: Trace,
+    batches: Vec<Batch>,
+    row: Vec<f64>,
+    every: u64,
+    on: bool,
 }
 
 impl<'a> CoSim<'a> {
@@ -200,7 +328,14 @@ impl<'a> CoSim<'a> {
             let slave = fmu.instantiate(name, cfg.debug_log, cfg.debug_log)?;
             members.push(Member { name: (*name).to_string(), fmu, slave });
         }
-        Ok(CoSim { members, cfg })
+        Ok(CoSim { members, cfg, every_step: Vec::new() })
+    }
+
+    /// Also record these variables at every communication point (for figures that need
+    /// the full rate, e.g. the startup metrics), into [`Recorded::every_step`].
+    pub fn record_every_step(mut self, vars: Vec<VarRef>) -> CoSim<'a> {
+        self.every_step = vars;
+        self
     }
 
     fn slot(&self, r: &VarRef) -> Result<Slot, FmuError> {
@@ -217,26 +352,27 @@ impl<'a> CoSim<'a> {
         Ok(Slot { inst, vr: v.vr, ty: v.ty })
     }
 
-    fn set(&mut self, s: Slot, v: f64, what: &str) -> Result<(), FmuError> {
-        let b = Batch { inst: s.inst, ty: s.ty, vrs: vec![s.vr], cols: vec![0] };
-        self.write(&b, &[v], || what.to_string())
-    }
-
     /// Write `buf[b.cols[j]]` to `b.vrs[j]` in one call.
-    fn write(&mut self, b: &Batch, buf: &[f64], what: impl FnOnce() -> String) -> Result<(), FmuError> {
+    fn write(&mut self, b: &mut Batch, buf: &[f64], what: impl FnOnce() -> String) -> Result<(), FmuError> {
         let m = &mut self.members[b.inst];
         let st = match b.ty {
             ScalarType::Real => {
-                let v: Vec<f64> = b.cols.iter().map(|&c| buf[c]).collect();
-                m.slave.set_real(&b.vrs, &v)
+                for (v, &c) in b.reals.iter_mut().zip(&b.cols) {
+                    *v = buf[c];
+                }
+                m.slave.set_real(&b.vrs, &b.reals)
             }
             ScalarType::Integer => {
-                let v: Vec<i32> = b.cols.iter().map(|&c| buf[c] as i32).collect();
-                m.slave.set_integer(&b.vrs, &v)
+                for (v, &c) in b.ints.iter_mut().zip(&b.cols) {
+                    *v = buf[c] as i32;
+                }
+                m.slave.set_integer(&b.vrs, &b.ints)
             }
             ScalarType::Boolean => {
-                let v: Vec<bool> = b.cols.iter().map(|&c| buf[c] != 0.0).collect();
-                m.slave.set_boolean(&b.vrs, &v)
+                for (v, &c) in b.bools.iter_mut().zip(&b.cols) {
+                    *v = buf[c] != 0.0;
+                }
+                m.slave.set_boolean(&b.vrs, &b.bools)
             }
             ScalarType::String => Status::Error,
         };
@@ -247,41 +383,63 @@ impl<'a> CoSim<'a> {
     }
 
     /// Read `b.vrs` in one call into `buf[b.cols[j]]`.
-    fn read(&mut self, b: &Batch, buf: &mut [f64], scratch: &mut Vec<f64>) -> Result<(), FmuError> {
+    fn read(&mut self, b: &mut Batch, buf: &mut [f64]) -> Result<(), FmuError> {
         let m = &mut self.members[b.inst];
-        let n = b.vrs.len();
-        scratch.resize(n, 0.0);
         let st = match b.ty {
-            ScalarType::Real => m.slave.get_real(&b.vrs, &mut scratch[..n]),
+            ScalarType::Real => {
+                let st = m.slave.get_real(&b.vrs, &mut b.reals);
+                for (v, &c) in b.reals.iter().zip(&b.cols) {
+                    buf[c] = *v;
+                }
+                st
+            }
             ScalarType::Integer => {
-                let mut x = vec![0; n];
-                let st = m.slave.get_integer(&b.vrs, &mut x);
-                scratch.iter_mut().zip(x).for_each(|(s, v)| *s = f64::from(v));
+                let st = m.slave.get_integer(&b.vrs, &mut b.ints);
+                for (v, &c) in b.ints.iter().zip(&b.cols) {
+                    buf[c] = f64::from(*v);
+                }
                 st
             }
             ScalarType::Boolean => {
-                let mut x = vec![false; n];
-                let st = m.slave.get_boolean(&b.vrs, &mut x);
-                scratch.iter_mut().zip(x).for_each(|(s, v)| *s = f64::from(u8::from(v)));
+                let st = m.slave.get_boolean(&b.vrs, &mut b.bools);
+                for (v, &c) in b.bools.iter().zip(&b.cols) {
+                    buf[c] = f64::from(u8::from(*v));
+                }
                 st
             }
             ScalarType::String => Status::Error,
         };
-        check(m, "fmi2Get", st)?;
-        for (j, &c) in b.cols.iter().enumerate() {
-            buf[c] = scratch[j];
-        }
-        Ok(())
+        check(m, "fmi2Get", st)
+    }
+
+    fn recorder(&self, vars: &[VarRef], every: u64, rows: u64) -> Result<Recorder, FmuError> {
+        let slots: Vec<Slot> = vars.iter().map(|r| self.slot(r)).collect::<Result<_, _>>()?;
+        let mut names = vec!["time".to_string()];
+        names.extend(vars.iter().map(|r| r.to_string()));
+        let row = vec![0.0; names.len()];
+        let rows = usize::try_from(rows).unwrap_or(usize::MAX);
+        Ok(Recorder {
+            trace: Trace::with_capacity(names, rows),
+            batches: batches(slots.into_iter().enumerate().map(|(c, s)| (c + 1, s))),
+            row,
+            every,
+            on: true,
+        })
     }
 
     /// Run from start to stop; `progress(t)` is called about every 1 % of the run.
-    pub fn run(mut self, progress: &mut dyn FnMut(f64)) -> Result<Trace, FmuError> {
+    pub fn run(self, progress: &mut dyn FnMut(f64)) -> Result<Trace, FmuError> {
+        self.run_recording(progress).map(|r| r.trace)
+    }
+
+    /// [`CoSim::run`], returning also the every-step recording.
+    pub fn run_recording(mut self, progress: &mut dyn FnMut(f64)) -> Result<Recorded, FmuError> {
         let cfg = self.cfg.clone();
         // resolve every name first, so a typo fails before anything runs
-        let starts: Vec<(Slot, f64, String)> = cfg
+        let mut starts: Vec<(Batch, [f64; 1], String)> = cfg
             .start_values
             .iter()
-            .map(|(r, v)| Ok((self.slot(r)?, v.as_f64(), r.to_string())))
+            .map(|(r, v)| Ok((Batch::one(self.slot(r)?), [v.as_f64()], r.to_string())))
             .collect::<Result<_, FmuError>>()?;
         let mut transfers: Vec<Option<Transfer>> = (0..self.members.len()).map(|_| None).collect();
         for (i, slot) in transfers.iter_mut().enumerate() {
@@ -295,24 +453,30 @@ impl<'a> CoSim<'a> {
             if !pairs.is_empty() {
                 let from = batches(pairs.iter().enumerate().map(|(c, p)| (c, p.0)));
                 let to = batches(pairs.iter().enumerate().map(|(c, p)| (c, p.1)));
-                *slot = Some(Transfer { from, to, len: pairs.len() });
+                *slot = Some(Transfer { from, to, buf: vec![0.0; pairs.len()] });
             }
         }
-        let mut events: Vec<(f64, Slot, f64, String)> = cfg
+        let mut events: Vec<Event> = cfg
             .events
             .iter()
             .map(|e| {
-                Ok((
-                    e.time,
-                    self.slot(&e.target)?,
-                    e.value.as_f64(),
-                    format!("fmi2Set of {} at t = {}", e.target, e.time),
-                ))
+                Ok(Event {
+                    time: e.time,
+                    batch: Batch::one(self.slot(&e.target)?),
+                    value: [e.value.as_f64()],
+                    what: format!("fmi2Set of {} at t = {}", e.target, e.time),
+                })
             })
             .collect::<Result<_, FmuError>>()?;
-        events.sort_by(|a, b| a.0.total_cmp(&b.0));
-        let record: Vec<Slot> = cfg.record.iter().map(|r| self.slot(r)).collect::<Result<_, _>>()?;
-        let record = batches(record.into_iter().enumerate().map(|(c, s)| (c + 1, s)));
+        events.sort_by(|a, b| a.time.total_cmp(&b.time));
+        let n_steps = ((cfg.stop_time - cfg.start_time) / cfg.step).round() as u64;
+        let every = ((cfg.output_interval / cfg.step).round() as u64).max(1);
+        let dense = std::mem::take(&mut self.every_step);
+        let mut recorders = [
+            self.recorder(&cfg.record, every, n_steps / every + 2)?,
+            self.recorder(&dense, 1, if dense.is_empty() { 0 } else { n_steps + 1 })?,
+        ];
+        recorders[1].on = !dense.is_empty();
         let record_after = match &cfg.record_after {
             None => None,
             Some(n) => Some(self.members.iter().position(|m| &m.name == n).ok_or_else(|| {
@@ -320,8 +484,8 @@ impl<'a> CoSim<'a> {
             })?),
         };
 
-        for (s, v, what) in &starts {
-            self.set(*s, *v, &format!("start value {what}"))?;
+        for (b, v, what) in &mut starts {
+            self.write(b, v, || format!("start value {what}"))?;
         }
         for m in &mut self.members {
             let s = m.slave.setup_experiment(None, cfg.start_time, Some(cfg.stop_time));
@@ -334,41 +498,38 @@ impl<'a> CoSim<'a> {
             check(m, "fmi2ExitInitializationMode", s)?;
         }
 
-        let n_steps = ((cfg.stop_time - cfg.start_time) / cfg.step).round() as u64;
-        let every = ((cfg.output_interval / cfg.step).round() as u64).max(1);
-        let mut names = vec!["time".to_string()];
-        names.extend(cfg.record.iter().map(|r| r.to_string()));
-        let mut trace = Trace { names, rows: Vec::with_capacity((n_steps / every + 2) as usize) };
         let mut next_event = 0;
         let progress_every = (n_steps / 100).max(1);
-        let mut row = vec![0.0; cfg.record.len() + 1];
-        let (mut buf, mut scratch) = (Vec::new(), Vec::new());
 
         for k in 0..=n_steps {
             let t = cfg.start_time + k as f64 * cfg.step;
             let last = k == n_steps;
-            while next_event < events.len() && events[next_event].0 <= t + 1e-9 * cfg.step {
-                let (_, s, v, what) = events[next_event].clone();
-                self.set(s, v, &what)?;
+            while let Some(e) = events.get_mut(next_event)
+                && e.time <= t + 1e-9 * cfg.step
+            {
+                let what = &e.what;
+                self.write(&mut e.batch, &e.value, || what.clone())?;
                 next_event += 1;
             }
             // a row read after an instance stepped exists only for t < stop
-            let recording = (k % every == 0 || last) && !(last && record_after.is_some());
-            if recording && record_after.is_none() {
-                self.read_row(t, &record, &mut row, &mut scratch)?;
-                trace.rows.push(row.clone());
+            let due = |r: &Recorder| r.on && (k % r.every == 0 || last) && !(last && record_after.is_some());
+            if record_after.is_none() {
+                for r in &mut recorders {
+                    if due(r) {
+                        self.read_row(t, r)?;
+                    }
+                }
             }
             if last {
                 break;
             }
-            for (i, transfer) in transfers.iter().enumerate() {
+            for (i, transfer) in transfers.iter_mut().enumerate() {
                 if let Some(tr) = transfer {
-                    buf.resize(tr.len, 0.0);
-                    for b in &tr.from {
-                        self.read(b, &mut buf, &mut scratch)?;
+                    for b in &mut tr.from {
+                        self.read(b, &mut tr.buf)?;
                     }
-                    for b in &tr.to {
-                        self.write(b, &buf, || format!("fmi2Set of the connected inputs at t = {t}"))?;
+                    for b in &mut tr.to {
+                        self.write(b, &tr.buf, || format!("fmi2Set of the connected inputs at t = {t}"))?;
                     }
                 }
                 let m = &mut self.members[i];
@@ -376,9 +537,12 @@ impl<'a> CoSim<'a> {
                 if s > Status::Warning {
                     return Err(call_err(m, &format!("fmi2DoStep(t = {t}, h = {})", cfg.step), s));
                 }
-                if recording && record_after == Some(i) {
-                    self.read_row(t, &record, &mut row, &mut scratch)?;
-                    trace.rows.push(row.clone());
+                if record_after == Some(i) {
+                    for r in &mut recorders {
+                        if due(r) {
+                            self.read_row(t, r)?;
+                        }
+                    }
                 }
             }
             if k % progress_every == 0 {
@@ -389,14 +553,18 @@ impl<'a> CoSim<'a> {
             let s = m.slave.terminate();
             check(m, "fmi2Terminate", s)?;
         }
-        Ok(trace)
+        let [trace, every_step] = recorders.map(|r| r.trace);
+        Ok(Recorded { trace, every_step })
     }
 
-    fn read_row(&mut self, t: f64, record: &[Batch], row: &mut [f64], scratch: &mut Vec<f64>) -> Result<(), FmuError> {
-        row[0] = t;
-        for b in record {
-            self.read(b, row, scratch)?;
+    /// Read one row at `t` into the recorder's trace (no allocation: the trace was
+    /// reserved for every row of the run).
+    fn read_row(&mut self, t: f64, r: &mut Recorder) -> Result<(), FmuError> {
+        r.row[0] = t;
+        for b in &mut r.batches {
+            self.read(b, &mut r.row)?;
         }
+        r.trace.push_row(&r.row);
         Ok(())
     }
 }

@@ -103,8 +103,11 @@ pub fn ensure_fmus() -> Result<bool, StudyError> {
 pub struct RunResult {
     /// Variant name ("method", "baseline", ...).
     pub name: String,
-    /// Every communication point (full rate).
+    /// Every output of every instance at the scenario's output interval (`trace.csv`).
     pub trace: Trace,
+    /// `time` and what needs the full rate (the metrics' signals, the mode for the figures'
+    /// mode-change marks, and what [`run_with`] was asked for) at every communication point.
+    pub every_step: Trace,
     /// Wall time of the co-simulation [s].
     pub wall: f64,
     /// The startup figures, when the scenario asks for them.
@@ -140,10 +143,24 @@ fn start_value(s: &Scenario, inst: &str, fmu: &Fmu, var: &str, variant: Option<&
     fmu.variable(var).ok()?.start.as_deref()?.parse().ok()
 }
 
-fn metrics_of(s: &Scenario, fmus: &[(String, &Fmu)], variant: Option<&str>, trace: &Trace) -> Option<StartupMetrics> {
-    let spec = s.metrics.as_ref()?;
+/// The instances of the controller (the one with `theta_ctrl`) and of the plant (with
+/// `theta_e`), when both are there.
+fn controller_and_plant<'a>(fmus: &'a [(String, &Fmu)]) -> Option<(&'a str, &'a Fmu, &'a str)> {
     let (ci, cf) = fmus.iter().find(|(_, f)| f.variable("theta_ctrl").is_ok())?;
     let (pi, _) = fmus.iter().find(|(_, f)| f.variable("theta_e").is_ok())?;
+    Some((ci.as_str(), *cf, pi.as_str()))
+}
+
+/// What the metrics and the figures' marks need at every communication point.
+fn full_rate_vars(fmus: &[(String, &Fmu)]) -> Vec<VarRef> {
+    let Some((ci, _, pi)) = controller_and_plant(fmus) else { return Vec::new() };
+    let v = |i: &str, n: &str| VarRef { instance: i.into(), variable: n.into() };
+    vec![v(pi, "speed"), v(pi, "i_d"), v(pi, "i_q"), v(ci, "theta_ctrl"), v(pi, "theta_e"), v(ci, "mode")]
+}
+
+fn metrics_of(s: &Scenario, fmus: &[(String, &Fmu)], variant: Option<&str>, trace: &Trace) -> Option<StartupMetrics> {
+    let spec = s.metrics.as_ref()?;
+    let (ci, cf, pi) = controller_and_plant(fmus)?;
     let tl = Timeline {
         t_terminal2: start_value(s, ci, cf, "t_terminal2", variant)?,
         t_terminal3: start_value(s, ci, cf, "t_terminal3", variant)?,
@@ -169,6 +186,17 @@ pub fn run(
     fmu_dir: &Path,
     progress: &mut dyn FnMut(&str, f64),
 ) -> Result<Vec<RunResult>, StudyError> {
+    run_with(scenario, fmu_dir, &[], progress)
+}
+
+/// [`run`], recording also `every_step` (beside what the metrics need) at every
+/// communication point into [`RunResult::every_step`].
+pub fn run_with(
+    scenario: &Scenario,
+    fmu_dir: &Path,
+    every_step: &[VarRef],
+    progress: &mut dyn FnMut(&str, f64),
+) -> Result<Vec<RunResult>, StudyError> {
     let files = scenario.fmu_files(fmu_dir);
     let opened: Vec<(String, Fmu)> =
         files.iter().map(|(n, p)| Ok((n.clone(), Fmu::open(p)?))).collect::<Result<_, FmuError>>()?;
@@ -184,15 +212,24 @@ pub fn run(
         })
         .collect();
     let order: Vec<(&str, &Fmu)> = refs.iter().map(|(n, f)| (n.as_str(), *f)).collect();
+    let mut dense = full_rate_vars(&refs);
+    for v in every_step {
+        if !dense.contains(v) {
+            dense.push(v.clone());
+        }
+    }
     let mut results = Vec::new();
     for name in scenario.run_names() {
         let variant = (name != "method").then_some(name.as_str());
-        let cfg = scenario.config(variant, record.clone(), connections.clone());
+        let mut cfg = scenario.config(variant, record.clone(), connections.clone());
+        // the master records at the output interval (what trace.csv holds)
+        cfg.output_interval = scenario.output_interval;
         let t0 = Instant::now();
-        let trace = CoSim::new(&order, cfg)?.run(&mut |t| progress(&name, t))?;
+        let rec =
+            CoSim::new(&order, cfg)?.record_every_step(dense.clone()).run_recording(&mut |t| progress(&name, t))?;
         let wall = t0.elapsed().as_secs_f64();
-        let metrics = metrics_of(scenario, &refs, variant, &trace);
-        results.push(RunResult { name, trace, wall, metrics });
+        let metrics = metrics_of(scenario, &refs, variant, &rec.every_step);
+        results.push(RunResult { name, trace: rec.trace, every_step: rec.every_step, wall, metrics });
     }
     Ok(results)
 }
@@ -220,17 +257,15 @@ struct PaperFigures {
     t_conv: f64,
 }
 
-/// Write trace CSVs (decimated to the output interval), metrics.json and the figures.
+/// Write the trace CSVs (recorded at the output interval), metrics.json and the figures.
 pub fn write_outputs(scenario: &Scenario, results: &[RunResult], out: &Path) -> Result<Vec<PathBuf>, StudyError> {
     fs::create_dir_all(out).map_err(io_err(out))?;
     let mut written = Vec::new();
-    let every = ((scenario.output_interval / scenario.step).round() as usize).max(1);
     for r in results {
         let file = if r.name == "method" { "trace.csv".to_string() } else { format!("trace-{}.csv", r.name) };
         let path = out.join(file);
-        let dec = Trace { names: r.trace.names.clone(), rows: r.trace.rows.iter().step_by(every).cloned().collect() };
         let f = fs::File::create(&path).map_err(io_err(&path))?;
-        dec.write_csv(std::io::BufWriter::new(f)).map_err(|e| StudyError::Io(path.clone(), e.to_string()))?;
+        r.trace.write_csv(std::io::BufWriter::new(f)).map_err(|e| StudyError::Io(path.clone(), e.to_string()))?;
         written.push(path);
     }
     let span = scenario.stop_time - scenario.start_time;
@@ -257,7 +292,7 @@ pub fn write_outputs(scenario: &Scenario, results: &[RunResult], out: &Path) -> 
 }
 
 fn col(t: &Trace, name: &str) -> Vec<f64> {
-    t.column(name).unwrap_or_else(|| vec![f64::NAN; t.rows.len()])
+    t.column(name).unwrap_or_else(|| vec![f64::NAN; t.len()])
 }
 
 /// The figures like the paper's Figs. 6–10, runs side by side.
@@ -293,7 +328,12 @@ fn figures(results: &[RunResult], out: &Path) -> Result<Vec<PathBuf>, StudyError
         .map(|r| {
             let c: std::collections::HashMap<_, _> = NAMES.iter().map(|(k, n)| (*k, col(&r.trace, n))).collect();
             let t = col(&r.trace, "time");
-            let marks = c["mode"].windows(2).zip(&t[1..]).filter(|(w, _)| w[0] != w[1]).map(|(_, &t)| t).collect();
+            // mode changes at the communication point where they happened (full rate)
+            let (mode_t, mode) = match r.every_step.column("controller.mode") {
+                Some(m) => (col(&r.every_step, "time"), m),
+                None => (t.clone(), c["mode"].clone()),
+            };
+            let marks = mode.windows(2).zip(&mode_t[1..]).filter(|(w, _)| w[0] != w[1]).map(|(_, &t)| t).collect();
             Cols { t, c, marks }
         })
         .collect();

@@ -23,6 +23,7 @@
 //! other panic to the hook that was installed before it, so an importer written in Rust
 //! keeps its own hook for its own panics.
 
+use std::alloc::{GlobalAlloc, Layout, System};
 use std::any::TypeId;
 use std::cell::{Cell, RefCell};
 use std::collections::HashMap;
@@ -83,9 +84,35 @@ const TAG_BITS: u32 = 24;
 const KIND_SHIFT: u32 = 39;
 const COUNTER_MASK: u64 = (1 << KIND_SHIFT) - 1;
 
-fn registry() -> &'static RwLock<HashMap<u64, Entry>> {
-    static REGISTRY: OnceLock<RwLock<HashMap<u64, Entry>>> = OnceLock::new();
-    REGISTRY.get_or_init(|| RwLock::new(HashMap::new()))
+/// Hasher of the registry's keys. The tokens are unique and not chosen by the importer
+/// (a forged one is simply not found), so they need no DoS-resistant hash: a multiply and
+/// a shift spread the counter bits, where SipHash would cost more than the rest of the
+/// lookup done on every call.
+#[derive(Default)]
+struct TokenHasher(u64);
+
+impl std::hash::Hasher for TokenHasher {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.0 = (self.0.rotate_left(8) ^ u64::from(b)).wrapping_mul(0x9e37_79b9_7f4a_7c15);
+        }
+    }
+
+    fn write_u64(&mut self, n: u64) {
+        let x = (self.0 ^ n).wrapping_mul(0x9e37_79b9_7f4a_7c15);
+        self.0 = x ^ (x >> 29);
+    }
+}
+
+type Registry = HashMap<u64, Entry, std::hash::BuildHasherDefault<TokenHasher>>;
+
+fn registry() -> &'static RwLock<Registry> {
+    static REGISTRY: OnceLock<RwLock<Registry>> = OnceLock::new();
+    REGISTRY.get_or_init(|| RwLock::new(Registry::default()))
 }
 
 /// The model's tag: 24 bits of the FNV-1a hash of its model identifier, so two FMUs of
@@ -127,11 +154,17 @@ fn unregister<M: Model>(handle: *mut c_void, kind: Kind) -> Option<usize> {
     }
 }
 
-thread_local! {
+/// What a thread's `fmi2*` calls of this library keep, in one thread-local slot (one
+/// lookup per call: in a shared library each costs a `__tls_get_addr`).
+struct CallState {
     /// Set while this thread runs inside an `fmi2*` call of this library.
-    static IN_FMI_CALL: Cell<bool> = const { Cell::new(false) };
+    inside: Cell<bool>,
     /// The message of the last panic raised inside an `fmi2*` call on this thread.
-    static PANIC_MESSAGE: RefCell<Option<String>> = const { RefCell::new(None) };
+    panic_message: RefCell<Option<String>>,
+}
+
+thread_local! {
+    static CALL: CallState = const { CallState { inside: Cell::new(false), panic_message: RefCell::new(None) } };
 }
 
 /// Install, once per library, the panic hook described in the module documentation.
@@ -143,14 +176,14 @@ fn install_panic_hook() {
     HOOK.call_once(|| {
         let previous = std::panic::take_hook();
         std::panic::set_hook(Box::new(move |info| {
-            if IN_FMI_CALL.try_with(Cell::get).unwrap_or(false) {
+            if CALL.try_with(|c| c.inside.get()).unwrap_or(false) {
                 let text = panic_text(info.payload());
                 let message = match info.location() {
                     Some(at) => format!("{text} (at {at})"),
                     None => text,
                 };
-                let _ = PANIC_MESSAGE.try_with(|m| {
-                    if let Ok(mut m) = m.try_borrow_mut() {
+                let _ = CALL.try_with(|c| {
+                    if let Ok(mut m) = c.panic_message.try_borrow_mut() {
                         *m = Some(message);
                     }
                 });
@@ -165,17 +198,67 @@ fn install_panic_hook() {
 /// back as their message.
 fn guarded<R>(f: impl FnOnce() -> R) -> Result<R, String> {
     install_panic_hook();
-    let _ = PANIC_MESSAGE.try_with(|m| m.try_borrow_mut().map(|mut m| m.take()));
-    let was_inside = IN_FMI_CALL.replace(true);
-    let result = catch_unwind(AssertUnwindSafe(f));
-    IN_FMI_CALL.set(was_inside);
-    result.map_err(|payload| {
-        PANIC_MESSAGE
-            .try_with(|m| m.try_borrow_mut().ok().and_then(|mut m| m.take()))
-            .ok()
-            .flatten()
-            .unwrap_or_else(|| panic_text(&*payload))
+    CALL.with(|c| {
+        if let Ok(mut m) = c.panic_message.try_borrow_mut() {
+            *m = None;
+        }
+        let was_inside = c.inside.replace(true);
+        let result = catch_unwind(AssertUnwindSafe(f));
+        c.inside.set(was_inside);
+        result.map_err(|payload| {
+            c.panic_message.try_borrow_mut().ok().and_then(|mut m| m.take()).unwrap_or_else(|| panic_text(&*payload))
+        })
     })
+}
+
+thread_local! {
+    /// Heap allocations made by this thread through [`CountingAlloc`].
+    static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
+}
+
+/// The system allocator, counting the allocations (alloc, alloc_zeroed, realloc) of each
+/// thread: for tests and benchmarks that prove a hot path does not allocate. It is no
+/// part of an FMU: a program (or a test binary) installs it with
+/// `#[global_allocator] static A: CountingAlloc = CountingAlloc;` and reads
+/// [`counted_allocations`].
+pub struct CountingAlloc;
+
+fn count_allocation() {
+    // `try_with`: the slot may be gone while the thread exits
+    let _ = ALLOCATIONS.try_with(|n| n.set(n.get() + 1));
+}
+
+// SAFETY: every call is forwarded unchanged to `System`; the counter is a const-initialized
+// thread-local `Cell<u64>` without destructor, whose access never allocates.
+unsafe impl GlobalAlloc for CountingAlloc {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        count_allocation();
+        // SAFETY: forwarded contract.
+        unsafe { System.alloc(layout) }
+    }
+
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        count_allocation();
+        // SAFETY: forwarded contract.
+        unsafe { System.alloc_zeroed(layout) }
+    }
+
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: forwarded contract.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        count_allocation();
+        // SAFETY: forwarded contract.
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+/// Allocations the calling thread made through [`CountingAlloc`] so far (0 when it is not
+/// the global allocator).
+pub fn counted_allocations() -> u64 {
+    ALLOCATIONS.try_with(Cell::get).unwrap_or(0)
 }
 
 /// `fmi2GetTypesPlatform`'s answer.
@@ -1383,6 +1466,138 @@ mod tests {
             assert_eq!(do_step::<PanicModel>(p, 0.1, 0.1, 1), 0, "still alive");
             free_instance::<PanicModel>(p);
             free_instance::<OtherModel>(o);
+        }
+    }
+}
+
+/// Zero heap allocations in `fmi2Get*`, `fmi2Set*` and `fmi2DoStep` after initialization,
+/// through the C entry points (handle lookup, panic guard, checks), counted by
+/// [`CountingAlloc`] as this test binary's global allocator.
+#[cfg(test)]
+mod no_alloc_tests {
+    use std::ffi::CString;
+
+    use serde::{Deserialize, Serialize};
+
+    use super::*;
+    use crate::{DefaultExperiment, ModelInfo, StepLog, Values, VarDecl};
+
+    #[global_allocator]
+    static COUNTING: CountingAlloc = CountingAlloc;
+
+    crate::variables! {
+        enum CountVar {
+            gain = real_parameter(2.0, "").tunable().min(0.0).max(10.0),
+            x = real_input(0.0, "").min(-100.0).max(100.0),
+            on = boolean_input(true),
+            y = real_output(""),
+            n = integer_output(),
+            big = boolean_output(),
+        }
+    }
+
+    /// y = gain·x (when on), n counts the steps, big = |y| > 1; a line is logged (an
+    /// event) only when `big` changes, as the real models do.
+    #[derive(Clone, Serialize, Deserialize)]
+    struct CountModel {
+        y: f64,
+        n: i32,
+    }
+
+    const INFO: ModelInfo = ModelInfo {
+        model_identifier: "CountModel",
+        description: "test",
+        version: "0",
+        default_experiment: DefaultExperiment { start_time: 0.0, stop_time: 1.0, step_size: 1e-3 },
+        notes_html: String::new,
+    };
+
+    impl Model for CountModel {
+        fn info() -> &'static ModelInfo {
+            &INFO
+        }
+        fn variables() -> &'static [VarDecl] {
+            CountVar::TABLE
+        }
+        fn initialize(_: &Values, _: f64, _: &mut StepLog) -> Result<Self, String> {
+            Ok(CountModel { y: 0.0, n: 0 })
+        }
+        fn write_outputs(&self, v: &mut Values) {
+            v.set_real(CountVar::y, self.y);
+            v.set_integer(CountVar::n, self.n);
+            v.set_boolean(CountVar::big, self.y.abs() > 1.0);
+        }
+        fn do_step(&mut self, t: f64, _: f64, v: &Values, log: &mut StepLog) -> Result<(), String> {
+            let was_big = self.y.abs() > 1.0;
+            self.y = if v.boolean(CountVar::on) { v.real(CountVar::gain) * v.real(CountVar::x) } else { 0.0 };
+            self.n += 1;
+            if (self.y.abs() > 1.0) != was_big {
+                log.event(format!("t = {t}: |y| crossed 1"));
+            }
+            Ok(())
+        }
+    }
+
+    /// Allocations of this thread while `f` runs.
+    fn allocations(f: impl FnOnce()) -> u64 {
+        let before = counted_allocations();
+        f();
+        counted_allocations() - before
+    }
+
+    #[test]
+    fn the_counting_allocator_sees_this_threads_allocations() {
+        assert_eq!(allocations(|| drop(std::hint::black_box(vec![1u8; 3]))), 1);
+        assert_eq!(allocations(|| ()), 0);
+    }
+
+    #[test]
+    fn get_set_and_do_step_allocate_nothing_after_initialization() {
+        let name = CString::new("count").unwrap();
+        let guid = CString::new(crate::description::guid::<CountModel>()).unwrap();
+        // SAFETY: valid C strings, no callbacks: nothing is logged.
+        let c = unsafe {
+            instantiate::<CountModel>(name.as_ptr(), 1, guid.as_ptr(), std::ptr::null(), std::ptr::null(), 0, 0)
+        };
+        assert!(!c.is_null());
+        let (vr_x, vr_gain, vr_on) = ([CountVar::x as u32], [CountVar::gain as u32], [CountVar::on as u32]);
+        let reals = [CountVar::x as u32, CountVar::gain as u32, CountVar::y as u32];
+        let (vr_n, vr_big) = ([CountVar::n as u32], [CountVar::big as u32]);
+        let (mut r, mut i, mut b) = ([0.0; 3], [0 as c_int; 1], [0 as c_int; 1]);
+        // SAFETY: `c` is the live component made above; every array holds what nvr says.
+        unsafe {
+            assert_eq!(setup_experiment::<CountModel>(c, 0, 0.0, 0.0, 0, 0.0), 0);
+            assert_eq!(enter_initialization_mode::<CountModel>(c), 0);
+            assert_eq!(exit_initialization_mode::<CountModel>(c), 0);
+            let h = 1e-3;
+            let mut per_step = Vec::with_capacity(1000);
+            for k in 0..1000 {
+                let t = k as f64 * h;
+                // |x| ≤ 0.4 keeps |y| = 2|x| below 1 but at k = 500..510: two events
+                let x = if (500..510).contains(&k) { 0.9 } else { 0.4 * (k as f64 * 0.01).sin() };
+                let n = allocations(|| {
+                    assert_eq!(set_real::<CountModel>(c, vr_x.as_ptr(), 1, [x].as_ptr()), 0);
+                    assert_eq!(set_real::<CountModel>(c, vr_gain.as_ptr(), 1, [2.0].as_ptr()), 0);
+                    assert_eq!(set_boolean::<CountModel>(c, vr_on.as_ptr(), 1, [1].as_ptr()), 0);
+                    assert_eq!(do_step::<CountModel>(c, t, h, 1), 0);
+                    assert_eq!(get_real::<CountModel>(c, reals.as_ptr(), 3, r.as_mut_ptr()), 0);
+                    assert_eq!(get_integer::<CountModel>(c, vr_n.as_ptr(), 1, i.as_mut_ptr()), 0);
+                    assert_eq!(get_boolean::<CountModel>(c, vr_big.as_ptr(), 1, b.as_mut_ptr()), 0);
+                });
+                per_step.push((k, n));
+            }
+            assert_eq!(i[0], 1000);
+            assert!((r[2] - 2.0 * r[0]).abs() < 1e-15);
+            // only the two steps whose model logged an event may allocate (its message)
+            let allocating: Vec<(usize, u64)> = per_step.into_iter().filter(|&(_, n)| n > 0).collect();
+            assert!(
+                allocating.iter().all(|&(k, _)| k == 500 || k == 510),
+                "steps that allocated (step, allocations): {allocating:?}"
+            );
+            assert!(allocating.iter().any(|&(k, _)| k == 500), "the event's message was not counted: {allocating:?}");
+            // refusals still work (and may allocate their messages)
+            assert_eq!(set_real::<CountModel>(c, vr_x.as_ptr(), 1, [1e3].as_ptr()), Status::Error as c_int);
+            free_instance::<CountModel>(c);
         }
     }
 }
