@@ -4,7 +4,7 @@
 //!
 //! Layers (each knows only what is below it; every one is its own crate under `src/`):
 //! - [`plant`] (`src/plant`) and [`controller`] (`src/controller`): the physics and the
-//!   control law, free of FMI; [`angle`] (`src/angle`): the angle wrap both use.
+//!   control law, free of FMI; [`math`] (`src/math`): the angle wrap and the elementary functions both use.
 //! - [`fmi2`] (`src/fmi2`): the generic FMI 2.0 Co-Simulation export layer, knowing nothing
 //!   of motors; its `abi` module holds the exported C entry points.
 //! - [`models`] (`src/models/plant`, `src/models/controller`): one crate per FMU that
@@ -20,10 +20,10 @@
 
 #![forbid(unsafe_code)]
 
-pub use csifoc_angle as angle;
 pub use csifoc_controller as controller;
 pub use csifoc_fmi2 as fmi2;
 pub use csifoc_fmi2_import as fmi2_import;
+pub use csifoc_math as math;
 pub use csifoc_plant as plant;
 
 /// The two FMUs' variable tables (`src/models/plant`, `src/models/controller`).

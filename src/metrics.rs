@@ -50,7 +50,7 @@ pub struct StartupMetrics {
 }
 
 /// Wraps an angle to [−π, π).
-pub use crate::angle::wrap;
+pub use crate::math::wrap;
 
 /// Indices whose time lies in `[t0, t1)` (or `[t0, t1]` when `closed`).
 fn window(time: &[f64], t0: f64, t1: f64, closed: bool) -> impl Iterator<Item = usize> + '_ {

@@ -2,7 +2,9 @@
 //! of every archive exports exactly the 34 FMI 2.0 Co-Simulation functions (and, on Linux,
 //! needs no glibc newer than 2.17); the Rust master cross-built for Windows runs the paper
 //! scenario under Wine on the win64 binaries, and the one cross-built for aarch64 runs it
-//! under qemu-aarch64 on the aarch64 FMU; both traces agree with the native linux64 run.
+//! under qemu-aarch64 on the aarch64 FMU; both traces are identical, byte for byte, to the
+//! native linux64 run (the models take their elementary functions from the pure-Rust
+//! `libm` through `csifoc-math`, not from each platform's C library).
 //!
 //! Needs what `bash tools/test.sh` prepares before `cargo test`: the FMUs of
 //! `cargo run --release -- build --platforms all`, the masters cross-built with
@@ -19,9 +21,6 @@ use std::sync::OnceLock;
 
 use csifoc::packager::{self, Platform, binary};
 
-/// How closely a foreign platform's trace must follow the native one, relative to each
-/// column's range over the run.
-const AGREEMENT: f64 = 1e-9;
 
 fn target() -> PathBuf {
     packager::target_dir()
@@ -162,12 +161,14 @@ fn check_against_native(what: &str, traces: [PathBuf; 2]) {
     for (n, t) in native().iter().zip(&traces) {
         let (dev, col) = agreement(n, t);
         eprintln!("{what} {}: largest deviation {dev:.2e} of range ({col})", t.display());
-        assert!(dev <= AGREEMENT, "{what}: {col} deviates by {dev:.3e} of its range from the native run");
+        assert!(dev == 0.0, "{what}: {col} deviates by {dev:.3e} of its range from the native run");
+        let same = std::fs::read(n).unwrap() == std::fs::read(t).unwrap();
+        assert!(same, "{what}: {} is not byte-identical to {}", t.display(), n.display());
     }
 }
 
 #[test]
-fn the_paper_scenario_under_wine_on_the_win64_binaries_matches_the_native_run() {
+fn the_paper_scenario_under_wine_on_the_win64_binaries_is_identical_to_the_native_run() {
     let exe = need(
         &target().join("x86_64-pc-windows-gnu/release/csifoc.exe"),
         "cross-build the master: cargo zigbuild --release --bin csifoc --target x86_64-pc-windows-gnu",
@@ -180,7 +181,7 @@ fn the_paper_scenario_under_wine_on_the_win64_binaries_matches_the_native_run() 
 }
 
 #[test]
-fn the_paper_scenario_under_qemu_on_the_aarch64_fmu_matches_the_native_run() {
+fn the_paper_scenario_under_qemu_on_the_aarch64_fmu_is_identical_to_the_native_run() {
     let exe = need(
         &target().join("aarch64-unknown-linux-gnu/release/csifoc"),
         "cross-build the master: cargo zigbuild --release --bin csifoc --target aarch64-unknown-linux-gnu.2.17",

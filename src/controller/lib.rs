@@ -63,6 +63,7 @@ pub mod transforms;
 pub use params::{ControllerError, ControllerParams, Transition};
 
 use clock::SampleClock;
+use csifoc_math as math;
 use current::{CurrentControl, CurrentGains};
 use dclink::{DcLink, DcLinkModel};
 use observer::{EmfObserver, ObserverModel};
@@ -416,7 +417,7 @@ impl Derived {
             obs_a: EmfObserver::coefficient(p.observer_bandwidth, p.ts),
             pll_kp,
             pll_ki,
-            speed_a: 1.0 - (-p.speed_filter_bandwidth * p.ts).exp(),
+            speed_a: 1.0 - math::exp(-p.speed_filter_bandwidth * p.ts),
             rpm_per_rad,
             omega_if: p.if_speed / rpm_per_rad,
             accel_if: p.ramp_rate / rpm_per_rad,
@@ -874,7 +875,7 @@ impl Controller {
             }
             Mode::Terminal2 if tau >= t_terminal3 => {
                 if emf_ok {
-                    let i_t = i_start * self.theta_comp.cos().max(cos_min);
+                    let i_t = i_start * math::cos(self.theta_comp).max(cos_min);
                     self.enter_closed_loop(n_est, i_t, Transition::Smooth);
                     let why = "t_terminal3 reached: speed loop closed, P&O on theta_comp starts".into();
                     self.change_mode(tk, Mode::Terminal3, why, ev);
@@ -979,9 +980,9 @@ impl Controller {
             settle: p.po_settle_cycles,
             cycles: p.po_cycles,
             // Second difference of u_q' ≈ ψ_f cos(Δ) at the optimum for probes ±δ.
-            curvature: 2.0 * p.psi_f_est * (1.0 - p.po_step_min.cos()),
+            curvature: 2.0 * p.psi_f_est * (1.0 - math::cos(p.po_step_min)),
             // Slope of u_d' ≈ ψ_f sin Δ over the probes ±δ.
-            slope: p.psi_f_est * p.po_step_min.sin() / p.po_step_min,
+            slope: p.psi_f_est * math::sin(p.po_step_min) / p.po_step_min,
         }
     }
 

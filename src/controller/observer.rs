@@ -44,7 +44,7 @@ impl EmfObserver {
 
     /// Filter coefficient `a = 1 − e^{−ω_o Ts}` for observer bandwidth `omega_o` (rad/s).
     pub fn coefficient(omega_o: f64, ts: f64) -> f64 {
-        1.0 - (-omega_o * ts).exp()
+        1.0 - csifoc_math::exp(-omega_o * ts)
     }
 
     /// Last estimate `ê_αβ` (V).

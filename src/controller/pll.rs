@@ -64,7 +64,7 @@ impl Pll {
         let theta_now = self.theta;
         let rot = Cplx::expj(theta_now);
         let e_dq = park(e_hat, rot);
-        let eps = if mag > 0.0 { (-e_dq.re).atan2(e_dq.im) * (mag / e_floor).min(1.0) } else { 0.0 };
+        let eps = if mag > 0.0 { csifoc_math::atan2(-e_dq.re, e_dq.im) * (mag / e_floor).min(1.0) } else { 0.0 };
         self.integ += ki * ts * eps;
         self.omega = self.integ + kp * eps;
         self.theta = wrap(theta_now + self.omega * ts);

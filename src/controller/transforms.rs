@@ -30,7 +30,7 @@ impl Cplx {
 
     /// Unit vector `e^{jθ}`.
     pub fn expj(theta: f64) -> Cplx {
-        let (s, c) = theta.sin_cos();
+        let (s, c) = csifoc_math::sin_cos(theta);
         Cplx { re: c, im: s }
     }
 
@@ -52,7 +52,7 @@ impl Cplx {
 
     /// Argument in (−π, π].
     pub fn arg(self) -> f64 {
-        self.im.atan2(self.re)
+        csifoc_math::atan2(self.im, self.re)
     }
 
     /// Complex conjugate.
@@ -155,7 +155,7 @@ pub fn inv_park(x: Cplx, rot: Cplx) -> Cplx {
 }
 
 /// Wraps an angle to [−π, π) (DESIGN §2 output convention).
-pub use csifoc_angle::wrap;
+pub use csifoc_math::wrap;
 
 #[cfg(test)]
 mod tests {

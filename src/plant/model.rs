@@ -42,7 +42,7 @@ const MAX_BISECTIONS: usize = 64;
 /// may therefore exceed h_max by at most this fraction.
 const SUBSTEP_SLACK: f64 = 1e-9;
 
-pub(super) use csifoc_angle::wrap as wrap_angle;
+pub(super) use csifoc_math::wrap as wrap_angle;
 
 /// Number of equal internal steps for a step h: n = ceil(h / h_max) (at least 1), with
 /// h / h_max reduced by [`SUBSTEP_SLACK`] so rounding cannot add a step.

@@ -40,7 +40,7 @@ pub(super) struct PlantState {
 impl PlantState {
     /// At rest: no current, no voltage, no speed, rotor at `theta0` with flux `psi_f`.
     pub(super) fn at_rest(theta0: f64, psi_f: f64) -> PlantState {
-        let (sin0, cos0) = theta0.sin_cos();
+        let (sin0, cos0) = csifoc_math::sin_cos(theta0);
         PlantState {
             i_dc: 0.0,
             v_alpha: 0.0,
