@@ -1003,7 +1003,18 @@ pub fn decode_file_uri(uri: &str) -> Result<PathBuf, String> {
     }
     let decoded =
         percent_decode_str(path).decode_utf8().map_err(|_| "is not valid UTF-8 after percent-decoding".to_string())?;
-    Ok(PathBuf::from(decoded.as_ref()))
+    Ok(PathBuf::from(local_path(&decoded, cfg!(windows))))
+}
+
+/// The URI path as a local path: on Windows `/C:/dir` (RFC 8089, as Dymola, Simulink and
+/// fmpy write it) is the drive path `C:/dir`.
+fn local_path(path: &str, windows: bool) -> &str {
+    let b = path.as_bytes();
+    if windows && b.len() >= 3 && b[0] == b'/' && b[1].is_ascii_alphabetic() && b[2] == b':' {
+        &path[1..]
+    } else {
+        path
+    }
 }
 
 #[cfg(test)]
@@ -1018,6 +1029,9 @@ mod tests {
         assert!(decode_file_uri("http://host/x").is_err());
         assert!(decode_file_uri("file://server/share").is_err());
         assert!(decode_file_uri("file:relative").is_err());
+        assert_eq!(local_path("/C:/Users/a b/res", true), "C:/Users/a b/res");
+        assert_eq!(local_path("/C:/Users/x", false), "/C:/Users/x");
+        assert_eq!(local_path("/tmp/x", true), "/tmp/x");
     }
 
     #[test]
