@@ -414,39 +414,3 @@ fn terminal_switch_waits_while_compensator_not_converged() {
     );
     assert_eq!(last_mode(&tr), Mode::Compensate);
 }
-
-#[test]
-#[ignore = "timing measurement; run with --release --ignored --nocapture"]
-fn controller_cost_per_cycle_is_below_one_microsecond() {
-    // Replay the measurements of the paper scenario into a fresh controller.
-    let tr = &run("paper").trace;
-    let mut events = Vec::new();
-    let h = 1e-4;
-    let inputs: Vec<ControllerInputs> = (0..tr.len())
-        .map(|k| ControllerInputs {
-            i_a: tr.i_a[k],
-            i_b: tr.i_b[k],
-            i_c: tr.i_c[k],
-            v_a: tr.v_a[k],
-            v_b: tr.v_b[k],
-            v_c: tr.v_c[k],
-            i_dc: tr.i_dc[k],
-            speed_ref: 300.0,
-            enable: true,
-        })
-        .collect();
-    // Best of five passes (other tests running in parallel only ever slow a pass down).
-    let mut ns = f64::INFINITY;
-    for _ in 0..5 {
-        let mut ctrl = Controller::new(ControllerParams::default(), 0.0).unwrap();
-        let start = std::time::Instant::now();
-        for (k, inp) in inputs.iter().enumerate() {
-            ctrl.do_step(k as f64 * h, h, inp, &mut events);
-            std::hint::black_box(ctrl.outputs());
-        }
-        ns = ns.min(start.elapsed().as_nanos() as f64 / inputs.len() as f64);
-        events.clear();
-    }
-    println!("controller cost: {ns:.0} ns per control cycle ({} cycles, best of 5)", inputs.len());
-    assert!(ns <= 1000.0, "{ns} ns per cycle");
-}

@@ -880,28 +880,3 @@ fn open_loop_rotating_modulation_drags_rotor_to_synchronous_speed_series_cable()
 fn open_loop_rotating_modulation_drags_rotor_to_synchronous_speed_pi_cable() {
     check_drag_to_synchronous_speed(CableModel::Pi);
 }
-
-#[test]
-#[ignore = "timing; run with cargo test --release -- --ignored --nocapture"]
-fn timing_ns_per_internal_step() {
-    use std::hint::black_box;
-    use std::time::Instant;
-    for model in [CableModel::Series, CableModel::Pi] {
-        let mut plant = Plant::new(params_with(model)).unwrap();
-        let h = 1e-4;
-        let n_internal = substeps(h, plant.params().h_max) as usize;
-        let calls = 50_000; // 1e6 internal steps
-        let inputs: Vec<PlantInputs> = (0..calls).map(|k| inputs_at(0.8, k as f64 * 1e-3, 0.2, 0.0)).collect();
-        let start = Instant::now();
-        for u in &inputs {
-            plant.step(black_box(u), black_box(h));
-            black_box(plant.outputs());
-        }
-        let ns = start.elapsed().as_nanos() as f64 / (calls * n_internal) as f64;
-        println!(
-            "{model:?}: {ns:.1} ns per internal step ({} internal steps, {:.1} ms)",
-            calls * n_internal,
-            ns * (calls * n_internal) as f64 * 1e-6
-        );
-    }
-}
