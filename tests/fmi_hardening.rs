@@ -92,7 +92,7 @@ fn a_do_step_beyond_the_work_bound_is_discarded_at_once_and_leaves_the_instance_
     let outs = vrs(&fmu, &CONTROLLER_REALS);
     let before = (state_bytes(&mut s), bits(&get_reals(&mut s, &outs)));
     take_log(&s);
-    for (h, shown) in [(1e9, "1000000000"), (1e300, "1e+300"), (2000.0, "2000")] {
+    for (h, shown) in [(1e9, "1000000000"), (1e300, "1e+300"), (200.0, "200")] {
         let started = Instant::now();
         let st = s.do_step(0.0, h);
         assert!(started.elapsed() < Duration::from_secs(1), "fmi2DoStep(h = {h}) took {:?}", started.elapsed());
@@ -101,7 +101,7 @@ fn a_do_step_beyond_the_work_bound_is_discarded_at_once_and_leaves_the_instance_
         assert!(
             lines.iter().any(|l| l.status == Status::Discard as i32
                 && l.message.contains(&format!("communicationStepSize = {shown} s"))
-                && l.message.contains("bound of 10000000 per fmi2DoStep call")),
+                && l.message.contains("bound of 1000000 per fmi2DoStep call")),
             "no log line with h = {shown} and the bound:\n{}",
             render(&lines)
         );
@@ -110,10 +110,10 @@ fn a_do_step_beyond_the_work_bound_is_discarded_at_once_and_leaves_the_instance_
     // the instance goes on from the same point, without fmi2SetFMUstate
     let st = s.do_step(0.0, TS);
     assert_ok(&s, st, "fmi2DoStep(0, Ts) after the discarded steps");
-    let st = s.do_step(TS, 999.0); // 9.99e6 cycles: under the bound, about a second of work
-    assert!(st <= Status::Warning, "fmi2DoStep(h = 999 s) under the bound returned {st:?}");
+    let st = s.do_step(TS, 99.9); // 9.99e5 cycles: under the bound, a fraction of a second
+    assert!(st <= Status::Warning, "fmi2DoStep(h = 99.9 s) under the bound returned {st:?}");
 
-    // the plant (default bound: default communication steps) does not hang on h = 1e300
+    // the plant (bound: ceil(h/h_max) internal steps) does not hang on h = 1e300
     let pf = open_plant();
     let mut p = ready(&pf);
     let mut p2 = instantiate(&pf, "plant");

@@ -21,7 +21,6 @@ use std::sync::OnceLock;
 
 use csifoc::packager::{self, Platform, binary};
 
-
 fn target() -> PathBuf {
     packager::target_dir()
 }

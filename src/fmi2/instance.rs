@@ -714,8 +714,7 @@ impl<M: Model> Instance<M> {
                 return self.fail(&format!("fmi2DoStep: communicationStepSize = {} must be a positive number", num(h)));
             }
             let now = self.core.time;
-            let tol = 1e-9 * now.abs().max(1.0);
-            if !t.is_finite() || (t - now).abs() > tol {
+            if !t.is_finite() || (t - now).abs() > communication_point_tolerance(now, h) {
                 return self.fail(&format!(
                     "fmi2DoStep: currentCommunicationPoint = {} does not continue from the last communication \
                      point {} (steps must be contiguous; use fmi2SetFMUstate to go back)",
@@ -980,6 +979,13 @@ fn check_snapshot<M: Model>(s: &Snapshot<M>) -> Result<(), String> {
         model.validate(&s.values)?;
     }
     Ok(())
+}
+
+/// How far `currentCommunicationPoint` may be from the end of the last step (`now`): the
+/// rounding of a master's clock (1e-9 relative, at least 1e-9 s), but never half a step or
+/// more, so a step can neither skip time nor start before the last one ended.
+pub fn communication_point_tolerance(now: f64, h: f64) -> f64 {
+    (1e-9 * now.abs().max(1.0)).min(0.5 * h)
 }
 
 /// Decode a `file:` URI (`file:///abs/path`, `file://localhost/abs/path`, `file:/abs/path`)

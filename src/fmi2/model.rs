@@ -114,9 +114,9 @@ impl StepLog {
 
 /// Largest work one `fmi2DoStep` call may take, in the model's internal steps
 /// ([`Model::step_cost`]): a step that would take more returns `fmi2Discard` at once,
-/// without changing the instance (retry with a smaller communication step). At the
-/// order of a microsecond per internal step this bounds a call to seconds.
-pub const MAX_STEP_COST: f64 = 1e7;
+/// without changing the instance (retry with a smaller communication step). At well
+/// under a microsecond per internal step this bounds a call to about a second.
+pub const MAX_STEP_COST: f64 = 1e6;
 
 /// One model behind the generic FMI 2.0 Co-Simulation layer.
 ///

@@ -70,7 +70,12 @@ pub fn decode<S: DeserializeOwned>(guid: &str, bytes: &[u8]) -> Result<S, String
             String::from_utf8_lossy(stored_guid)
         ));
     }
-    postcard::from_bytes(payload).map_err(|e| format!("the serialized state does not decode ({e}); it is corrupt"))
+    let (value, rest) = postcard::take_from_bytes(payload)
+        .map_err(|e| format!("the serialized state does not decode ({e}); it is corrupt"))?;
+    if !rest.is_empty() {
+        return Err(format!("the serialized state has {} bytes after its end; it is corrupt", rest.len()));
+    }
+    Ok(value)
 }
 
 struct Reader<'a> {

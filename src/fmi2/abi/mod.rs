@@ -78,6 +78,8 @@ struct Entry {
     addr: usize,
     model: TypeId,
     kind: Kind,
+    /// For a state: the token of the component that made it (fmi2FreeInstance frees it).
+    owner: u64,
 }
 
 const TAG_BITS: u32 = 24;
@@ -127,14 +129,14 @@ fn model_tag<M: Model>() -> u64 {
 }
 
 /// Register a box and return its new token (never 0, never handed out before).
-fn register<M: Model>(kind: Kind, addr: usize) -> *mut c_void {
+fn register<M: Model>(kind: Kind, addr: usize, owner: u64) -> *mut c_void {
     static NEXT: AtomicU64 = AtomicU64::new(0);
     let n = NEXT.fetch_add(1, Ordering::Relaxed) % COUNTER_MASK + 1;
     let token = (model_tag::<M>() << (KIND_SHIFT + 1)) | ((kind as u64) << KIND_SHIFT) | n;
     registry()
         .write()
         .unwrap_or_else(PoisonError::into_inner)
-        .insert(token, Entry { addr, model: TypeId::of::<M>(), kind });
+        .insert(token, Entry { addr, model: TypeId::of::<M>(), kind, owner });
     token as usize as *mut c_void
 }
 
@@ -405,7 +407,7 @@ pub unsafe fn instantiate<M: Model>(
         let resources = unsafe { text(resource_location) }.map(|s| s.into_owned());
         let inst = Instance::<M>::instantiate(&name, fmu_type, &guid, resources.as_deref(), logging_on != 0, sink)?;
         let addr = Box::into_raw(Box::new(Component { inst })) as usize;
-        Some(register::<M>(Kind::Component, addr))
+        Some(register::<M>(Kind::Component, addr, 0))
     };
     guarded(run).ok().flatten().unwrap_or(std::ptr::null_mut())
 }
@@ -419,12 +421,28 @@ pub unsafe fn free_instance<M: Model>(c: Fmi2Component) {
         return;
     };
     let comp = addr as *mut Component<M>;
+    // The instance's FMU states go with it ("frees all the allocated memory"): their
+    // tokens are refused from now on, like any freed handle.
+    let owner = c as usize as u64;
+    let states: Vec<usize> = {
+        let mut map = registry().write().unwrap_or_else(PoisonError::into_inner);
+        let tokens: Vec<u64> = map
+            .iter()
+            .filter(|(_, e)| e.kind == Kind::State && e.model == TypeId::of::<M>() && e.owner == owner)
+            .map(|(t, _)| *t)
+            .collect();
+        tokens.iter().filter_map(|t| map.remove(t)).map(|e| e.addr).collect()
+    };
     let _ = guarded(|| {
-        // SAFETY: the box was made by `instantiate` and was live in the registry, from which
-        // it was just removed, so it is dropped exactly once and no later call reaches it.
+        // SAFETY: the boxes were made by `instantiate` and `new_state::<M>` and were live in
+        // the registry, from which they were just removed, so each is dropped exactly once
+        // and no later call reaches it.
         unsafe {
             (*comp).inst.free();
             drop(Box::from_raw(comp));
+            for addr in states {
+                drop(Box::from_raw(addr as *mut StateBox<M>));
+            }
         }
     });
 }
@@ -776,9 +794,9 @@ unsafe fn state_ref<'a, M: Model>(s: Fmi2FmuState) -> Option<&'a mut StateBox<M>
 }
 
 /// A new state box, registered; its token.
-fn new_state<M: Model>(snapshot: Snapshot<M>) -> Fmi2FmuState {
+fn new_state<M: Model>(owner: Fmi2Component, snapshot: Snapshot<M>) -> Fmi2FmuState {
     let addr = Box::into_raw(Box::new(StateBox { snapshot })) as usize;
-    register::<M>(Kind::State, addr)
+    register::<M>(Kind::State, addr, owner as usize as u64)
 }
 
 /// Store `snapshot` in the state `*slot` names, or in a new one when `*slot` is NULL.
@@ -787,13 +805,14 @@ fn new_state<M: Model>(snapshot: Snapshot<M>) -> Fmi2FmuState {
 /// # Safety
 /// As [`state_ref`].
 unsafe fn store_state<M: Model>(
+    owner: Fmi2Component,
     i: &Instance<M>,
     function: &str,
     slot: &mut Fmi2FmuState,
     snapshot: Snapshot<M>,
 ) -> Status {
     if slot.is_null() {
-        *slot = new_state::<M>(snapshot);
+        *slot = new_state::<M>(owner, snapshot);
         return Status::Ok;
     }
     // SAFETY: forwarded contract.
@@ -821,7 +840,7 @@ pub unsafe fn get_fmu_state<M: Model>(c: Fmi2Component, state: *mut Fmi2FmuState
                 return i.bad_argument("fmi2GetFMUstate", "FMUstate is NULL");
             };
             match i.get_state() {
-                Ok(snapshot) => store_state(i, "fmi2GetFMUstate", slot, snapshot),
+                Ok(snapshot) => store_state(c, i, "fmi2GetFMUstate", slot, snapshot),
                 Err(s) => s,
             }
         })
@@ -967,7 +986,7 @@ pub unsafe fn deserialize_fmu_state<M: Model>(
                 return i.bad_argument("fmi2DeSerializeFMUstate", "serializedState or FMUstate is NULL");
             };
             match i.deserialize(data) {
-                Ok(snapshot) => store_state(i, "fmi2DeSerializeFMUstate", slot, snapshot),
+                Ok(snapshot) => store_state(c, i, "fmi2DeSerializeFMUstate", slot, snapshot),
                 Err(s) => s,
             }
         })

@@ -159,7 +159,7 @@ physical ranges: currents <code>i_a i_b i_c i_dc</code> within &plusmn;1e4 A, vo
 deserialized (parameters, their cross-checks, the controller's state) and refused with <code>fmi2Error</code>
 otherwise.</p>
 <h2>Step size and time</h2>
-<p>One <code>fmi2DoStep</code> call runs at most 1e7 control cycles (1000 s with the default <code>Ts</code>): a longer
+<p>One <code>fmi2DoStep</code> call runs at most 1e6 control cycles (100 s with the default <code>Ts</code>): a longer
 communication step returns <code>fmi2Discard</code> at once with a log line giving the step and the bound; nothing is
 computed and the instance stays at the same communication point, ready for a shorter step (no
 <code>fmi2SetFMUstate</code> needed). The controller counts its sample instants from <code>startTime</code>
