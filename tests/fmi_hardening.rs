@@ -323,11 +323,7 @@ fn a_resealed_controller_state_with_ts_zero_is_refused_before_it_replaces_anythi
     let st = s.do_step(t, TS);
     assert_ok(&s, st, "fmi2DoStep after the refused states");
     // and the genuine bytes are accepted
-    let good = s.deserialize_state(&bytes).unwrap();
-    let st = s.set_state(&good);
-    assert_ok(&s, st, "fmi2SetFMUstate");
-    let st = s.free_state(good);
-    assert_ok(&s, st, "fmi2FreeFMUstate");
+    genuine_state_bytes_still_work(&mut s, &bytes);
 }
 
 #[test]

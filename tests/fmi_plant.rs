@@ -602,11 +602,7 @@ fn corrupt_truncated_and_garbage_serialized_states_are_refused() {
         }
     }
     // the genuine bytes still work
-    let good = s.deserialize_state(&bytes).unwrap();
-    let st = s.set_state(&good);
-    assert_ok(&s, st, "fmi2SetFMUstate");
-    let st = s.free_state(good);
-    assert_ok(&s, st, "fmi2FreeFMUstate");
+    genuine_state_bytes_still_work(&mut s, &bytes);
 }
 
 #[test]

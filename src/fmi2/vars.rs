@@ -331,7 +331,7 @@ impl Values {
 /// Declare a model's variables once: generates an index enum (discriminant = value
 /// reference) and its `TABLE` of [`VarDecl`]s in the same order.
 ///
-/// ```ignore
+/// ```text
 /// variables! {
 ///     /// Variables of the model.
 ///     pub enum MyVar {

@@ -221,3 +221,13 @@ pub fn run(
 pub fn bits(values: &[f64]) -> Vec<u64> {
     values.iter().map(|v| v.to_bits()).collect()
 }
+
+/// Genuine serialized state bytes are still accepted after refused ones: deserialize, set
+/// and free the state, each fmi2OK.
+pub fn genuine_state_bytes_still_work(s: &mut Slave, bytes: &[u8]) {
+    let good = s.deserialize_state(bytes).unwrap();
+    let st = s.set_state(&good);
+    assert_ok(s, st, "fmi2SetFMUstate");
+    let st = s.free_state(good);
+    assert_ok(s, st, "fmi2FreeFMUstate");
+}
