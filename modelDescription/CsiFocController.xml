@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="CsiFocController" guid="{9771556d-1c2d-e078-0ce0-003e8c8e5b0a}" description="Sensorless field-oriented controller of a CSI-fed surface PMSM submersible pump: I-f startup, compensator and three-terminal smooth transition (perturb-and-observe on theta_comp) to back-EMF observer + PLL control, DC-link current regulation, protection." version="0.1.0" generationTool="csifoc 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="CsiFocController" guid="{fd4ac165-3ceb-c18a-ad4c-7967e3af5e66}" description="Sensorless field-oriented controller of a CSI-fed surface PMSM submersible pump: I-f startup, compensator and three-terminal smooth transition (perturb-and-observe on theta_comp) to back-EMF observer + PLL control, DC-link current regulation, protection." version="0.1.0" generationTool="csifoc 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="CsiFocController" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="A">
@@ -124,7 +124,7 @@
     <ScalarVariable name="transition" valueReference="18" description="0: the three-terminal smooth transition; 1: baseline, direct switch at t_terminal2" causality="parameter" variability="fixed" initial="exact">
       <Integer start="0" min="0" max="1"/>
     </ScalarVariable>
-    <ScalarVariable name="computation_delay" valueReference="19" description="One-cycle computation delay: modulation computed at sample k applied from k+1 (false for masters that add one, e.g. Jacobi)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="computation_delay" valueReference="19" description="When the command computed at sample k becomes an output: true at k+1 (Gauss-Seidel masters), false already at k (Jacobi masters, which pass it on one step later themselves)" causality="parameter" variability="fixed" initial="exact">
       <Boolean start="true"/>
     </ScalarVariable>
     <ScalarVariable name="observer_bandwidth" valueReference="20" description="Back-EMF observer low-pass corner (&gt; 0)" causality="parameter" variability="fixed" initial="exact">

@@ -351,6 +351,21 @@ fn controlled_stop_and_restart_reach_sensorless_again() {
 }
 
 #[test]
+fn jacobi_with_delay_off_gives_the_gauss_seidel_trajectory_with_delay_on_bit_for_bit() {
+    // Both apply over [t_{k+1}, t_{k+2}) the command computed from the measurements at t_k;
+    // the controller computes the same command and only emits it one step earlier.
+    let jacobi = ControllerParams { computation_delay: false, ..ControllerParams::default() };
+    let (mut gs, mut jc) = (Loop::new(), Loop::with(jacobi, true));
+    while gs.t < 5.0 - 0.5e-4 {
+        gs.step(true, |_| {});
+        jc.step(true, |_| {});
+    }
+    let bits = |lp: &Loop| lp.trace.iter().flat_map(|r| r.map(f64::to_bits)).collect::<Vec<u64>>();
+    assert!(bits(&gs) == bits(&jc), "the Jacobi trajectory differs from the Gauss–Seidel one");
+    assert_eq!(gs.plant.outputs().speed.to_bits(), jc.plant.outputs().speed.to_bits());
+}
+
+#[test]
 fn jacobi_master_with_delay_off_reaches_the_paper_figures() {
     // A Jacobi master adds one step of delay: with computation_delay = false the loop
     // keeps one control cycle in total, as on the DSP (FMU documentation).

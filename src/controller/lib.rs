@@ -40,13 +40,15 @@
 //! then true again, which is a fresh start.
 //!
 //! Timing (DESIGN §4): [`Controller::do_step`] runs every sample instant `t0 + k·Ts` in
-//! `[t, t+h)`; with `computation_delay` the modulation and duty computed at sample k are
-//! output from sample k+1 on, so the modulation angle is advanced by 1.5 samples of the
-//! control-frame rotation and the DC-link current is predicted one sample ahead (0.5
-//! samples and no prediction without the delay). Angle outputs are those used for the
-//! measurements of the last sample instant. A Jacobi master (e.g. libcosim's fixed-step
-//! algorithm) adds one step of delay itself: set `computation_delay = false` there to
-//! keep one cycle in total (tested: the same figures as Gauss–Seidel with the delay on).
+//! `[t, t+h)`. The command computed from the measurements of sample k is always computed
+//! for the interval in which the plant applies it, [t_{k+1}, t_{k+2}) (one cycle of
+//! computation delay, as on the DSP): the modulation angle is advanced by 1.5 samples of
+//! the control-frame rotation and the DC-link current is predicted one sample ahead.
+//! `computation_delay` only decides when that command becomes an output: at sample k+1
+//! (`true`, for Gauss–Seidel masters, where the plant steps right after the controller)
+//! or at sample k (`false`, for Jacobi masters, which hand it to the plant one step later
+//! themselves). Both arrangements therefore give the same trajectory, bit for bit.
+//! Angle outputs are those used for the measurements of the last sample instant.
 
 #![forbid(unsafe_code)]
 
@@ -772,7 +774,9 @@ impl Controller {
 
         // DC-link reference (DESIGN §4): i_dc_ref = |i_w*|/m_target, floor i_dc_min.
         self.i_dc_ref = (i_w.norm() / p.m_target).max(p.i_dc_min);
-        let model = self.dc_model(p.computation_delay);
+        // Computed for application one cycle later in either arrangement (module doc);
+        // `computation_delay` only shifts the output below.
+        let model = self.dc_model(true);
 
         // Modulation (DESIGN §4): m = i_w*/i_dc with i_dc predicted at application, |m| ≤ 1,
         // rotated to the middle of the interval in which it is applied.

@@ -215,10 +215,9 @@ def test_paper_two_fmus_in_fmpy_agree_with_the_reference_plant(fmpy_runs, refere
 # ------------------------------------------------------- two FMUs: libcosim
 # libcosim's fixed-step algorithm is Jacobi: the plant over [t, t+h) gets the controller
 # output of the sample at t − h. With computation_delay = false that is the same one-cycle
-# loop delay as Gauss–Seidel with the delay on, but the controller then does not
-# compensate a delay it does not know about (its DC-link prediction predicts nothing and
-# the modulation angle lead is 0.5 instead of 1.5 samples, controller module doc), and
-# the first samples differ (m limited to 1 at i_dc = 0). Measured: the trajectory stays
+# loop delay as Gauss–Seidel with the delay on, and the controller computes the same
+# command in both (controller module doc). The tolerances below predate that change and
+# were measured when the two computations still differed; the measurements were: the trajectory stays
 # close — ≤ 0.16 rpm (at the terminal-3 transient), ≤ 0.025 A in i_d/i_q, ≤ 0.1 A in
 # i_dc (first ms), ≤ 0.006 rad in theta_e; in the baseline's direct switch at 3.0 s (a
 # 76-rpm transient, i_q swinging by amperes) ≤ 0.15 rpm and ≤ 0.1 A in i_q. Figures

@@ -41,7 +41,7 @@ variables! {
         t_terminal2 = real_parameter(3.0, "s").min(0.0).max(1e6).describe("Switch to terminal 2 (baseline: to closed-loop sensorless), from enable"),
         t_terminal3 = real_parameter(3.5, "s").min(0.0).max(1e6).describe("Switch to terminal 3, from enable"),
         transition = integer_parameter(0).min(0.0).max(1.0).describe("0: the three-terminal smooth transition; 1: baseline, direct switch at t_terminal2"),
-        computation_delay = boolean_parameter(true).describe("One-cycle computation delay: modulation computed at sample k applied from k+1 (false for masters that add one, e.g. Jacobi)"),
+        computation_delay = boolean_parameter(true).describe("When the command computed at sample k becomes an output: true at k+1 (Gauss-Seidel masters), false already at k (Jacobi masters, which pass it on one step later themselves)"),
         observer_bandwidth = real_parameter(1000.0, "rad/s").min(1e-3).max(1e6).describe("Back-EMF observer low-pass corner (> 0)"),
         pll_bandwidth = real_parameter(100.0, "rad/s").min(1e-3).max(1e6).describe("PLL natural frequency (> 0)"),
         pll_damping = real_parameter(1.0, "").min(0.01).max(100.0).describe("PLL damping ratio (> 0)"),
@@ -122,15 +122,18 @@ const INFO: ModelInfo = ModelInfo {
 const CONTROLLER_NOTES: &str = r#"<h2>Timing</h2>
 <p>A sampled controller with period <code>Ts</code>. <code>fmi2DoStep(t, h)</code> runs every control cycle whose
 sample instant t<sub>0</sub> + k&middot;Ts falls in [t, t+h), with the inputs as set before the step (the
-measurements at t). Outputs change only at sample instants. With <code>computation_delay = true</code> (default,
-as on a DSP) the modulation computed at a sample is applied from the next sample. Angle outputs are those used
-at the last sample instant, so they compare with the plant's <code>theta_e</code> at that instant.</p>
+measurements at t). Outputs change only at sample instants. The modulation and duty computed from the
+measurements of sample k are always computed for application from sample k+1 on (one cycle of computation delay,
+as on a DSP). <code>computation_delay</code> only decides when they become outputs: at sample k+1 (<code>true</code>,
+default) or already at sample k (<code>false</code>). Angle outputs are those used at the last sample instant, so
+they compare with the plant's <code>theta_e</code> at that instant.</p>
 <h2>Connecting it</h2>
 <p>Plant outputs <code>i_a i_b i_c v_a v_b v_c i_dc</code> connect to the inputs of the same names; the outputs
 <code>m_a m_b m_c duty_dc</code> to the plant inputs of the same names. Gauss&ndash;Seidel, controller first, with
 the communication step equal to <code>Ts</code>, reproduces the DSP timing. A Jacobi master (e.g. OSP libcosim's
-fixed-step algorithm) adds one more step of delay between the FMUs: set <code>computation_delay = false</code> there
-so the total delay stays one control cycle.</p>
+fixed-step algorithm, ecos) hands every output to the other FMU one step later itself: set
+<code>computation_delay = false</code> there, and the plant gets the same commands at the same times as with a
+Gauss&ndash;Seidel master and <code>true</code>, so the plant's trajectory is the same, bit for bit.</p>
 <h2>Startup sequence (output <code>mode</code>)</h2>
 <p>Times from the rising edge of <code>enable</code>: 1 align (0 &rarr; t_align), 2 I-f terminal 1, 3 compensate (from
 t_compensate), 4 terminal 2 (from t_terminal2), 5 terminal 3 (from t_terminal3: speed loop closed, perturb-and-observe
