@@ -21,7 +21,7 @@ use std::time::{Duration, Instant};
 
 use common::{CONTROLLER_FMU, PLANT_FMU, fmu_path};
 use csifoc::fmi2::{Causality, VarDecl, VarType};
-use csifoc::fmi2_import::{Functions, Slave};
+use csifoc::fmi2_import::{Functions, Slave, status_name};
 use csifoc::master::Fmu;
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
@@ -58,18 +58,6 @@ fn status_bit(s: c_int) -> u8 {
         2 => DISCARD,
         3 => ERROR,
         _ => 0, // fmi2Fatal, fmi2Pending or garbage: never allowed
-    }
-}
-
-fn status_text(s: c_int) -> &'static str {
-    match s {
-        0 => "OK",
-        1 => "Warning",
-        2 => "Discard",
-        3 => "Error",
-        4 => "Fatal",
-        5 => "Pending",
-        _ => "?",
     }
 }
 
@@ -523,7 +511,7 @@ impl<'a> World<'a> {
     #[track_caller]
     fn check(&mut self, k: Option<usize>, got: c_int, allowed: u8, what: &str) {
         if let Some(l) = self.trace.last_mut() {
-            let _ = write!(l, " -> {}", status_text(got));
+            let _ = write!(l, " -> {}", status_name(got));
         }
         if let Some(b) = [0usize, 1, 2, 3].get(got as usize) {
             self.stats.statuses[*b] += 1;
@@ -540,7 +528,7 @@ impl<'a> World<'a> {
             let log = k.map(|k| common::render(&self.insts[k].slave.log().lines())).unwrap_or_default();
             self.fail(&format!(
                 "{what}{state} returned fmi2{} but the state table allows {}; the FMU logged:\n{log}",
-                status_text(got),
+                status_name(got),
                 allowed_text(allowed)
             ));
         }

@@ -88,7 +88,9 @@ extern "C" fn logger(
     }
 }
 
-fn status_name(s: c_int) -> &'static str {
+/// The name of an `fmi2Status` value as the importer received it (`?` for a value the
+/// standard does not define).
+pub fn status_name(s: c_int) -> &'static str {
     match s {
         0 => "OK",
         1 => "Warning",
