@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="CsiPmsmPlant" guid="{87b88638-5ae8-e8a7-aa30-81a7ebb56d5a}" description="CSI-fed surface PMSM submersible-pump drive: diode front end with asymmetric H-bridge, DC-link inductor, averaged current-source inverter, output filter capacitors, long cable (series R-L or one pi section), SPMSM and pump load with breakaway friction." version="0.1.0" generationTool="csifoc 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="CsiPmsmPlant" guid="{23941891-c7b9-ca88-dd2f-d68dfe2124b8}" description="CSI-fed surface PMSM submersible-pump drive: diode front end with asymmetric H-bridge, DC-link inductor, averaged current-source inverter, output filter capacitors, long cable (series R-L or one pi section), SPMSM and pump load with breakaway friction." version="0.1.0" generationTool="csifoc 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="CsiPmsmPlant" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="A">
@@ -111,8 +111,8 @@
     <ScalarVariable name="cable_model" valueReference="17" description="0: series R-L cable; 1: one pi section" causality="parameter" variability="fixed" initial="exact">
       <Integer start="0" min="0" max="1"/>
     </ScalarVariable>
-    <ScalarVariable name="h_max" valueReference="18" description="Upper bound on the internal step: ceil(h/h_max) equal steps per communication step h, shorter ones around stick/slip and diode events" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="s" start="5e-5" min="1e-7" max="0.001"/>
+    <ScalarVariable name="h_max" valueReference="18" description="Upper bound on the internal step: ceil(h/h_int) equal steps per communication step h, h_int = min(h_max, three quarters of a period of the fastest filter/cable mode), shorter ones around stick/slip and diode events" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="s" start="0.0001" min="1e-7" max="0.001"/>
     </ScalarVariable>
     <ScalarVariable name="m_a" valueReference="19" description="CSI modulation, phase a (any finite value: common mode removed, |m_alphabeta| limited to 1)" causality="input" variability="continuous">
       <Real start="0"/>

@@ -13,10 +13,12 @@
 //!    whole scenario and one of half its length, over the difference in steps (the FMUs are
 //!    separate libraries with their own allocator; `tests/no_alloc.rs` covers them).
 //!
-//! Every time is the median of [`REPEATS`] repetitions, as wall time and as CPU time of the
-//! measuring thread (`/proc/thread-self/schedstat`; the FMUs run on the calling thread, so
-//! it includes their work; fmpy reports `time.thread_time()`). The machine may be shared:
-//! CPU time is the steadier figure, wall time what a user waits.
+//! Every workload is sampled in [`ROUNDS`] interleaved rounds (one sample of each per round,
+//! so a burst of load falls on all alike), timed as CPU time of the measuring thread
+//! (`/proc/thread-self/schedstat`; the FMUs run on the calling thread, so it includes their
+//! work; fmpy reports `time.thread_time()`) and as wall time. The figure is from the best
+//! CPU time — on a shared machine other tenants only ever add time — with the median's
+//! beside it; wall time is what a user waits.
 //!
 //! Owns: the measurements, the table and the counting allocator. Must not be used by tests
 //! for timing assertions.
@@ -119,13 +121,38 @@ fn medians(ts: &[Timing]) -> Timing {
     Timing { wall: median(ts.iter().map(|t| t.wall).collect()), cpu }
 }
 
-/// Each figure is the median of this many samples.
-pub const REPEATS: usize = 5;
+/// Shortest wall and CPU time over the repetitions (each on its own).
+fn bests(ts: &[Timing]) -> Timing {
+    let min = |v: Vec<f64>| v.into_iter().fold(f64::INFINITY, f64::min);
+    let cpu = ts.iter().map(|t| t.cpu).collect::<Option<Vec<f64>>>().map(min);
+    Timing { wall: min(ts.iter().map(|t| t.wall).collect()), cpu }
+}
 
-/// The medians of [`REPEATS`] samples of `once`.
-fn repeat(mut once: impl FnMut() -> Result<(), BenchError>) -> Result<Timing, BenchError> {
-    let ts = (0..REPEATS).map(|_| sampled(&mut once)).collect::<Result<Vec<_>, _>>()?;
-    Ok(medians(&ts))
+/// Rounds of samples: each round takes one sample of every workload in turn, so a burst
+/// of load from another tenant of the machine falls on all of them alike.
+pub const ROUNDS: usize = 7;
+
+/// Runs of the fmpy closed loop (a whole process each, slow: fewer).
+pub const FMPY_RUNS: usize = 5;
+
+/// Best and median of a workload's samples.
+#[derive(Clone, Copy, Debug)]
+struct Stats {
+    best: Timing,
+    median: Timing,
+}
+
+type Workload<'a> = Box<dyn FnMut() -> Result<(), BenchError> + 'a>;
+
+/// [`ROUNDS`] rounds over `work`; the statistics of each workload, in order.
+fn rounds(work: &mut [Workload<'_>]) -> Result<Vec<Stats>, BenchError> {
+    let mut samples: Vec<Vec<Timing>> = vec![Vec::new(); work.len()];
+    for _ in 0..ROUNDS {
+        for (w, s) in work.iter_mut().zip(&mut samples) {
+            s.push(sampled(w)?);
+        }
+    }
+    Ok(samples.iter().map(|s| Stats { best: bests(s), median: medians(s) }).collect())
 }
 
 // ------------------------------------------------------------------ replays
@@ -197,10 +224,19 @@ fn rtf(span: f64, t: f64) -> f64 {
     span / t
 }
 
-/// One table line: what, wall, CPU, the figure from the CPU time (wall when none), target.
-fn line(out: &mut String, what: &str, t: Timing, figure: &str, target: &str) {
-    let cpu = t.cpu.map_or("n/a".to_string(), |c| format!("{c:.4}"));
-    let _ = writeln!(out, "{what:<62} {:>9.4} {cpu:>9} {figure:>16}  {target}", t.wall);
+/// One table line: what, CPU best and median, wall median, the figure (from the best) and
+/// the median's, target.
+fn line(out: &mut String, what: &str, t: Stats, figure: (String, String), target: &str) {
+    let cpu = |t: Timing| t.cpu.map_or("n/a".to_string(), |c| format!("{c:.4}"));
+    let _ = writeln!(
+        out,
+        "{what:<58} {:>9} {:>9} {:>9.4} {:>14} {:>10}  {target}",
+        cpu(t.best),
+        cpu(t.median),
+        t.median.wall,
+        figure.0,
+        figure.1
+    );
 }
 
 fn verdict(ok: bool) -> &'static str {
@@ -250,9 +286,8 @@ pub fn run() -> Result<String, BenchError> {
         .chain(PLANT_INPUTS.iter().map(|n| var("controller", n)))
         .collect();
 
-    // 1. closed loop, Rust master (a first run's recording feeds the replays)
+    // the first run's recording feeds the replays
     let (recording, _) = closed_loop(&sc, &fmus, &every_step, sc.stop_time)?;
-    let master = repeat(|| closed_loop(&sc, &fmus, &every_step, sc.stop_time).map(|_| ()))?;
     if recording.len() != steps {
         return Err(BenchError(format!("the recording has {} rows for {steps} steps", recording.len())));
     }
@@ -264,28 +299,32 @@ pub fn run() -> Result<String, BenchError> {
     let half_steps = ((half - sc.start_time) / sc.step).round() as usize;
     let per_step = a_full.saturating_sub(a_half) as f64 / (steps - half_steps) as f64;
 
-    // 2. plant alone, per cable model
+    // 1. closed loop, 2. plant alone per cable model, 3. controller alone: interleaved
     let p_rows = replay_rows(&recording, "controller", &PLANT_INPUTS)?;
-    let mut plants = Vec::new();
-    for cable in [0, 1] {
-        let t = repeat(|| replay(&plant, &PLANT_INPUTS, &[("cable_model", cable)], &p_rows, sc.step, true))?;
-        plants.push((cable, t));
-    }
-
-    // 3. controller alone
     let c_rows = replay_rows(&recording, "plant", &CONTROLLER_INPUTS)?;
-    let with_sets = repeat(|| replay(&ctrl, &CONTROLLER_INPUTS, &[], &c_rows, sc.step, true))?;
-    let sets_only = repeat(|| replay(&ctrl, &CONTROLLER_INPUTS, &[], &c_rows, sc.step, false))?;
+    let mut work: Vec<Workload<'_>> = vec![
+        Box::new(|| closed_loop(&sc, &fmus, &every_step, sc.stop_time).map(|_| ())),
+        Box::new(|| replay(&plant, &PLANT_INPUTS, &[("cable_model", 0)], &p_rows, sc.step, true)),
+        Box::new(|| replay(&plant, &PLANT_INPUTS, &[("cable_model", 1)], &p_rows, sc.step, true)),
+        Box::new(|| replay(&ctrl, &CONTROLLER_INPUTS, &[], &c_rows, sc.step, true)),
+        Box::new(|| replay(&ctrl, &CONTROLLER_INPUTS, &[], &c_rows, sc.step, false)),
+    ];
+    let stats = rounds(&mut work)?;
+    drop(work);
+    let [master, plant0, plant1, with_sets, sets_only] = stats[..] else {
+        return Err(BenchError("the rounds lost a workload".into()));
+    };
+    let plants = [(0, plant0), (1, plant1)];
 
     // 4. fmpy
     let venv = root.join(".venv/bin/python");
     let fmpy = if venv.is_file() {
         let script = root.join("tools/bench_fmpy.py");
         Some(
-            (0..REPEATS)
+            (0..FMPY_RUNS)
                 .map(|_| fmpy_closed_loop(&venv, &fmu_dir, &script))
                 .collect::<Result<Vec<_>, _>>()
-                .map(|v| medians(&v)),
+                .map(|v| Stats { best: bests(&v), median: medians(&v) }),
         )
     } else {
         None
@@ -295,77 +334,89 @@ pub fn run() -> Result<String, BenchError> {
     let _ = writeln!(out, "csifoc bench — scenario paper, {span} s at h = {} s ({steps} steps)", sc.step);
     let _ = writeln!(
         out,
-        "times per run: median of {REPEATS} samples (each repeats the run for >= {MIN_SAMPLE} s), wall time and CPU \
-         time of the\nmeasuring thread (/proc/thread-self/schedstat; fmpy: time.thread_time()); figures from the CPU \
-         time\n"
+        "{ROUNDS} interleaved rounds, one sample of each workload per round (a sample repeats the run for >= \
+         {MIN_SAMPLE} s; fmpy: {FMPY_RUNS} runs);\nCPU time of the measuring thread (/proc/thread-self/schedstat; \
+         fmpy: time.thread_time()) and wall time.\nThe figure is from the best CPU time (a shared machine only ever \
+         adds time), the median's in brackets;\nthe targets are judged on the figure.\n"
     );
-    let _ = writeln!(out, "{:<62} {:>9} {:>9} {:>16}  target", "what", "wall [s]", "CPU [s]", "figure");
+    let _ = writeln!(
+        out,
+        "{:<58} {:>9} {:>9} {:>9} {:>14} {:>10}  target",
+        "what", "CPU best", "CPU med.", "wall med", "figure", "(median)"
+    );
     let cpu_or_wall = |t: Timing| t.cpu.unwrap_or(t.wall);
-    let m = rtf(span, cpu_or_wall(master));
+    let rt = |t: Timing| rtf(span, cpu_or_wall(t));
+    let m = rt(master.best);
     line(
         &mut out,
         "closed loop, Rust master (both FMUs, Gauss-Seidel)",
         master,
-        &format!("{m:.1} x RT"),
+        (format!("{m:.1} x RT"), format!("({:.1})", rt(master.median))),
         &format!(">= 200 x: {}", verdict(m >= 200.0)),
     );
-    for (cable, t) in &plants {
-        let f = rtf(span, cpu_or_wall(*t));
-        let name = if *cable == 0 { "series R-L" } else { "pi section" };
+    for (cable, t) in plants {
+        let f = rt(t.best);
+        let name = if cable == 0 { "series R-L" } else { "pi section" };
         line(
             &mut out,
-            &format!("plant FMU alone, cable_model = {cable} ({name}), recorded inputs"),
-            *t,
-            &format!("{f:.1} x RT"),
+            &format!("plant FMU alone, cable_model = {cable} ({name}), recorded"),
+            t,
+            (format!("{f:.1} x RT"), format!("({:.1})", rt(t.median))),
             &format!(">= 500 x: {}", verdict(f >= 500.0)),
         );
     }
     let ns = |t: Timing| cpu_or_wall(t) / steps as f64 * 1e9;
+    let diff = |a: Timing, b: Timing| Timing { wall: a.wall - b.wall, cpu: a.cpu.zip(b.cpu).map(|(a, b)| a - b) };
     let step_only =
-        Timing { wall: with_sets.wall - sets_only.wall, cpu: with_sets.cpu.zip(sets_only.cpu).map(|(a, b)| a - b) };
-    line(
-        &mut out,
-        "controller FMU: fmi2SetReal(7 inputs) + fmi2DoStep(Ts)",
-        with_sets,
-        &format!("{:.0} ns/cycle", ns(with_sets)),
-        "",
-    );
-    line(&mut out, "  fmi2SetReal(7 inputs) alone", sets_only, &format!("{:.0} ns/cycle", ns(sets_only)), "");
-    let c = ns(step_only);
+        Stats { best: diff(with_sets.best, sets_only.best), median: diff(with_sets.median, sets_only.median) };
+    let per_cycle = |t: Stats| (format!("{:.0} ns/cycle", ns(t.best)), format!("({:.0})", ns(t.median)));
+    line(&mut out, "controller FMU: fmi2SetReal(7 inputs) + fmi2DoStep(Ts)", with_sets, per_cycle(with_sets), "");
+    line(&mut out, "  fmi2SetReal(7 inputs) alone", sets_only, per_cycle(sets_only), "");
+    let c = ns(step_only.best);
     line(
         &mut out,
         "  fmi2DoStep alone (the difference): one control cycle",
         step_only,
-        &format!("{c:.0} ns/cycle"),
+        per_cycle(step_only),
         &format!("<= 200 ns: {}", verdict(c <= 200.0)),
     );
     match &fmpy {
         Some(Ok(t)) => {
-            let f = rtf(span, cpu_or_wall(*t));
-            line(&mut out, "closed loop, fmpy (both FMUs, same order)", *t, &format!("{f:.1} x RT"), "");
+            line(
+                &mut out,
+                "closed loop, fmpy (both FMUs, same order)",
+                *t,
+                (format!("{:.1} x RT", rt(t.best)), format!("({:.1})", rt(t.median))),
+                "",
+            );
+            let ratio = |a: Timing, b: Timing| cpu_or_wall(a) / cpu_or_wall(b);
             let _ = writeln!(
                 out,
-                "{:<62} {:>9.1} {:>9} {:>16}",
-                "ratio fmpy time / Rust master time (Rust faster by)",
-                t.wall / master.wall,
-                t.cpu.zip(master.cpu).map_or("n/a".into(), |(a, b)| format!("{:.1}", a / b)),
-                "x"
+                "{:<58} {:>9} {:>9} {:>9} {:>14} {:>10}",
+                "ratio fmpy / Rust master CPU time (Rust faster by)",
+                "",
+                "",
+                "",
+                format!("{:.1} x", ratio(t.best, master.best)),
+                format!("({:.1})", ratio(t.median, master.median))
             );
         }
         Some(Err(e)) => {
-            let _ = writeln!(out, "{:<62} {:>9}\n  ({e})", "closed loop, fmpy", "failed");
+            let _ = writeln!(out, "{:<58} {:>9}\n  ({e})", "closed loop, fmpy", "failed");
         }
         None => {
-            let _ = writeln!(out, "{:<62} {:>9}", "closed loop, fmpy", "skipped (no .venv: run tools/test.sh once)");
+            let _ = writeln!(out, "{:<58} {:>9}", "closed loop, fmpy", "skipped (no .venv: run tools/test.sh once)");
         }
     }
     let _ = writeln!(
         out,
-        "{:<62} {:>9} {:>9} {:>16}  0: {}",
+        "{:<58} {:>9} {:>9} {:>9} {:>14} {:>10}  0: {}",
         "heap allocations per step, master side",
         "",
         "",
+        "",
         format!("{per_step:.3}"),
+        "",
         verdict(per_step == 0.0)
     );
     let _ = writeln!(out, "  (whole run {a_full}, half run {a_half}: setup and the trace's one reservation included)");

@@ -30,9 +30,10 @@ fn vrs(fmu: &Fmu, names: &[&str]) -> Vec<u32> {
 
 impl Loop {
     fn new(cf: &Fmu, pf: &Fmu) -> Loop {
-        let (mut ctrl, mut plant) = (instantiate(cf, "controller"), instantiate(pf, "plant"));
+        // h_max = Ts/2: the plant's internal steps do not depend on a communication step
+        // of Ts or Ts/2 (the default h_max = Ts would take one step of Ts, or two of Ts/2)
+        let (mut ctrl, plant) = (instantiate(cf, "controller"), ready_with(pf, "plant", &[("h_max", TS / 2.0)]));
         initialize(&mut ctrl);
-        initialize(&mut plant);
         Loop {
             ctrl,
             plant,

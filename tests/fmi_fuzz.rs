@@ -973,7 +973,14 @@ impl<'a> World<'a> {
         let def = self.def(self.insts[k].which);
         let per = self.insts[k].m.values[def.cost_vr];
         match self.insts[k].which {
-            Which::Plant => (h / per).ceil(),
+            Which::Plant => {
+                // the plant goes below h_max where its cable needs it (the π cable)
+                let mut v = csifoc::fmi2::Values::from_table(def.table);
+                for (i, x) in self.insts[k].m.values.iter().enumerate() {
+                    v.set(i, *x);
+                }
+                (h / csifoc::models::plant::internal_step_bound(&v).unwrap_or(per)).ceil()
+            }
             Which::Controller => (h / per).ceil() + 1.0,
         }
     }

@@ -306,21 +306,26 @@ fn zero_inertia_is_refused_at_exit_initialization_mode_naming_j() {
     run(&mut s, 0.0, H, 3, nothing, nothing);
 }
 
+/// h_max is an upper bound: with the π cable, whose motor-end resonance needs steps of at
+/// most 5.4e-5 s, an h_max of 1e-4 or 1e-3 is accepted and the plant takes its own shorter
+/// internal steps — the same ones, so the same trajectory bit for bit.
 #[test]
-fn too_large_h_max_for_the_pi_cable_is_refused_at_initialization_with_a_message() {
+fn an_h_max_beyond_the_pi_cables_bound_is_accepted_and_the_plant_takes_its_own_steps() {
     let fmu = open_plant();
     let cable = vr(&fmu, "cable_model");
-    let h_max = vr(&fmu, "h_max");
-    let mut s = instantiate(&fmu, "hmax");
-    let st = s.setup_experiment(None, 0.0, Some(STOP_TIME));
-    assert_ok(&s, st, "fmi2SetupExperiment");
-    let st = s.enter_initialization_mode();
-    assert_ok(&s, st, "fmi2EnterInitializationMode");
-    let st = s.set_integer(&[cable], &[1]);
-    assert_ok(&s, st, "fmi2SetInteger(cable_model = 1)");
-    set_reals(&mut s, &[h_max], &[1e-4]);
-    let st = s.exit_initialization_mode();
-    expect_error(&s, st, &["fmi2ExitInitializationMode", "h_max"], "h_max = 1e-4 with cable_model = 1");
+    let vrs = output_vrs(&fmu);
+    let outputs = |h_max: f64| {
+        let mut s = instantiate(&fmu, "hmax");
+        let st = s.set_integer(&[cable], &[1]);
+        assert_ok(&s, st, "fmi2SetInteger(cable_model = 1)");
+        set_reals(&mut s, &[vr(&fmu, "h_max")], &[h_max]);
+        initialize(&mut s);
+        run(&mut s, 0.0, H, 300, drive(Inputs::of(&fmu)), nothing);
+        get_reals(&mut s, &vrs).iter().map(|x| x.to_bits()).collect::<Vec<_>>()
+    };
+    let (a, b) = (outputs(1e-4), outputs(1e-3));
+    assert_eq!(a, b, "h_max = 1e-4 and 1e-3 must both use the π cable's own bound");
+    assert_ne!(a, outputs(2.5e-5), "h_max = 2.5e-5 is below the bound and takes other (four) steps");
 }
 
 /// Reading a parameter back in Initialization Mode must not depend on whether the whole
@@ -460,9 +465,11 @@ fn variable_communication_steps_with_equal_internal_steps_give_the_same_outputs(
     let m = [0.8, -0.1, -0.7];
     let hold = move |s: &mut Slave, _t: f64| inputs.set(s, m, 0.3);
 
-    let mut a = ready_named(&fmu, "coarse");
+    // h_max = 5e-5: both take internal steps of 5e-5 (with the default 1e-4 the coarse run
+    // would take steps of 1e-4)
+    let mut a = ready_with(&fmu, "coarse", &[("h_max", 5e-5)]);
     let ta = run(&mut a, 0.0, 1e-4, 100, hold, nothing);
-    let mut b = ready_named(&fmu, "fine");
+    let mut b = ready_with(&fmu, "fine", &[("h_max", 5e-5)]);
     let tb = run(&mut b, 0.0, 5e-5, 200, hold, nothing);
     assert!((ta - tb).abs() < 1e-15);
     let (ya, yb) = (get_reals(&mut a, &vrs), get_reals(&mut b, &vrs));

@@ -283,8 +283,12 @@ impl ControllerOutputs {
     }
 
     /// The first output that is not finite, with its value.
+    #[inline]
     pub fn first_non_finite(&self) -> Option<(&'static str, f64)> {
-        self.reals().into_iter().find(|(_, v)| !v.is_finite())
+        // every cycle: one pass of multiply-adds (x·0 is NaN for a non-finite x), the names
+        // only when one is found
+        let probe = self.reals().iter().fold(0.0, |acc, (_, v)| acc + v * 0.0);
+        if probe == 0.0 { None } else { self.reals().into_iter().find(|(_, v)| !v.is_finite()) }
     }
 
     /// Replaces every non-finite output by 0.

@@ -175,6 +175,47 @@ pub struct Instance<M: Model> {
     categories: [bool; LogCategory::ALL.len()],
     resource_dir: Option<PathBuf>,
     core: Snapshot<M>,
+    /// The checks of `fmi2Set*` per value reference, compact (from the variable table).
+    rules: Box<[SetRule]>,
+}
+
+/// What `fmi2Set*` checks of one variable, in a few words: the hot path reads only this
+/// and falls back to the declaration (and its messages) when a check fails.
+#[derive(Clone, Copy, Debug)]
+struct SetRule {
+    ty: VarType,
+    /// A parameter or an input.
+    settable: bool,
+    /// A parameter that is not tunable: refused after initialization.
+    fixed: bool,
+    /// `min`, or −∞.
+    lo: f64,
+    /// `max`, or +∞.
+    hi: f64,
+}
+
+impl SetRule {
+    fn of(d: &VarDecl) -> SetRule {
+        SetRule {
+            ty: d.ty,
+            settable: d.is_settable(),
+            fixed: d.causality == Causality::Parameter && d.variability != Variability::Tunable,
+            lo: d.min.unwrap_or(f64::NEG_INFINITY),
+            hi: d.max.unwrap_or(f64::INFINITY),
+        }
+    }
+
+    /// Whether `value` of type `ty` may be stored now (`after_init`: in StepComplete);
+    /// the same verdict as [`Instance::check_settable`] with the type check of `lookup`.
+    #[inline]
+    fn admits(&self, ty: VarType, value: f64, after_init: bool) -> bool {
+        self.ty == ty
+            && self.settable
+            && !(self.fixed && after_init)
+            && value.is_finite()
+            && value >= self.lo
+            && value <= self.hi
+    }
 }
 
 /// `Err(status)` short-circuits an instance function with that status.
@@ -216,6 +257,7 @@ impl<M: Model> Instance<M> {
             sink,
             categories,
             resource_dir: None,
+            rules: table.iter().map(SetRule::of).collect(),
             core: Snapshot {
                 state: FmuState::Instantiated,
                 values: Values::from_table(table),
@@ -533,28 +575,32 @@ impl<M: Model> Instance<M> {
     }
 
     /// In initialization mode, outputs are computed from the current parameters.
-    fn refresh_initial_outputs(&mut self, function: &str) -> Res {
-        if self.core.state == FmuState::InitializationMode {
-            let (model, _log) = self.build_model(function)?;
-            model.write_outputs(&mut self.core.values);
-        }
+    #[cold]
+    #[inline(never)]
+    fn initial_outputs(&mut self, function: &str) -> Res {
+        let (model, _log) = self.build_model(function)?;
+        model.write_outputs(&mut self.core.values);
         Ok(())
     }
 
     /// Refuse an array argument longer than [`MAX_ARRAY_PER_VARIABLE`] elements per
     /// variable before it is read (the ABI calls this before it looks at the array).
+    #[inline]
     pub fn check_array_len(&self, function: &str, what: &str, n: usize) -> Status {
         let limit = MAX_ARRAY_PER_VARIABLE * M::variables().len().max(LogCategory::ALL.len());
-        if n > limit {
-            return self.bad_argument(
-                function,
-                &format!(
-                    "{what} = {n} is more than this FMU accepts in one call ({limit}: {MAX_ARRAY_PER_VARIABLE} per \
-                     variable); the arrays were not read"
-                ),
-            );
-        }
-        Status::Ok
+        if n > limit { self.array_too_long(function, what, n, limit) } else { Status::Ok }
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn array_too_long(&self, function: &str, what: &str, n: usize, limit: usize) -> Status {
+        self.bad_argument(
+            function,
+            &format!(
+                "{what} = {n} is more than this FMU accepts in one call ({limit}: {MAX_ARRAY_PER_VARIABLE} per \
+                 variable); the arrays were not read"
+            ),
+        )
     }
 
     /// `fmi2Get{Real,Integer,Boolean}`: every value reference is checked before any value
@@ -565,13 +611,19 @@ impl<M: Model> Instance<M> {
         self.trace(|| format!("{function}(vr={}, nvr={})", text::ints(vrs), vrs.len()));
         Self::finish((|| {
             self.enter(Call::Get, function)?;
-            let mut any_computed = false;
-            for &vr in vrs {
-                any_computed |= !self.lookup(function, vr, ty)?.is_settable();
-            }
-            // outputs are computed from the parameters only when one is asked for
-            if any_computed {
-                self.refresh_initial_outputs(function)?;
+            if self.core.state == FmuState::InitializationMode {
+                // outputs are computed from the parameters only when one is asked for
+                let mut any_computed = false;
+                for &vr in vrs {
+                    any_computed |= !self.lookup(function, vr, ty)?.is_settable();
+                }
+                if any_computed {
+                    self.initial_outputs(function)?;
+                }
+            } else {
+                for &vr in vrs {
+                    self.lookup(function, vr, ty)?;
+                }
             }
             for (i, &vr) in vrs.iter().enumerate() {
                 write(i, self.core.values.get(vr as usize));
@@ -645,14 +697,23 @@ impl<M: Model> Instance<M> {
         Self::finish((|| {
             let call = if ty == VarType::Real { Call::SetReal } else { Call::SetOther };
             self.enter(call, function)?;
-            for (i, &vr) in vrs.iter().enumerate() {
-                let value = value(i);
-                let decl = self.lookup(function, vr, ty)?;
-                if let Err(s) = self.check_settable(function, vr, decl, value) {
-                    if !value.is_finite() && decl.causality == Causality::Input {
-                        self.invalid_input(decl.name, value);
+            let after_init = self.core.state == FmuState::StepComplete;
+            let rules = &self.rules;
+            let admitted = vrs
+                .iter()
+                .enumerate()
+                .all(|(i, &vr)| rules.get(vr as usize).is_some_and(|r| r.admits(ty, value(i), after_init)));
+            if !admitted {
+                // the declarations say which value was refused and why
+                for (i, &vr) in vrs.iter().enumerate() {
+                    let value = value(i);
+                    let decl = self.lookup(function, vr, ty)?;
+                    if let Err(s) = self.check_settable(function, vr, decl, value) {
+                        if !value.is_finite() && decl.causality == Causality::Input {
+                            self.invalid_input(decl.name, value);
+                        }
+                        return Err(s);
                     }
-                    return Err(s);
                 }
             }
             for (i, &vr) in vrs.iter().enumerate() {

@@ -1,7 +1,9 @@
 //! The averaged CSI-fed PMSM drive of DESIGN.md §3: inputs, outputs, the state equations of
 //! both cable models, the stick/slip and diode regimes, and their integration.
 //!
-//! Integration: each communication step h is cut into n = ceil(h/h_max) equal internal steps.
+//! Integration: each communication step h is cut into n = ceil(h/h_int) equal internal steps,
+//! h_int = [`PlantParams::internal_step_bound`] (h_max, or 3/4 of a period of the fastest
+//! filter/cable mode when that is shorter).
 //! An internal step is one exponential Runge–Kutta step (ETDRK4, `network.rs`): the linear
 //! filter/cable network of each αβ axis is propagated exactly, the rest (DC link and CSI,
 //! back-EMF, torque, mechanics, flux rotation) explicitly, with the regimes held: the
@@ -358,6 +360,20 @@ fn derivative<const N: usize, const M: usize, L: Layout<M>>(
     f
 }
 
+/// The states outside the filter/cable network (both cable models): integrated by the
+/// classic RK4 stages of [`etd_rk4`], the network's by its exponential.
+const SLOW: [usize; 5] = [I_DC, W_M, PSI_A, PSI_B, THETA];
+
+/// x + a·k on the [`SLOW`] states (the network's are set by the caller).
+#[inline(always)]
+fn slow_axpy<const N: usize>(x: &[f64; N], a: f64, k: &[f64; N]) -> [f64; N] {
+    let mut y = *x;
+    for i in SLOW {
+        y[i] += a * k[i];
+    }
+    y
+}
+
 /// x + a·k, element-wise.
 #[inline(always)]
 fn axpy<const N: usize>(x: &[f64; N], a: f64, k: &[f64; N]) -> [f64; N] {
@@ -385,23 +401,70 @@ fn rk4<const N: usize>(x: &[f64; N], dt: f64, f: impl Fn(&[f64; N]) -> [f64; N])
     y
 }
 
-/// A n for a forcing n of one axis (state indices `idx`) that is zero outside the block
-/// positions [`Layout::FORCED`].
+/// One network quantity on both axes (α, β): the two axes share every matrix, so each
+/// product is computed for both at once (two lanes of one vector register).
+type Pair = [f64; 2];
+
+/// The network block z of both axes.
 #[inline(always)]
-fn forced_product<const N: usize, const M: usize, L: Layout<M>>(a: &Block, n: &[f64; N], idx: &[usize; M]) -> [f64; M] {
-    let mut y = [0.0; M];
-    for k in L::FORCED {
-        let nk = n[idx[k]];
-        for (i, yi) in y.iter_mut().enumerate() {
-            *yi += a[i][k] * nk;
+fn gather_pairs<const N: usize, const M: usize, L: Layout<M>>(x: &[f64; N]) -> [Pair; M] {
+    let mut z = [[0.0; 2]; M];
+    for (k, zk) in z.iter_mut().enumerate() {
+        *zk = [x[L::ALPHA[k]], x[L::BETA[k]]];
+    }
+    z
+}
+
+/// Write the network block z of both axes into the state vector.
+#[inline(always)]
+fn scatter_pairs<const N: usize, const M: usize, L: Layout<M>>(y: &mut [f64; N], z: &[Pair; M]) {
+    for (k, zk) in z.iter().enumerate() {
+        (y[L::ALPHA[k]], y[L::BETA[k]]) = (zk[0], zk[1]);
+    }
+}
+
+/// z ↦ A z on the top-left M×M block, both axes.
+#[inline(always)]
+fn mat_vec_pairs<const M: usize>(a: &Block, z: &[Pair; M]) -> [Pair; M] {
+    let mut y = [[0.0; 2]; M];
+    for (i, yi) in y.iter_mut().enumerate() {
+        for (j, zj) in z.iter().enumerate() {
+            yi[0] += a[i][j] * zj[0];
+            yi[1] += a[i][j] * zj[1];
         }
     }
     y
 }
 
+/// A n for a forcing n (both axes) that is zero outside the block positions
+/// [`Layout::FORCED`].
+#[inline(always)]
+fn forced_pairs<const N: usize, const M: usize, L: Layout<M>>(a: &Block, n: &[f64; N]) -> [Pair; M] {
+    let mut y = [[0.0; 2]; M];
+    for k in L::FORCED {
+        let nk = [n[L::ALPHA[k]], n[L::BETA[k]]];
+        for (i, yi) in y.iter_mut().enumerate() {
+            yi[0] += a[i][k] * nk[0];
+            yi[1] += a[i][k] * nk[1];
+        }
+    }
+    y
+}
+
+/// u + v, element-wise, both axes.
+#[inline(always)]
+fn add_pairs<const M: usize>(u: &[Pair; M], v: &[Pair; M]) -> [Pair; M] {
+    let mut y = *u;
+    for (yk, vk) in y.iter_mut().zip(v) {
+        yk[0] += vk[0];
+        yk[1] += vk[1];
+    }
+    y
+}
+
 /// One exponential RK4 step (Cox–Matthews ETDRK4, coefficients `e` for this step length
-/// `dt`): classic RK4 for the states outside the network, and for each axis' network block
-/// z: a = E½ z + Q n(x), b = E½ z + Q n(a), c = E½ a + Q (2 n(b) − n(x)),
+/// `dt`): classic RK4 for the states outside the network ([`SLOW`]), and for the network
+/// block z of both axes: a = E½ z + Q n(x), b = E½ z + Q n(a), c = E½ a + Q (2 n(b) − n(x)),
 /// z⁺ = E z + F₁ n(x) + F₂ (n(a) + n(b)) + F₃ n(c).
 #[inline(always)]
 fn etd_rk4<const N: usize, const M: usize, L: Layout<M>>(
@@ -413,62 +476,45 @@ fn etd_rk4<const N: usize, const M: usize, L: Layout<M>>(
     r: Regime,
 ) -> [f64; N] {
     let f = |s: &[f64; N], out: &mut [f64; N]| forcing_into::<N, M, L>(c, d, r, s, out);
-    let axes = [&L::ALPHA, &L::BETA];
     let half = 0.5 * dt;
     let (mut n_x, mut n_a, mut n_b, mut n_c) = ([0.0; N], [0.0; N], [0.0; N], [0.0; N]);
     f(x, &mut n_x);
+    let z = gather_pairs::<N, M, L>(x);
     // a = E½ z + Q n(x)
-    let mut a = axpy(x, half, &n_x);
-    let mut e_half_z = [[0.0; M]; 2];
-    for (ax, idx) in axes.into_iter().enumerate() {
-        e_half_z[ax] = mat_vec(&e.e_half, &gather(x, idx));
-        let qn = forced_product::<N, M, L>(&e.q, &n_x, idx);
-        for (k, &i) in idx.iter().enumerate() {
-            a[i] = e_half_z[ax][k] + qn[k];
-        }
-    }
+    let mut a = slow_axpy(x, half, &n_x);
+    let e_half_z = mat_vec_pairs(&e.e_half, &z);
+    let z_a = add_pairs(&e_half_z, &forced_pairs::<N, M, L>(&e.q, &n_x));
+    scatter_pairs::<N, M, L>(&mut a, &z_a);
     f(&a, &mut n_a);
     // b = E½ z + Q n(a)
-    let mut b = axpy(x, half, &n_a);
-    for (ax, idx) in axes.into_iter().enumerate() {
-        let qn = forced_product::<N, M, L>(&e.q, &n_a, idx);
-        for (k, &i) in idx.iter().enumerate() {
-            b[i] = e_half_z[ax][k] + qn[k];
-        }
-    }
+    let mut b = slow_axpy(x, half, &n_a);
+    scatter_pairs::<N, M, L>(&mut b, &add_pairs(&e_half_z, &forced_pairs::<N, M, L>(&e.q, &n_a)));
     f(&b, &mut n_b);
     // c = E½ a + Q (2 n(b) − n(x))
-    let mut cc = axpy(x, dt, &n_b);
+    let mut cc = slow_axpy(x, dt, &n_b);
     let mut n_bx = [0.0; N];
-    for i in 0..N {
-        n_bx[i] = 2.0 * n_b[i] - n_x[i];
-    }
-    for idx in axes {
-        let ez = mat_vec(&e.e_half, &gather(&a, idx));
-        let qn = forced_product::<N, M, L>(&e.q, &n_bx, idx);
-        for (k, &i) in idx.iter().enumerate() {
-            cc[i] = ez[k] + qn[k];
+    let mut n_ab = [0.0; N];
+    for k in L::FORCED {
+        for i in [L::ALPHA[k], L::BETA[k]] {
+            n_bx[i] = 2.0 * n_b[i] - n_x[i];
+            n_ab[i] = n_a[i] + n_b[i];
         }
     }
+    scatter_pairs::<N, M, L>(
+        &mut cc,
+        &add_pairs(&mat_vec_pairs(&e.e_half, &z_a), &forced_pairs::<N, M, L>(&e.q, &n_bx)),
+    );
     f(&cc, &mut n_c);
     let sixth = dt / 6.0;
     let mut y = *x;
-    let mut n_ab = [0.0; N];
-    for i in 0..N {
-        n_ab[i] = n_a[i] + n_b[i];
+    for i in SLOW {
         // x + dt/6 (n(x) + 2 n(a) + 2 n(b) + n(c))
-        y[i] += sixth * (n_x[i] + 2.0 * n_ab[i] + n_c[i]);
+        y[i] += sixth * (n_x[i] + 2.0 * (n_a[i] + n_b[i]) + n_c[i]);
     }
     // z⁺ = E z + F₁ n(x) + F₂ (n(a) + n(b)) + F₃ n(c)
-    for idx in axes {
-        let ez = mat_vec(&e.e, &gather(x, idx));
-        let f1 = forced_product::<N, M, L>(&e.f1, &n_x, idx);
-        let f2 = forced_product::<N, M, L>(&e.f2, &n_ab, idx);
-        let f3 = forced_product::<N, M, L>(&e.f3, &n_c, idx);
-        for (k, &i) in idx.iter().enumerate() {
-            y[i] = ez[k] + f1[k] + f2[k] + f3[k];
-        }
-    }
+    let ez_f1 = add_pairs(&mat_vec_pairs(&e.e, &z), &forced_pairs::<N, M, L>(&e.f1, &n_x));
+    let with_f2 = add_pairs(&ez_f1, &forced_pairs::<N, M, L>(&e.f2, &n_ab));
+    scatter_pairs::<N, M, L>(&mut y, &add_pairs(&with_f2, &forced_pairs::<N, M, L>(&e.f3, &n_c)));
     y
 }
 
@@ -597,6 +643,8 @@ struct DerivedData {
     c: Coeffs,
     a: Block,
     event_step: f64,
+    /// [`PlantParams::internal_step_bound`].
+    step_bound: f64,
     etd: [Option<(u64, EtdCoeffs)>; 2],
     next: usize,
 }
@@ -608,18 +656,25 @@ impl PartialEq for Derived {
 }
 
 impl Derived {
-    /// The derived data, with the ETD coefficients for internal steps of length `dt`
-    /// (computed on a miss) as the second element.
-    fn get(&mut self, params: &PlantParams, dt: f64) -> (&DerivedData, usize) {
-        let data = self.0.get_or_insert_with(|| {
+    /// The derived data (computed on first use).
+    fn data(&mut self, params: &PlantParams) -> &mut DerivedData {
+        self.0.get_or_insert_with(|| {
             Box::new(DerivedData {
                 c: Coeffs::new(params),
                 a: network_matrix(params),
                 event_step: params.event_step(),
+                step_bound: params.internal_step_bound(),
                 etd: [None, None],
                 next: 0,
             })
-        });
+        })
+    }
+
+    /// The derived data, with the ETD coefficients for internal steps of length `dt`
+    /// (computed on a miss) as the second element.
+    fn get(&mut self, params: &PlantParams, dt: f64) -> (&DerivedData, usize) {
+        self.data(params);
+        let Some(data) = self.0.as_deref_mut() else { unreachable!("Derived::data fills it") };
         let key = dt.to_bits();
         let slot = match data.etd.iter().position(|e| e.is_some_and(|(k, _)| k == key)) {
             Some(slot) => slot,
@@ -738,12 +793,23 @@ impl Plant {
         let _ = self.try_step(inputs, h);
     }
 
+    /// Internal steps of a step `h`: n = ceil(h / h_int) (at least 1), h_int =
+    /// [`PlantParams::internal_step_bound`], h/h_int taken with a relative slack of 1e-9 so
+    /// that exact multiples are not split into one step more. A step with an event adds a
+    /// bounded number of short pieces.
+    pub fn internal_steps(&self, h: f64) -> u64 {
+        let bound = match &self.derived.0 {
+            Some(data) => data.step_bound,
+            None => self.params.internal_step_bound(),
+        };
+        substeps(h, bound)
+    }
+
     /// Advance by `h` > 0 with the inputs held over the step (zero-order hold).
     ///
-    /// The step is cut into n = ceil(h / h_max) equal internal steps (h/h_max taken with a
-    /// relative slack of 1e-9 so that exact multiples are not split into one step more),
-    /// each an exponential RK4 step, or shorter RK4 pieces around an event (module doc), so
-    /// the internal step never exceeds h_max. Any h works (1e-7 .. 1 s); h ≤ 0 or
+    /// The step is cut into n = [`Plant::internal_steps`]`(h)` equal internal steps, each an
+    /// exponential RK4 step, or shorter RK4 pieces around an event (module doc), so the
+    /// internal step never exceeds h_max. Any h works (1e-7 .. 1 s); h ≤ 0 or
     /// non-finite leaves the plant unchanged. A non-finite input is refused, naming it, and
     /// leaves the plant unchanged.
     pub fn try_step(&mut self, inputs: &PlantInputs, h: f64) -> Result<(), PlantError> {
@@ -755,7 +821,7 @@ impl Plant {
         if limited {
             self.limit_count += 1;
         }
-        let n = substeps(h, self.params.h_max);
+        let n = substeps(h, self.derived.data(&self.params).step_bound);
         let dt = h / n as f64;
         let (data, slot) = self.derived.get(&self.params, dt);
         let (c, a, e) = (&data.c, &data.a, data.etd(slot));
@@ -860,4 +926,26 @@ fn inverse_clarke(x_alpha: f64, x_beta: f64) -> (f64, f64, f64) {
     let half_alpha = 0.5 * x_alpha;
     let k_beta = 0.5 * SQRT_3 * x_beta;
     (x_alpha, -half_alpha + k_beta, -half_alpha - k_beta)
+}
+
+#[cfg(test)]
+mod layout_tests {
+    use super::super::state::{N_PI, N_SERIES};
+    use super::*;
+
+    /// Every state is integrated exactly once per stage: by the classic RK4 part ([`SLOW`])
+    /// or by the network exponential of one axis.
+    fn partition<const M: usize, L: Layout<M>>(n: usize) {
+        let mut seen = vec![0; n];
+        for i in SLOW.iter().chain(&L::ALPHA).chain(&L::BETA) {
+            seen[*i] += 1;
+        }
+        assert!(seen.iter().all(|&c| c == 1), "{seen:?}");
+    }
+
+    #[test]
+    fn slow_and_network_states_partition_the_state_vector_of_both_cables() {
+        partition::<2, Series>(N_SERIES);
+        partition::<4, Pi>(N_PI);
+    }
 }

@@ -67,9 +67,12 @@ pub const H_MAX_MIN: f64 = 1e-7;
 const RK4_STABILITY_LIMIT: f64 = 2.78;
 
 /// The exponential integrator propagates the linear network exactly, but its explicit
-/// stages (h/2 apart) must still sample the fastest network mode at the Nyquist rate:
-/// `h_max` times its angular frequency must stay below 2π (one step per period).
-const NYQUIST_LIMIT: f64 = TAU;
+/// stages (h/2 apart) must still sample the fastest network mode: an internal step times
+/// its angular frequency stays below 3π/2 (four steps per three periods). The error grows
+/// as (h ω)⁴; at 3π/2 the π cable with the defaults (ω ≈ 8.8e4 rad/s, steps ≤ 5.4e-5 s)
+/// stays within half of the 1e-5-of-range accuracy contract against the reference plant,
+/// where a whole period per step (2π) exceeded it (1.9e-5 in the torque).
+const NETWORK_STEP_LIMIT: f64 = 0.75 * TAU;
 
 /// Internal steps that contain an event (stick/slip, diode) are redone with classic RK4 in
 /// pieces of at most this many inverse fastest-mode rates (one-step error ≈ 0.25⁵/120 ≈ 1e-5
@@ -142,8 +145,9 @@ pub struct PlantParams {
     /// `cable_model` (–): cable representation (0 series, 1 π section).
     pub cable_model: CableModel,
     /// `h_max` (s): upper bound on the internal integration step. The plant takes
-    /// ceil(h/h_max) equal exponential-RK4 steps per communication step h, and smaller ones
-    /// where an event (stick/slip, diode) falls inside one.
+    /// ceil(h/h_int) equal exponential-RK4 steps per communication step h, with h_int =
+    /// [`PlantParams::internal_step_bound`] (h_max, or less where the network's fastest mode
+    /// needs it), and shorter pieces where an event (stick/slip, diode) falls inside one.
     pub h_max: f64,
 }
 
@@ -169,7 +173,7 @@ impl Default for PlantParams {
             r_dc: 0.1,
             theta0: 0.3,
             cable_model: CableModel::Series,
-            h_max: 5e-5,
+            h_max: 1e-4,
         }
     }
 }
@@ -230,16 +234,6 @@ pub enum PlantError {
         /// Largest stable `h_max` (s) for these parameters (estimate).
         limit: f64,
         /// Rate of the explicit couplings (rad/s).
-        rate: f64,
-    },
-    /// `h_max` is longer than one period of the fastest filter/cable mode (the π cable's
-    /// motor-end `C_c/2` resonates at > 10 kHz with the defaults).
-    StepAliased {
-        /// The refused `h_max` (s).
-        value: f64,
-        /// Largest accepted `h_max` (s) for these parameters.
-        limit: f64,
-        /// Fastest mode estimate (rad/s).
         rate: f64,
     },
     /// The network is so fast that even [`H_MAX_MIN`] cannot resolve it.
@@ -323,7 +317,7 @@ fn describe(name: &str) -> (&'static str, &'static str, &'static str) {
             "the initial electrical rotor angle",
             "set theta0 to the rotor's electrical angle at t = 0 (0.3 rad by default)",
         ),
-        "h_max" => ("s", "the largest internal step", "set h_max to 5e-5 s (the default) or smaller"),
+        "h_max" => ("s", "the largest internal step", "set h_max to 1e-4 s (the default) or smaller"),
         _ => ("", "the parameter", "check the parameter table in DESIGN.md §3"),
     }
 }
@@ -361,20 +355,14 @@ impl fmt::Display for PlantError {
             PlantError::StepTooCoarse { value } => write!(
                 f,
                 "h_max = {value} s: the largest internal step must be <= {H_MAX_LIMIT} s \
-                 to resolve the filter and cable dynamics; set h_max to 5e-5 s (the \
+                 to resolve the filter and cable dynamics; set h_max to 1e-4 s (the \
                  default) or smaller"
             ),
             PlantError::StepUnstable { value, limit, rate } => write!(
                 f,
                 "h_max = {value} s: too coarse for the DC-link and electromechanical couplings \
                  (about {rate:.3e} rad/s with these parameters), the integration would diverge; \
-                 set h_max to at most {limit:.2e} s (5e-5 s by default)"
-            ),
-            PlantError::StepAliased { value, limit, rate } => write!(
-                f,
-                "h_max = {value} s: longer than one period of the fastest filter/cable mode \
-                 (about {rate:.3e} rad/s with these parameters), which the internal steps must \
-                 resolve; set h_max to at most {limit:.2e} s (5e-5 s by default)"
+                 set h_max to at most {limit:.2e} s (1e-4 s by default)"
             ),
             PlantError::NetworkTooFast { rate } => write!(
                 f,
@@ -436,7 +424,7 @@ impl PlantParams {
     /// `L_s`, `L_c`, `L_dc`, `C_o`, `psi_f`, `J`, `V_grid`, `f_grid`, `h_max` ≤ 0; `C_c` < 0
     /// (≤ 0 with `cable_model = 1`); `pole_pairs` = 0; any value outside [`ranges`];
     /// `h_max` > [`H_MAX_LIMIT`]; an `h_max` with which the explicit couplings would be
-    /// unstable or that is longer than a period of the fastest network mode.
+    /// unstable (at the internal step the plant takes).
     pub fn validate(&self) -> Result<(), PlantError> {
         for (name, value, _) in self.reals() {
             if !value.is_finite() {
@@ -498,14 +486,11 @@ impl PlantParams {
             return Err(PlantError::OutOfRange { name: "pole_pairs", value: pole_pairs, min, max });
         }
         let rate = self.fastest_rate();
-        if H_MAX_MIN * rate > NYQUIST_LIMIT {
+        if H_MAX_MIN * rate > NETWORK_STEP_LIMIT {
             return Err(PlantError::NetworkTooFast { rate });
         }
-        if self.h_max * rate > NYQUIST_LIMIT {
-            return Err(PlantError::StepAliased { value: self.h_max, limit: NYQUIST_LIMIT / rate, rate });
-        }
         let explicit = self.explicit_rate();
-        if self.h_max * explicit > RK4_STABILITY_LIMIT {
+        if self.internal_step_bound() * explicit > RK4_STABILITY_LIMIT {
             return Err(PlantError::StepUnstable {
                 value: self.h_max,
                 limit: RK4_STABILITY_LIMIT / explicit,
@@ -513,6 +498,14 @@ impl PlantParams {
             });
         }
         Ok(())
+    }
+
+    /// Longest internal step the plant takes (s): `h_max`, or 3/4 of a period of the fastest
+    /// filter/cable mode ([`NETWORK_STEP_LIMIT`] over its rate) when that is shorter — the plant
+    /// goes below `h_max` on its own where the network needs it (the π cable's motor-end
+    /// `C_c/2` resonates at > 10 kHz with the defaults: 5.4e-5 s there).
+    pub fn internal_step_bound(&self) -> f64 {
+        self.h_max.min(NETWORK_STEP_LIMIT / self.fastest_rate())
     }
 
     /// Longest classic-RK4 piece (s) for the internal steps that contain an event:

@@ -105,8 +105,13 @@ fn defaults_equal_design_table() {
     assert_eq!(p.theta0, 0.3);
     assert_eq!(p.cable_model, CableModel::Series);
     // h_max is an upper bound on the internal step (DESIGN §3 as redefined by the speed
-    // issue): 5e-5 s gives two exponential-RK4 steps per 100 µs communication step.
-    assert_eq!(p.h_max, 5e-5);
+    // issue): 1e-4 s gives one exponential-RK4 step per 100 µs communication step for the
+    // series cable; the π cable goes below it on its own (two steps, its bound 5.4e-5 s).
+    assert_eq!(p.h_max, 1e-4);
+    assert_eq!(Plant::new(p.clone()).unwrap().internal_steps(1e-4), 1);
+    let pi = params_with(CableModel::Pi);
+    assert!((pi.internal_step_bound() - 5.4e-5).abs() < 0.1e-5, "{}", pi.internal_step_bound());
+    assert_eq!(Plant::new(pi).unwrap().internal_steps(1e-4), 2);
     assert_eq!(p.validate(), Ok(()));
     assert_eq!(params_with(CableModel::Pi).validate(), Ok(()));
 }
@@ -170,11 +175,6 @@ fn validate_refuses_each_bad_parameter_with_a_message_naming_it() {
             p.cable_model = CableModel::Pi;
             p.c_c = 0.0;
         }),
-        // Longer than one period of the π cable's motor-end resonance (limit ≈ 7.2e-5 s).
-        ("h_max", |p| {
-            p.cable_model = CableModel::Pi;
-            p.h_max = 1e-4;
-        }),
         // below the smallest h_max (a step's work would be unbounded)
         ("h_max", |p| p.h_max = 5e-324),
         ("h_max", |p| p.h_max = 0.99e-7),
@@ -223,9 +223,10 @@ fn validate_refuses_each_bad_parameter_with_a_message_naming_it() {
         |p| p.t_break = 0.0,
         |p| p.c_c = 0.0,
         |p| p.h_max = 1e-3,
+        // longer than a period of the π cable's motor-end resonance: the plant goes below it
         |p| {
             p.cable_model = CableModel::Pi;
-            p.h_max = 7e-5;
+            p.h_max = 1e-3;
         },
         |p| p.theta0 = -10.0,
         |p| p.h_max = H_MAX_MIN,
@@ -435,6 +436,7 @@ fn step_uses_ceil_h_over_h_max_equal_internal_steps() {
             .zip(bits(&ob).iter())
             .all(|(x, y)| rel_close(f64::from_bits(*x), f64::from_bits(*y), 1e-12, 1e-12))
     };
+    let base = Plant::new(PlantParams { h_max: 5e-5, ..base.params().clone() }).unwrap();
     // One step(1e-4) = 2 internal steps of h_max = 5e-5 = two step(5e-5).
     let (mut a, mut b) = (base.clone(), base.clone());
     a.step(&inputs, 1e-4);
@@ -519,11 +521,13 @@ fn trace_error(a: &[PlantOutputs], b: &[PlantOutputs]) -> [(&'static str, f64); 
     })
 }
 
-/// The exponential RK4 at the default h_max against the same plant at h_max = 1e-6 (50×
-/// finer, error ~50⁴ times smaller): the open-loop drag with a breakaway, a load step and
-/// the diode clamp agrees to 2e-6 of each signal's range, for both cables.
+/// The exponential RK4 at the default h_max against the same plant at h_max = 1e-6 (100×
+/// finer for the series cable, 50× for π): the open-loop drag with a breakaway, a load step
+/// and the diode clamp agrees to 1e-5 of each signal's range (the accuracy contract), for
+/// both cables (measured: ≤ 5.4e-6, in i_dc of the series cable, whose one 100 µs step
+/// carries the DC-link mode; ≤ 4e-7 for π).
 #[test]
-fn default_internal_step_agrees_with_a_fifty_times_finer_one() {
+fn default_internal_step_agrees_with_a_much_finer_one() {
     for model in [CableModel::Series, CableModel::Pi] {
         let trace = |h_max: f64| {
             let mut plant = Plant::new(PlantParams { h_max, ..params_with(model) }).unwrap();
@@ -540,11 +544,11 @@ fn default_internal_step_agrees_with_a_fifty_times_finer_one() {
             }
             out
         };
-        let (coarse, fine) = (trace(5e-5), trace(1e-6));
+        let (coarse, fine) = (trace(PlantParams::default().h_max), trace(1e-6));
         assert!(fine.iter().any(|o| o.i_dc == 0.0), "{model:?}: the run must clamp i_dc");
         for (name, rel) in trace_error(&coarse, &fine) {
             println!("{model:?} {name}: {rel:.2e} of range");
-            assert!(rel < 2e-6, "{model:?} {name}: {rel:.3e} of range");
+            assert!(rel < 1e-5, "{model:?} {name}: {rel:.3e} of range");
         }
     }
 }
@@ -714,12 +718,13 @@ fn initial_outputs_that_are_not_finite_are_refused_naming_their_parameters() {
     }
 }
 
-/// The extreme accepted internal steps are workable: h_max = 1e-3 (series) and the largest
-/// the π cable accepts stay stable and close to the default over a 1.5 s drag; the smallest,
+/// The extreme accepted internal steps are workable: h_max = 1e-3 (series, and π, where the
+/// plant goes below it to its own bound) stays stable and close to h_max = 5e-5 over a 1.5 s
+/// drag; the smallest,
 /// 1e-7, takes a bounded number of internal steps (1000 per 100 µs) and returns.
 #[test]
 fn the_extreme_accepted_internal_steps_are_workable() {
-    for (model, h_max) in [(CableModel::Series, 1e-3), (CableModel::Pi, 7e-5)] {
+    for (model, h_max) in [(CableModel::Series, 1e-3), (CableModel::Pi, 1e-3)] {
         let speeds = |h_max: f64| {
             let mut plant = Plant::new(PlantParams { h_max, ..params_with(model) }).unwrap();
             let mut v = Vec::new();

@@ -82,6 +82,18 @@ pub fn ready_named(fmu: &Fmu, name: &str) -> Slave {
     s
 }
 
+/// [`ready_named`] with real parameters set (by name) before initialization.
+pub fn ready_with(fmu: &Fmu, name: &str, params: &[(&str, f64)]) -> Slave {
+    let mut s = instantiate(fmu, name);
+    for (p, v) in params {
+        let vr = fmu.variable(p).unwrap_or_else(|e| panic!("{e}")).vr;
+        let st = s.set_real(&[vr], &[*v]);
+        assert_ok(&s, st, &format!("fmi2SetReal({p} = {v})"));
+    }
+    initialize(&mut s);
+    s
+}
+
 /// fmi2SetupExperiment(start 0, stop [`STOP_TIME`]), Enter- and ExitInitializationMode.
 pub fn initialize(s: &mut Slave) {
     let st = s.setup_experiment(None, 0.0, Some(STOP_TIME));

@@ -72,7 +72,7 @@ DEFAULT_PARAMS: Dict[str, float] = {
     "R_dc": 0.1,
     "theta0": 0.3,
     "cable_model": 0,
-    "h_max": 5e-5,
+    "h_max": 1e-4,
 }
 
 #: FMU input names and their start values.

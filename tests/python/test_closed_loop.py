@@ -172,19 +172,20 @@ def test_paper_reference_plant_reaches_the_papers_figures_and_beats_the_baseline
 
 # --------------------------------------------------------- two FMUs: fmpy
 # Tolerances of the agreement fmpy (plant FMU) vs reference plant, same Gauss–Seidel
-# rule. The plant FMU integrates with fixed steps h_max = 5 µs, the reference with
-# DOP853 at rtol 1e-9 and exact events (stiction breakaway, i_dc clamp); the controller
-# is the same binary. Measured on the paper scenario (controller of 13 Dec): trace
-# deviations ≤ 0.007 rpm (largest around the rotor's breakaway at 0.5–0.6 s), ≤ 5e-4 A in
-# i_q, ≤ 2e-5 A in i_dc, ≤ 8e-5 rad in theta_e; figures equal to ≤ 1e-5 rpm, 1e-6 A,
-# 2e-7°, t_conv to the sample, mode switches on the same samples. The tolerances below
-# are about 7× the trace deviations (so a P&O decision flipped by the plant's round-off
-# — which would change the trajectory by far more — would show), well below the figures'
-# own scale (11 rpm, 0.09 A, 2°).
-FMPY_FIGURE_TOL = {"dn_t12": 0.05, "dn_t23": 0.05, "dn_switch": 0.05, "di_osc": 0.005,
-                   "t_conv": 2 * H + 1e-9, "angle_err": 0.02}
-FMPY_TRACE_TOL = {"speed": 0.05, "i_d": 0.005, "i_q": 0.005, "i_dc": 0.005,
-                  "theta_e": 1e-3, "theta_ctrl": 1e-3}
+# rule. The plant FMU integrates with its exponential RK4 (default h_max = 1e-4 s: one
+# internal step per 100 µs communication step), the reference with DOP853 at rtol 1e-9
+# and exact events (stiction breakaway, i_dc clamp); the controller is the same binary.
+# The accuracy contract: every recorded signal within 1e-5 of its range over the run, mode
+# switches on the same samples. Measured on the paper scenario (15 Dec): ≤ 6.4e-5 rpm in
+# speed (2e-7 of its range), ≤ 4.1e-5 A in i_q, ≤ 7e-6 rad in theta_est, ≤ 3.3e-4 rpm in
+# speed_est (its first 0.6 s of I-f); a P&O decision flipped by the plant's error would
+# change the trajectory by far more. The figures agree to ≤ 1e-4 rpm, t_conv to the
+# sample; di_osc (~1e-8 A) and angle_err (~0.005°) are at their numerical floor, so
+# they are compared in absolute terms, well below the figures' own scale (11 rpm,
+# 0.09 A, 2°).
+FMPY_FIGURE_TOL = {"dn_t12": 0.01, "dn_t23": 0.01, "dn_switch": 0.01, "di_osc": 1e-6,
+                   "t_conv": 2 * H + 1e-9, "angle_err": 0.002}
+TRACE_TOL_OF_RANGE = 1e-5
 
 
 def test_paper_two_fmus_in_fmpy_agree_with_the_reference_plant(fmpy_runs, reference_runs):
@@ -202,8 +203,10 @@ def test_paper_two_fmus_in_fmpy_agree_with_the_reference_plant(fmpy_runs, refere
         print_deviations(f"{k}: fmpy 2 FMUs vs reference plant", dev)
         compare_figures(rows[f"fmpy 2 FMUs {k}"], rows[f"reference plant {k}"], FMPY_FIGURE_TOL,
                         f"{k}, fmpy vs reference")
-        bad = [f"{n}: {dev[n][0]:.3g} at {dev[n][1]:.4f} s > {tol:g}"
-               for n, tol in FMPY_TRACE_TOL.items() if dev[n][0] > tol]
+        ref = reference_runs[k]
+        ranges = {n: (2 * np.pi if n.startswith("theta") else float(np.ptp(ref[n]))) for n in dev}
+        bad = [f"{n}: {dev[n][0]:.3g} at {dev[n][1]:.4f} s > {TRACE_TOL_OF_RANGE:g} x range {ranges[n]:.4g}"
+               for n in dev if dev[n][0] > TRACE_TOL_OF_RANGE * ranges[n]]
         assert not bad, f"{k}, fmpy vs reference traces: " + "; ".join(bad)
         s_f, s_r = mode_segments(fmpy_runs[k]), mode_segments(reference_runs[k])
         assert [m for m, _ in s_f] == [m for m, _ in s_r]

@@ -9,12 +9,10 @@
 //! hold any logic of its own: the calling sequence and all checks live in `instance.rs`.
 //!
 //! Handles. The `fmi2Component` and `fmi2FMUstate` values handed to the importer are not
-//! addresses but tokens, never reused within a process: the model's tag (a hash of its
-//! model identifier) in the top 24 bits, the kind (component or state) in bit 39 and a
-//! counter below. A per-library registry maps each live token to its box; every call
-//! looks the token up before anything is dereferenced, so a freed handle (even when the
-//! allocator hands the same address out again), a handle of another FMU loaded in the
-//! same process, of another kind, or garbage is refused with `fmi2Error`.
+//! addresses but tokens (`handles.rs`: model tag, kind, generation, slot). Every call
+//! looks the token up, without a lock, before anything is dereferenced, so a freed handle
+//! (even when the allocator hands the same address out again), a handle of another FMU
+//! loaded in the same process, of another kind, or garbage is refused with `fmi2Error`.
 //!
 //! Panics. A panic inside an `fmi2*` call is caught before it reaches the importer and
 //! becomes `fmi2Error` with the message logged through the importer's logger only. A
@@ -24,13 +22,10 @@
 //! keeps its own hook for its own panics.
 
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::any::TypeId;
 use std::cell::{Cell, RefCell};
-use std::collections::HashMap;
 use std::ffi::{CStr, CString, c_char, c_int, c_uint, c_void};
 use std::panic::{AssertUnwindSafe, catch_unwind};
-use std::sync::atomic::{AtomicU64, Ordering};
-use std::sync::{Once, OnceLock, PoisonError, RwLock};
+use std::sync::Once;
 
 use super::instance::{Call, Instance, LogSink, Snapshot, Status};
 use super::model::Model;
@@ -64,96 +59,15 @@ pub struct Fmi2CallbackFunctions {
     pub component_environment: *mut c_void,
 }
 
-const _: () = assert!(usize::BITS == 64, "handles are 64-bit tokens");
+mod handles;
 
-/// What a handle stands for.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Kind {
-    Component = 0,
-    State = 1,
-}
+#[cfg(test)]
+use handles::model_tag;
+use handles::{Kind, lookup, register, unregister};
 
-/// A live handle: the address of its box and the model it belongs to.
-struct Entry {
-    addr: usize,
-    model: TypeId,
-    kind: Kind,
-    /// For a state: the token of the component that made it (fmi2FreeInstance frees it).
-    owner: u64,
-}
-
-const TAG_BITS: u32 = 24;
-const KIND_SHIFT: u32 = 39;
-const COUNTER_MASK: u64 = (1 << KIND_SHIFT) - 1;
-
-/// Hasher of the registry's keys. The tokens are unique and not chosen by the importer
-/// (a forged one is simply not found), so they need no DoS-resistant hash: a multiply and
-/// a shift spread the counter bits, where SipHash would cost more than the rest of the
-/// lookup done on every call.
-#[derive(Default)]
-struct TokenHasher(u64);
-
-impl std::hash::Hasher for TokenHasher {
-    fn finish(&self) -> u64 {
-        self.0
-    }
-
-    fn write(&mut self, bytes: &[u8]) {
-        for &b in bytes {
-            self.0 = (self.0.rotate_left(8) ^ u64::from(b)).wrapping_mul(0x9e37_79b9_7f4a_7c15);
-        }
-    }
-
-    fn write_u64(&mut self, n: u64) {
-        let x = (self.0 ^ n).wrapping_mul(0x9e37_79b9_7f4a_7c15);
-        self.0 = x ^ (x >> 29);
-    }
-}
-
-type Registry = HashMap<u64, Entry, std::hash::BuildHasherDefault<TokenHasher>>;
-
-fn registry() -> &'static RwLock<Registry> {
-    static REGISTRY: OnceLock<RwLock<Registry>> = OnceLock::new();
-    REGISTRY.get_or_init(|| RwLock::new(Registry::default()))
-}
-
-/// The model's tag: 24 bits of the FNV-1a hash of its model identifier, so two FMUs of
-/// this layer loaded in one process hand out different tokens.
-fn model_tag<M: Model>() -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for b in M::info().model_identifier.bytes() {
-        h ^= u64::from(b);
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
-    }
-    (h ^ (h >> 32)) & ((1 << TAG_BITS) - 1)
-}
-
-/// Register a box and return its new token (never 0, never handed out before).
-fn register<M: Model>(kind: Kind, addr: usize, owner: u64) -> *mut c_void {
-    static NEXT: AtomicU64 = AtomicU64::new(0);
-    let n = NEXT.fetch_add(1, Ordering::Relaxed) % COUNTER_MASK + 1;
-    let token = (model_tag::<M>() << (KIND_SHIFT + 1)) | ((kind as u64) << KIND_SHIFT) | n;
-    registry()
-        .write()
-        .unwrap_or_else(PoisonError::into_inner)
-        .insert(token, Entry { addr, model: TypeId::of::<M>(), kind, owner });
-    token as usize as *mut c_void
-}
-
-/// The address behind a live token of model `M` and this kind (nothing is dereferenced).
-fn lookup<M: Model>(handle: *mut c_void, kind: Kind) -> Option<usize> {
-    let map = registry().read().unwrap_or_else(PoisonError::into_inner);
-    map.get(&(handle as usize as u64)).filter(|e| e.kind == kind && e.model == TypeId::of::<M>()).map(|e| e.addr)
-}
-
-/// Remove a live token of model `M` and this kind; its address, to be freed once.
-fn unregister<M: Model>(handle: *mut c_void, kind: Kind) -> Option<usize> {
-    let mut map = registry().write().unwrap_or_else(PoisonError::into_inner);
-    let token = handle as usize as u64;
-    match map.get(&token) {
-        Some(e) if e.kind == kind && e.model == TypeId::of::<M>() => map.remove(&token).map(|e| e.addr),
-        _ => None,
-    }
+/// The token a handle carries (handles are tokens, not addresses: `handles.rs`).
+fn token(handle: *mut c_void) -> u64 {
+    handle as usize as u64
 }
 
 /// What a thread's `fmi2*` calls of this library keep, in one thread-local slot (one
@@ -169,9 +83,12 @@ thread_local! {
     static CALL: CallState = const { CallState { inside: Cell::new(false), panic_message: RefCell::new(None) } };
 }
 
+/// The panic hook's installation (once per library).
+static HOOK: Once = Once::new();
+
 /// Install, once per library, the panic hook described in the module documentation.
+#[cold]
 fn install_panic_hook() {
-    static HOOK: Once = Once::new();
     if std::thread::panicking() {
         return; // set_hook may not be called while panicking; the next call installs it
     }
@@ -197,13 +114,14 @@ fn install_panic_hook() {
 }
 
 /// Run `f` as the body of an `fmi2*` call: panics are caught, print nothing, and come
-/// back as their message.
+/// back as their message (which the hook left in [`CallState::panic_message`], taken
+/// here, so the slot is empty again before the next call).
+#[inline]
 fn guarded<R>(f: impl FnOnce() -> R) -> Result<R, String> {
-    install_panic_hook();
+    if !HOOK.is_completed() {
+        install_panic_hook();
+    }
     CALL.with(|c| {
-        if let Ok(mut m) = c.panic_message.try_borrow_mut() {
-            *m = None;
-        }
         let was_inside = c.inside.replace(true);
         let result = catch_unwind(AssertUnwindSafe(f));
         c.inside.set(was_inside);
@@ -322,7 +240,7 @@ fn panic_text(p: &(dyn std::any::Any + Send)) -> String {
 /// The importer does not free `c` while the call runs, and calls one instance from one
 /// thread at a time (FMI 2.0).
 unsafe fn with<M: Model>(c: Fmi2Component, function: &str, f: impl FnOnce(&mut Instance<M>) -> Status) -> Fmi2Status {
-    let Some(addr) = lookup::<M>(c, Kind::Component) else {
+    let Some(addr) = lookup::<M>(token(c), Kind::Component) else {
         return Status::Error as c_int;
     };
     let comp = addr as *mut Component<M>;
@@ -406,8 +324,23 @@ pub unsafe fn instantiate<M: Model>(
         // SAFETY: as above.
         let resources = unsafe { text(resource_location) }.map(|s| s.into_owned());
         let inst = Instance::<M>::instantiate(&name, fmu_type, &guid, resources.as_deref(), logging_on != 0, sink)?;
-        let addr = Box::into_raw(Box::new(Component { inst })) as usize;
-        Some(register::<M>(Kind::Component, addr, 0))
+        let boxed = Box::into_raw(Box::new(Component { inst }));
+        match register::<M>(Kind::Component, boxed as usize, 0) {
+            Some(t) => Some(t as usize as *mut c_void),
+            None => {
+                // SAFETY: made just above and never handed out: dropped once.
+                let comp = unsafe { Box::from_raw(boxed) };
+                let _ = comp.inst.bad_argument(
+                    "fmi2Instantiate",
+                    &format!(
+                        "{} FMU instances and states are live in this process, the most this library holds; \
+                         free some (fmi2FreeInstance, fmi2FreeFMUstate) first",
+                        handles::CAPACITY
+                    ),
+                );
+                None
+            }
+        }
     };
     guarded(run).ok().flatten().unwrap_or(std::ptr::null_mut())
 }
@@ -417,22 +350,13 @@ pub unsafe fn instantiate<M: Model>(
 /// # Safety
 /// The importer does not use `c` in another call meanwhile; it is invalid afterwards.
 pub unsafe fn free_instance<M: Model>(c: Fmi2Component) {
-    let Some(addr) = unregister::<M>(c, Kind::Component) else {
+    let Some(addr) = unregister::<M>(token(c), Kind::Component) else {
         return;
     };
     let comp = addr as *mut Component<M>;
     // The instance's FMU states go with it ("frees all the allocated memory"): their
     // tokens are refused from now on, like any freed handle.
-    let owner = c as usize as u64;
-    let states: Vec<usize> = {
-        let mut map = registry().write().unwrap_or_else(PoisonError::into_inner);
-        let tokens: Vec<u64> = map
-            .iter()
-            .filter(|(_, e)| e.kind == Kind::State && e.model == TypeId::of::<M>() && e.owner == owner)
-            .map(|(t, _)| *t)
-            .collect();
-        tokens.iter().filter_map(|t| map.remove(t)).map(|e| e.addr).collect()
-    };
+    let states = handles::unregister_states_of::<M>(token(c));
     let _ = guarded(|| {
         // SAFETY: the boxes were made by `instantiate` and `new_state::<M>` and were live in
         // the registry, from which they were just removed, so each is dropped exactly once
@@ -630,7 +554,7 @@ unsafe fn get_values<M: Model, T: Copy>(
     vr: *const Fmi2ValueReference,
     n: usize,
     out: *mut T,
-    convert: fn(f64) -> T,
+    convert: impl Fn(f64) -> T,
 ) -> Fmi2Status {
     // SAFETY: forwarded contract.
     unsafe {
@@ -657,7 +581,7 @@ unsafe fn set_values<M: Model, T: Copy>(
     vr: *const Fmi2ValueReference,
     n: usize,
     values: *const T,
-    convert: fn(T) -> f64,
+    convert: impl Fn(T) -> f64,
 ) -> Fmi2Status {
     // SAFETY: forwarded contract.
     unsafe {
@@ -787,16 +711,37 @@ forward!(
 /// # Safety
 /// The importer does not free `s` while the call runs.
 unsafe fn state_ref<'a, M: Model>(s: Fmi2FmuState) -> Option<&'a mut StateBox<M>> {
-    let addr = lookup::<M>(s, Kind::State)?;
+    let addr = lookup::<M>(token(s), Kind::State)?;
     // SAFETY: the registry holds only live boxes made by `new_state::<M>`, removed before
     // they are freed.
     Some(unsafe { &mut *(addr as *mut StateBox<M>) })
 }
 
-/// A new state box, registered; its token.
-fn new_state<M: Model>(owner: Fmi2Component, snapshot: Snapshot<M>) -> Fmi2FmuState {
-    let addr = Box::into_raw(Box::new(StateBox { snapshot })) as usize;
-    register::<M>(Kind::State, addr, owner as usize as u64)
+/// A new state box, registered; its token, or `None` (nothing kept) when the registry is
+/// full.
+fn new_state<M: Model>(owner: Fmi2Component, snapshot: Snapshot<M>) -> Option<Fmi2FmuState> {
+    let boxed = Box::into_raw(Box::new(StateBox { snapshot }));
+    match register::<M>(Kind::State, boxed as usize, token(owner)) {
+        Some(t) => Some(t as usize as Fmi2FmuState),
+        None => {
+            // SAFETY: made just above and never handed out: dropped once.
+            drop(unsafe { Box::from_raw(boxed) });
+            None
+        }
+    }
+}
+
+/// The refusal when no new state can be registered.
+#[cold]
+fn too_many_states<M: Model>(i: &Instance<M>, function: &str) -> Status {
+    i.bad_argument(
+        function,
+        &format!(
+            "{} FMU instances and states are live in this process, the most this library holds; free \
+             states with fmi2FreeFMUstate first",
+            handles::CAPACITY
+        ),
+    )
 }
 
 /// Store `snapshot` in the state `*slot` names, or in a new one when `*slot` is NULL.
@@ -812,8 +757,13 @@ unsafe fn store_state<M: Model>(
     snapshot: Snapshot<M>,
 ) -> Status {
     if slot.is_null() {
-        *slot = new_state::<M>(owner, snapshot);
-        return Status::Ok;
+        return match new_state::<M>(owner, snapshot) {
+            Some(state) => {
+                *slot = state;
+                Status::Ok
+            }
+            None => too_many_states(i, function),
+        };
     }
     // SAFETY: forwarded contract.
     match unsafe { state_ref::<M>(*slot) } {
@@ -879,7 +829,7 @@ pub unsafe fn free_fmu_state<M: Model>(c: Fmi2Component, state: *mut Fmi2FmuStat
             if slot.is_null() {
                 return Status::Ok;
             }
-            match unregister::<M>(*slot, Kind::State) {
+            match unregister::<M>(token(*slot), Kind::State) {
                 Some(addr) => {
                     // SAFETY: made by `new_state` and just removed from the registry: dropped once.
                     drop(Box::from_raw(addr as *mut StateBox<M>));
@@ -1351,7 +1301,7 @@ mod tests {
     extern "C" fn test_logger(_env: *mut c_void, _name: Fmi2String, _status: c_int, _cat: Fmi2String, msg: Fmi2String) {
         // SAFETY: the FMU passes a NUL-terminated message valid for the call.
         let text = unsafe { text(msg) }.map(|m| m.into_owned()).unwrap_or_default();
-        LOGGED.lock().unwrap_or_else(PoisonError::into_inner).push(text);
+        LOGGED.lock().unwrap_or_else(std::sync::PoisonError::into_inner).push(text);
     }
 
     fn callbacks() -> Fmi2CallbackFunctions {
@@ -1459,6 +1409,50 @@ mod tests {
             free_instance::<PanicModel>(c); // ignored
             assert_eq!(do_step::<PanicModel>(d, 0.0, 0.1, 1), 0, "the live instance is unharmed");
             free_instance::<PanicModel>(d);
+        }
+    }
+
+    #[test]
+    fn null_is_never_a_live_handle_even_when_a_freed_slot_holds_0() {
+        let t = register::<PanicModel>(Kind::Component, 0x1000, 0).unwrap();
+        assert_eq!(lookup::<PanicModel>(t, Kind::Component), Some(0x1000));
+        assert_eq!(unregister::<PanicModel>(t, Kind::Component), Some(0x1000));
+        // a freed slot holds 0: NULL must never match one
+        assert_eq!(lookup::<PanicModel>(0, Kind::Component), None);
+        assert_eq!(unregister::<PanicModel>(0, Kind::Component), None);
+        assert_eq!(lookup::<PanicModel>(t, Kind::Component), None);
+        // SAFETY: NULL is refused before anything is dereferenced.
+        assert_eq!(unsafe { do_step::<PanicModel>(std::ptr::null_mut(), 0.0, 0.1, 1) }, Status::Error as c_int);
+    }
+
+    #[test]
+    fn registry_refuses_every_freed_token_while_slots_are_reused() {
+        let mut live: Vec<u64> = Vec::new();
+        let mut freed: Vec<u64> = Vec::new();
+        let mut x: u64 = 0x9e37_79b9_7f4a_7c15;
+        for n in 0..20_000usize {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            if live.is_empty() || !x.is_multiple_of(3) {
+                let kind = if x.is_multiple_of(5) { Kind::State } else { Kind::Component };
+                live.push(register::<PanicModel>(kind, 0x1000 + n, 7).unwrap());
+            } else {
+                let t = live.swap_remove((x as usize / 3) % live.len());
+                let kind = if (t >> 47) & 1 == 1 { Kind::State } else { Kind::Component };
+                assert!(unregister::<PanicModel>(t, kind).is_some());
+                freed.push(t);
+            }
+        }
+        for t in &freed {
+            assert!(
+                lookup::<PanicModel>(*t, Kind::Component).is_none() && lookup::<PanicModel>(*t, Kind::State).is_none()
+            );
+        }
+        for t in &live {
+            let kind = if (t >> 47) & 1 == 1 { Kind::State } else { Kind::Component };
+            assert!(lookup::<PanicModel>(*t, kind).is_some());
+            unregister::<PanicModel>(*t, kind);
         }
     }
 

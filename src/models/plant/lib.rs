@@ -38,7 +38,7 @@ variables! {
         R_dc = real_parameter(0.1, "Ohm").min(R::R_DC.0).max(R::R_DC.1).describe("DC-link resistance"),
         theta0 = real_parameter(0.3, "rad").min(R::THETA0.0).max(R::THETA0.1).display("deg").describe("Initial electrical rotor angle"),
         cable_model = integer_parameter(0).min(0.0).max(1.0).describe("0: series R-L cable; 1: one pi section"),
-        h_max = real_parameter(5e-5, "s").min(R::H_MAX.0).max(R::H_MAX.1).describe("Upper bound on the internal step: ceil(h/h_max) equal steps per communication step h, shorter ones around stick/slip and diode events"),
+        h_max = real_parameter(1e-4, "s").min(R::H_MAX.0).max(R::H_MAX.1).describe("Upper bound on the internal step: ceil(h/h_int) equal steps per communication step h, h_int = min(h_max, three quarters of a period of the fastest filter/cable mode), shorter ones around stick/slip and diode events"),
         m_a = real_input(0.0, "").describe("CSI modulation, phase a (any finite value: common mode removed, |m_alphabeta| limited to 1)"),
         m_b = real_input(0.0, "").describe("CSI modulation, phase b"),
         m_c = real_input(0.0, "").describe("CSI modulation, phase c"),
@@ -81,19 +81,20 @@ speed is mechanical, in rpm; &omega;<sub>e</sub> = P&omega;<sub>m</sub>.</li>
 (output <code>m_limited</code>, and a <code>logEvents</code> line when it starts).</li>
 <li>Inputs are held constant over each communication step. Outputs depend only on the state
 (no direct feedthrough), so the plant can be stepped in any order.</li>
-<li>Integration: each <code>fmi2DoStep</code> of size h is cut into ceil(h/h_max) equal internal steps, so
-<code>h_max</code> is an upper bound on the internal step, not the step the plant must use: it goes below it
-around events. Each internal step propagates the linear filter/cable network exactly (its matrix exponential)
+<li>Integration: each <code>fmi2DoStep</code> of size h is cut into ceil(h/h<sub>int</sub>) equal internal
+steps. <code>h_max</code> is an upper bound on the internal step, not the step the plant must use:
+h<sub>int</sub> = min(h_max, three quarters of a period of the fastest filter/cable mode) &mdash; 1e-4 s (the default h_max) for
+cable_model = 0, 5.4e-5 s for cable_model = 1 with the defaults, so a 100 &micro;s step takes one, resp. two,
+internal steps &mdash; and the plant goes below it around events. Each internal step propagates the linear filter/cable network exactly (its matrix exponential)
 and the DC link, back-EMF, torque and mechanics by an explicit 4th-order exponential Runge&ndash;Kutta scheme.
 A step across an event &mdash; the speed crossing zero, a stuck rotor breaking away, i_dc reaching 0 (diode
 clamp), a blocked DC link starting to conduct &mdash; is redone in short RK4 pieces, cut at the event (located
 to machine precision); the event's variable is set exactly and the regime is decided again there.
 Any communication step size is accepted; equal internal steps give the same results whatever the
-communication steps.</li>
+communication steps (an importer stepping by h/2 gets the trajectory of steps h when h_max &le; h/2).</li>
 <li>h_max is accepted within [1e-7, 1e-3] s (the lower bound bounds the work of a step); at initialization it
-is also refused, with the largest workable value in the message, when the explicit part would be unstable or
-when it is longer than one period of the fastest filter/cable mode (about 8.8e4 rad/s for cable_model = 1 with
-the defaults, hence h_max &le; 7.1e-5 s there).</li>
+is also refused, with the largest workable value in the message, when the explicit part would be unstable at
+h<sub>int</sub>.</li>
 <li>Every parameter has a declared range (min/max); values outside it are refused by fmi2SetReal/Integer, and
 fmi2ExitInitializationMode refuses a parameter set that is not workable or whose initial outputs are not
 finite, naming the parameters. Inputs must be finite; m_a, m_b, m_c may have any magnitude.</li>
@@ -110,6 +111,13 @@ or slip is decided again (a decelerating rotor stops and stays stopped).</li>
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct PlantModel {
     plant: Plant,
+}
+
+/// The longest internal step the plant takes with the parameters in `v`
+/// ([`PlantParams::internal_step_bound`]; `None` when they do not name a cable model): the
+/// step cost counts ceil(h / this) internal steps.
+pub fn internal_step_bound(v: &Values) -> Option<f64> {
+    params(v).ok().map(|p| p.internal_step_bound())
 }
 
 fn params(v: &Values) -> Result<PlantParams, String> {
@@ -165,10 +173,10 @@ impl Model for PlantModel {
         Ok(PlantModel { plant })
     }
 
-    /// Internal steps of a communication step: ceil(h/h_max) exponential-RK4 steps (a step
-    /// with a stick/slip or diode event adds a bounded number of short pieces).
+    /// Internal steps of a communication step ([`Plant::internal_steps`]; a step with a
+    /// stick/slip or diode event adds a bounded number of short pieces).
     fn step_cost(&self, h: f64) -> f64 {
-        (h / self.plant.params().h_max).ceil()
+        self.plant.internal_steps(h) as f64
     }
 
     fn validate(&self, values: &Values) -> Result<(), String> {
@@ -243,7 +251,8 @@ mod tests {
     fn step_cost_counts_internal_steps_and_validate_refuses_parameters_that_differ() {
         let values = Values::from_table(PlantVar::TABLE);
         let m = PlantModel::initialize(&values, 0.0, &mut StepLog::default()).unwrap();
-        assert_eq!(m.step_cost(1e-4), (1e-4 / m.plant.params().h_max).ceil());
+        assert_eq!(m.step_cost(1e-4), 1.0); // the default h_max = 1e-4 s, series cable
+        assert_eq!(m.step_cost(1e-3), 10.0);
         assert!(m.step_cost(1e9) > csifoc_fmi2::MAX_STEP_COST);
         m.validate(&values).unwrap();
         let mut other = values.clone();
