@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="CsiFocController" guid="{fd4ac165-3ceb-c18a-ad4c-7967e3af5e66}" description="Sensorless field-oriented controller of a CSI-fed surface PMSM submersible pump: I-f startup, compensator and three-terminal smooth transition (perturb-and-observe on theta_comp) to back-EMF observer + PLL control, DC-link current regulation, protection." version="0.1.0" generationTool="csifoc 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="CsiFocController" guid="{5ebaa1fa-0392-f449-506a-f29db4116e6d}" description="Sensorless field-oriented controller of a CSI-fed surface PMSM submersible pump: I-f startup, compensator and three-terminal smooth transition (perturb-and-observe on theta_comp) to back-EMF observer + PLL control, DC-link current regulation, protection." version="0.1.0" generationTool="csifoc 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="CsiFocController" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="A">
@@ -319,6 +319,18 @@
     <ScalarVariable name="fault" valueReference="83" description="0 none, 1 loss of synchronism, 2 over-current, 3 invalid input, 4 non-finite computation (see documentation)" causality="output" variability="discrete" initial="calculated">
       <Integer/>
     </ScalarVariable>
+    <ScalarVariable name="identify_r" valueReference="84" description="Identify R = R_s + R_c at standstill at the end of align and use it instead of R_est (observer, u_q')" causality="parameter" variability="fixed" initial="exact">
+      <Boolean start="true"/>
+    </ScalarVariable>
+    <ScalarVariable name="r_ident_window" valueReference="85" description="Last part of align over which R is fitted (&lt;= t_align - t_align_ramp)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="s" start="0.2" min="0.0001" max="10000"/>
+    </ScalarVariable>
+    <ScalarVariable name="r_ident_ratio_max" valueReference="86" description="An identified R is used only within [R_est/ratio, R_est*ratio]" causality="parameter" variability="fixed" initial="exact">
+      <Real start="3" min="1" max="1000"/>
+    </ScalarVariable>
+    <ScalarVariable name="R_identified" valueReference="87" description="Resistance identified at standstill in this start; 0 while none is (align not over, identification off, or refused)" causality="output" variability="discrete" initial="calculated">
+      <Real unit="Ohm"/>
+    </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
@@ -337,6 +349,7 @@
       <Unknown index="82" dependencies=""/>
       <Unknown index="83" dependencies=""/>
       <Unknown index="84" dependencies=""/>
+      <Unknown index="88" dependencies=""/>
     </Outputs>
     <InitialUnknowns>
       <Unknown index="70"/>
@@ -354,6 +367,7 @@
       <Unknown index="82"/>
       <Unknown index="83"/>
       <Unknown index="84"/>
+      <Unknown index="88"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

@@ -51,14 +51,44 @@ fn robustness_cases() -> Vec<(String, SimConfig)> {
     v
 }
 
-/// All cases: "paper" (the method), "baseline" (direct switch), then robustness.
+/// Cable resistance factors of the R_c sweep (issue 10: a cable between a cold and a hot
+/// well, or longer or shorter than its datasheet).
+const R_C_SWEEP: [f64; 4] = [0.5, 0.7, 1.3, 1.5];
+
+/// The R_c sweep with the controller's `R_est` at nominal, identification on ("R_c xk")
+/// and off ("R_c xk, R_est only").
+fn r_c_sweep_cases() -> Vec<(String, SimConfig)> {
+    let mut v = Vec::new();
+    for identify in [true, false] {
+        for k in if identify { R_C_SWEEP.to_vec() } else { [R_C_SWEEP.to_vec(), vec![1.0]].concat() } {
+            let mut c = SimConfig::default();
+            c.plant.r_c *= k;
+            c.controller.identify_r = identify;
+            let name = if identify { format!("R_c x{k} id") } else { format!("R_c x{k} R_est") };
+            v.push((name, c));
+        }
+    }
+    v
+}
+
+/// All cases: "paper" (the method), "baseline" (direct switch), then robustness, then
+/// the R_c sweep.
 fn all_cases() -> Vec<(String, SimConfig)> {
     let paper = SimConfig::default();
     let mut baseline = paper.clone();
     baseline.controller.transition = Transition::Direct;
     let mut v = vec![("paper".to_string(), paper), ("baseline".to_string(), baseline)];
     v.extend(robustness_cases());
+    v.extend(r_c_sweep_cases());
     v
+}
+
+/// The R the controller identified at the end of align, from its event.
+fn identified(tr: &Trace) -> Option<f64> {
+    tr.events.iter().find_map(|e| match e {
+        ControllerEvent::Identification { r, .. } => *r,
+        _ => None,
+    })
 }
 
 /// Runs every case once.
@@ -115,8 +145,15 @@ fn paper_scenario_follows_the_mode_sequence_at_the_design_times() {
     }
     let t_sensorless = seq[5].0;
     assert!(t_sensorless > 3.5 && t_sensorless < 4.5, "sensorless entered at {t_sensorless} s");
-    // No guard had to wait and nothing faulted.
-    assert!(r.trace.events.iter().all(|e| matches!(e, ControllerEvent::ModeChange { .. })));
+    // No guard had to wait and nothing faulted (the one other event: R identified).
+    assert!(
+        r.trace.events.iter().all(|e| matches!(
+            e,
+            ControllerEvent::ModeChange { .. } | ControllerEvent::Identification { r: Some(_), .. }
+        )),
+        "{:#?}",
+        r.trace.events
+    );
 }
 
 #[test]
@@ -230,7 +267,44 @@ fn figures_table_for_the_closing_note() {
             t_s
         );
     }
-    assert_eq!(runs().len(), 2 + robustness_cases().len());
+    assert_eq!(runs().len(), 2 + robustness_cases().len() + r_c_sweep_cases().len());
+}
+
+#[test]
+fn the_resistance_identified_at_standstill_is_the_plants_lumped_resistance() {
+    let p = PlantParams::default();
+    let mut cases: Vec<(&str, f64, f64)> = vec![("paper", p.r_s + p.r_c, 1e-4)];
+    let names: Vec<String> = R_C_SWEEP.iter().map(|k| format!("R_c x{k} id")).collect();
+    for (name, k) in names.iter().zip(R_C_SWEEP) {
+        cases.push((name, p.r_s + k * p.r_c, 1e-4));
+    }
+    // 0.5 % noise on the measurements (sim's NoiseConfig): the fit averages it out
+    cases.push(("noise 0.5 %", p.r_s + p.r_c, 5e-3));
+    for (name, r_true, tol) in cases {
+        let r = identified(&run(name).trace).unwrap_or_else(|| panic!("{name}: no R identified"));
+        println!("{name}: R identified {r:.5} Ohm, true {r_true:.5} Ohm ({:+.2e})", r / r_true - 1.0);
+        assert!((r / r_true - 1.0).abs() < tol, "{name}: R identified {r} Ohm, true {r_true} Ohm");
+    }
+    // off: nothing identified, R_est used
+    assert_eq!(identified(&run("R_c x1 R_est").trace), None);
+}
+
+#[test]
+fn cable_resistance_from_half_to_one_and_a_half_times_nominal_keeps_dn_t23_within_1_rpm() {
+    let nominal = run("paper").m.dn_t23;
+    let mut failures = Vec::new();
+    println!("\n{:<16} {:>10} {:>10}   (nominal dn_t23 {nominal:.3} rpm)", "case", "dn_t23", "off: R_est");
+    for k in R_C_SWEEP {
+        let (on, off) = (run(&format!("R_c x{k} id")), run(&format!("R_c x{k} R_est")));
+        println!("{:<16} {:>10.3} {:>10.3}", format!("R_c x{k}"), on.m.dn_t23, off.m.dn_t23);
+        if last_mode(&on.trace) != Mode::Sensorless || !faults(&on.trace).is_empty() {
+            failures.push(format!("R_c x{k}: mode {} at 5 s, faults {:?}", last_mode(&on.trace), faults(&on.trace)));
+        }
+        if (on.m.dn_t23 - nominal).abs() > 1.0 {
+            failures.push(format!("R_c x{k}: dn_t23 {:.3} rpm, nominal {nominal:.3} rpm", on.m.dn_t23));
+        }
+    }
+    assert!(failures.is_empty(), "{failures:#?}");
 }
 
 /// Plant and controller coupled by hand, for fault injection and other master orders:

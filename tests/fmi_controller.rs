@@ -30,9 +30,15 @@ fn vrs(fmu: &Fmu, names: &[&str]) -> Vec<u32> {
 
 impl Loop {
     fn new(cf: &Fmu, pf: &Fmu) -> Loop {
+        Loop::with_plant(cf, pf, &[])
+    }
+
+    /// A loop whose plant has these real parameters set (besides h_max).
+    fn with_plant(cf: &Fmu, pf: &Fmu, plant_params: &[(&str, f64)]) -> Loop {
         // h_max = Ts/2: the plant's internal steps do not depend on a communication step
         // of Ts or Ts/2 (the default h_max = Ts would take one step of Ts, or two of Ts/2)
-        let (mut ctrl, plant) = (instantiate(cf, "controller"), ready_with(pf, "plant", &[("h_max", TS / 2.0)]));
+        let params = [&[("h_max", TS / 2.0)], plant_params].concat();
+        let (mut ctrl, plant) = (instantiate(cf, "controller"), ready_with(pf, "plant", &params));
         initialize(&mut ctrl);
         Loop {
             ctrl,
@@ -87,6 +93,22 @@ fn a_serialized_controller_state_continues_bit_identically_in_a_fresh_instance()
         let r = s.free_state(st);
         assert_ok(s, r, "fmi2FreeFMUstate");
     }
+}
+
+#[test]
+fn r_identified_is_0_during_align_then_the_plants_lumped_resistance_and_logged() {
+    let (cf, pf) = (open(CONTROLLER_FMU), open_plant());
+    let r_identified = vr(&cf, "R_identified");
+    let (r_s, r_c) = (2.16, 11.76 * 1.4); // the cable 40 % above nominal, R_est at nominal
+    let mut l = Loop::with_plant(&cf, &pf, &[("R_c", r_c)]);
+    let st = l.ctrl.set_debug_logging(true, &["logEvents"]);
+    assert_ok(&l.ctrl, st, "fmi2SetDebugLogging(logEvents)");
+    l.run(TS, 4_000); // 0.4 s: still in align
+    assert_eq!(get_real(&mut l.ctrl, r_identified), 0.0);
+    l.run(TS, 2_000); // 0.6 s: in I-f
+    let r = get_real(&mut l.ctrl, r_identified);
+    assert!((r / (r_s + r_c) - 1.0).abs() < 1e-6, "R_identified = {r} Ohm, true {} Ohm", r_s + r_c);
+    assert!(log_contains(&l.ctrl, "R identified at standstill"), "{}", l.ctrl.log().text());
 }
 
 #[test]

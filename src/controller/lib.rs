@@ -12,8 +12,10 @@
 //! filter-capacitor compensation `i_w* = i_s* + jω C_filter v_c`), [`dclink`] (PI on
 //! `duty_dc` with CSI DC-side voltage feed-forward and one-cycle-delay compensation,
 //! DESIGN §7), [`pi`] (speed PI with anti-windup), [`po`] (perturb and observe on
-//! `theta_comp`, design choices in its module doc), [`clock`] (sample instants), and
-//! [`params`] (every gain and limit).
+//! `theta_comp`, design choices in its module doc), [`rident`] (the lumped resistance
+//! identified at standstill over the end of align, which replaces `R_est` in the observer
+//! and in `u_q'` from then on), [`clock`] (sample instants), and [`params`] (every gain
+//! and limit).
 //!
 //! Sequencer (DESIGN §4; times from the rising edge of `enable`):
 //! `Stopped → Align → If → Compensate → Terminal2 → Terminal3 → Sensorless`, or with
@@ -60,6 +62,7 @@ pub mod params;
 pub mod pi;
 pub mod pll;
 pub mod po;
+pub mod rident;
 pub mod transforms;
 
 pub use params::{ControllerError, ControllerParams, Transition};
@@ -72,10 +75,15 @@ use observer::{EmfObserver, ObserverModel};
 use pi::Pi;
 use pll::Pll;
 use po::{PerturbObserve, PoConfig, PoPhase};
+use rident::{Identified, ResistanceFit};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::{FRAC_PI_2, PI};
 use std::fmt;
 use transforms::{Cplx, clarke, inv_clarke, inv_park, park, wrap};
+
+/// An align current below this fraction of `i_start` (rms over the identification
+/// window) is too small to identify `R` from (–).
+const R_IDENT_CURRENT_FRACTION: f64 = 0.5;
 
 /// Smallest DC-link current used as divisor in `m = i_w*/i_dc` (A) (numerical guard only:
 /// below it the modulation saturates at |m| = 1 anyway).
@@ -256,6 +264,9 @@ pub struct ControllerOutputs {
     pub iq_ref: f64,
     /// DC-link current reference (A).
     pub i_dc_ref: f64,
+    /// The resistance identified at standstill in this start (Ω), 0 while none is (align
+    /// not over, identification off, or its result refused).
+    pub r_identified: f64,
     /// Operating mode.
     pub mode: Mode,
     /// Fault code (`None` unless `mode` is `Fault`).
@@ -264,7 +275,7 @@ pub struct ControllerOutputs {
 
 impl ControllerOutputs {
     /// The Real outputs with their FMU names.
-    fn reals(&self) -> [(&'static str, f64); 13] {
+    fn reals(&self) -> [(&'static str, f64); 14] {
         [
             ("m_a", self.m_a),
             ("m_b", self.m_b),
@@ -279,6 +290,7 @@ impl ControllerOutputs {
             ("iq_ctrl", self.iq_ctrl),
             ("iq_ref", self.iq_ref),
             ("i_dc_ref", self.i_dc_ref),
+            ("R_identified", self.r_identified),
         ]
     }
 
@@ -307,6 +319,7 @@ impl ControllerOutputs {
             &mut self.iq_ctrl,
             &mut self.iq_ref,
             &mut self.i_dc_ref,
+            &mut self.r_identified,
         ] {
             if !x.is_finite() {
                 *x = 0.0;
@@ -331,6 +344,7 @@ impl Default for ControllerOutputs {
             iq_ctrl: 0.0,
             iq_ref: 0.0,
             i_dc_ref: 0.0,
+            r_identified: 0.0,
             mode: Mode::Stopped,
             fault: FaultCode::None,
         }
@@ -360,6 +374,15 @@ pub enum ControllerEvent {
         /// What is missing.
         what: String,
     },
+    /// The resistance identification of the align stage ended (`rident`).
+    Identification {
+        /// Sample instant (s).
+        time: f64,
+        /// The identified `R` (Ω) when it is used from now on, `None` when `R_est` stays.
+        r: Option<f64>,
+        /// The fit, or why it was not used.
+        detail: String,
+    },
     /// A fault was latched.
     Fault {
         /// Sample instant (s).
@@ -378,6 +401,7 @@ impl ControllerEvent {
         match &mut self {
             ControllerEvent::ModeChange { time, .. }
             | ControllerEvent::GuardWaiting { time, .. }
+            | ControllerEvent::Identification { time, .. }
             | ControllerEvent::Fault { time, .. } => *time += dt,
         }
         self
@@ -392,6 +416,12 @@ impl fmt::Display for ControllerEvent {
             }
             ControllerEvent::GuardWaiting { time, mode, what } => {
                 write!(f, "t={time:.4} s: holding {mode}: {what}")
+            }
+            ControllerEvent::Identification { time, r: Some(r), detail } => {
+                write!(f, "t={time:.4} s: R identified at standstill: {r:.4} Ohm ({detail}), used from now on")
+            }
+            ControllerEvent::Identification { time, r: None, detail } => {
+                write!(f, "t={time:.4} s: R not identified, R_est stays: {detail}")
             }
             ControllerEvent::Fault { time, code, detail } => {
                 write!(f, "t={time:.4} s: FAULT {} ({code:?}): {detail}", *code as i32)
@@ -484,6 +514,10 @@ pub struct Controller {
     /// Modulation and duty computed at the last sample, output at the next (delay).
     pending_m: Cplx,
     pending_duty: f64,
+    /// The standstill fit of `R` over the end of align.
+    r_fit: ResistanceFit,
+    /// `R` identified in this start (Ω), used instead of `R_est` once set.
+    r_identified: Option<f64>,
     out: ControllerOutputs,
     #[serde(skip)]
     comp_rot: RotCache,
@@ -524,6 +558,8 @@ impl Controller {
             i_dc_ref: 0.0,
             pending_m: Cplx::ZERO,
             pending_duty: 0.0,
+            r_fit: ResistanceFit::default(),
+            r_identified: None,
             out: ControllerOutputs::default(),
             comp_rot: RotCache::default(),
             params,
@@ -708,9 +744,15 @@ impl Controller {
         let i = clarke(inp.i_a, inp.i_b, inp.i_c);
         let v = clarke(inp.v_a, inp.v_b, inp.v_c);
 
-        // Back-EMF observer (DESIGN §4: e = v_c − R_est i_s − L_est di_s/dt) and PLL.
+        // Standstill resistance fit over the end of align (rident: v_c = R i_s).
         let p = &self.params;
-        let obs_model = ObserverModel { r: p.r_est, l: p.l_est, ts, a: self.derived.obs_a };
+        if self.mode == Mode::Align && p.identify_r && tau >= p.t_align - p.r_ident_window {
+            self.r_fit.add(i, v);
+        }
+
+        // Back-EMF observer (DESIGN §4: e = v_c − R i_s − L_est di_s/dt, R identified or
+        // R_est) and PLL.
+        let obs_model = ObserverModel { r: self.r_used(), l: p.l_est, ts, a: self.derived.obs_a };
         let e_hat = self.obs.update(i, v, self.pll.omega(), &obs_model);
         let e_mag = e_hat.norm();
         let (theta_est, est_rot) =
@@ -820,6 +862,7 @@ impl Controller {
             iq_ctrl: i_dq.im,
             iq_ref,
             i_dc_ref: self.i_dc_ref,
+            r_identified: self.r_identified.unwrap_or(0.0),
             mode: self.mode,
             fault: self.fault,
         };
@@ -839,6 +882,7 @@ impl Controller {
         let emf_msg = move || format!("estimated EMF {e_mag:.1} V below e_min_switch {e_min} V");
         match self.mode {
             Mode::Align if tau >= t_align => {
+                self.finish_identification(tk, ev);
                 self.change_mode(tk, Mode::If, "t_align elapsed: I-f ramp starts".into(), ev);
             }
             Mode::If => match transition {
@@ -959,8 +1003,9 @@ impl Controller {
             // −∂u_q'/∂theta_comp is u_d' = (v_d − R_est i_d)/ω̂_e + L_est i_q ≈ ψ_f sin Δ,
             // independent of R when i_d = 0 (DESIGN §7), used by the final probe.
             let inv_w = 1.0 / self.omega_f;
-            let u_q = (v_dq.im - p.r_est * i_dq.im) * inv_w - p.l_est * i_dq.re;
-            let u_d = (v_dq.re - p.r_est * i_dq.re) * inv_w + p.l_est * i_dq.im;
+            let r = self.r_used();
+            let u_q = (v_dq.im - r * i_dq.im) * inv_w - p.l_est * i_dq.re;
+            let u_d = (v_dq.re - r * i_dq.re) * inv_w + p.l_est * i_dq.im;
             self.po.sample(u_q, u_d, at_target, &cfg);
         }
         let max_move = p.po_slew * p.ts;
@@ -1098,12 +1143,35 @@ impl Controller {
         self.los_timer = 0.0;
         self.pending_m = Cplx::ZERO;
         self.pending_duty = 0.0;
+        self.r_fit = ResistanceFit::default();
+        self.r_identified = None;
         let why = if from == Mode::Fault {
             "enable false then true: fault cleared, fresh start"
         } else {
             "enable true: fresh start"
         };
         self.change_mode(tk, Mode::Align, why.into(), ev);
+    }
+
+    /// The lumped resistance the observer and `u_q'` use: identified, else `R_est`.
+    fn r_used(&self) -> f64 {
+        self.r_identified.unwrap_or(self.params.r_est)
+    }
+
+    /// End of align: take the standstill fit of `R` (rident) if it is usable, and say so.
+    fn finish_identification(&mut self, tk: f64, ev: &mut Vec<ControllerEvent>) {
+        let p = &self.params;
+        if !p.identify_r {
+            return;
+        }
+        let (r, detail) = match self.r_fit.finish(p.r_est, p.r_ident_ratio_max, R_IDENT_CURRENT_FRACTION * p.i_start) {
+            Identified::Accepted { r, samples } => {
+                (Some(r), format!("least squares over {samples} samples, R_est = {} Ohm", p.r_est))
+            }
+            Identified::Rejected(why) => (None, why),
+        };
+        self.r_identified = r;
+        ev.push(ControllerEvent::Identification { time: tk, r, detail });
     }
 
     /// Safe outputs (stopped or faulted): zero modulation at once, DC-link current

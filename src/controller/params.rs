@@ -60,8 +60,8 @@ pub struct ParamRange {
     pub unit: &'static str,
 }
 
-/// Number of numeric parameters (all but `transition` and `computation_delay`).
-pub const NUMERIC_PARAMETERS: usize = 58;
+/// Number of numeric parameters (all but `transition`, `computation_delay` and `identify_r`).
+pub const NUMERIC_PARAMETERS: usize = 60;
 
 /// The range of every numeric parameter, in FMU order: every value inside it is
 /// workable on its own (finite results for inputs within their declared ranges); the
@@ -127,6 +127,8 @@ pub const RANGES: [ParamRange; NUMERIC_PARAMETERS] = [
     ParamRange { name: "los_emf_ratio_max", min: 1e-3, max: 1e3, unit: "" },
     ParamRange { name: "los_time", min: 1e-6, max: 1e6, unit: "s" },
     ParamRange { name: "los_min_speed", min: 0.0, max: 1e5, unit: "rpm" },
+    ParamRange { name: "r_ident_window", min: 1e-4, max: 1e4, unit: "s" },
+    ParamRange { name: "r_ident_ratio_max", min: 1.0, max: 1e3, unit: "" },
 ];
 
 /// All parameters of the controller. Field name = FMU parameter name.
@@ -270,6 +272,15 @@ pub struct ControllerParams {
     pub los_time: f64,
     /// Loss-of-synchronism checks run only above this commanded speed (rpm).
     pub los_min_speed: f64,
+
+    // --- Resistance identification (`rident`) -------------------------------------------
+    /// Identify `R = R_s + R_c` at standstill during align and use it instead of `R_est`.
+    pub identify_r: bool,
+    /// The last part of the align stage over which `R` is fitted (s).
+    pub r_ident_window: f64,
+    /// An identified `R` is used only within [`R_est / r_ident_ratio_max`,
+    /// `R_est · r_ident_ratio_max`] (–).
+    pub r_ident_ratio_max: f64,
 }
 
 impl Default for ControllerParams {
@@ -335,6 +346,9 @@ impl Default for ControllerParams {
             los_emf_ratio_max: 2.0,
             los_time: 0.2,
             los_min_speed: 100.0,
+            identify_r: true,
+            r_ident_window: 0.2,
+            r_ident_ratio_max: 3.0,
         }
     }
 }
@@ -430,6 +444,8 @@ impl ControllerParams {
             ("los_emf_ratio_max", self.los_emf_ratio_max),
             ("los_time", self.los_time),
             ("los_min_speed", self.los_min_speed),
+            ("r_ident_window", self.r_ident_window),
+            ("r_ident_ratio_max", self.r_ident_ratio_max),
         ]
     }
 
@@ -469,6 +485,17 @@ impl ControllerParams {
         positive("t_align_ramp", p.t_align_ramp, "the align current ramp time (s)")?;
         if p.t_align_ramp > p.t_align {
             return bad("t_align_ramp", format!("must not exceed t_align ({} s); got {} s", p.t_align, p.t_align_ramp));
+        }
+        if p.identify_r && p.r_ident_window > p.t_align - p.t_align_ramp {
+            return bad(
+                "r_ident_window",
+                format!(
+                    "must fit in the constant-current part of align, t_align - t_align_ramp = {} s; got {} s (or set \
+                     identify_r = false)",
+                    p.t_align - p.t_align_ramp,
+                    p.r_ident_window
+                ),
+            );
         }
         if !p.theta_align.is_finite() {
             return bad("theta_align", format!("must be a finite angle (rad); got {}", p.theta_align));

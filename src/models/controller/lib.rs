@@ -106,6 +106,10 @@ variables! {
         i_dc_ref = discrete_real_output("A").describe("DC-link current reference"),
         mode = integer_output().describe("0 stopped, 1 align, 2 if, 3 compensate, 4 terminal2, 5 terminal3, 6 sensorless, 7 fault"),
         fault = integer_output().describe("0 none, 1 loss of synchronism, 2 over-current, 3 invalid input, 4 non-finite computation (see documentation)"),
+        identify_r = boolean_parameter(true).describe("Identify R = R_s + R_c at standstill at the end of align and use it instead of R_est (observer, u_q')"),
+        r_ident_window = real_parameter(0.2, "s").min(1e-4).max(1e4).describe("Last part of align over which R is fitted (<= t_align - t_align_ramp)"),
+        r_ident_ratio_max = real_parameter(3.0, "").min(1.0).max(1e3).describe("An identified R is used only within [R_est/ratio, R_est*ratio]"),
+        R_identified = discrete_real_output("Ohm").describe("Resistance identified at standstill in this start; 0 while none is (align not over, identification off, or refused)"),
     }
 }
 
@@ -140,6 +144,18 @@ t_compensate), 4 terminal 2 (from t_terminal2), 5 terminal 3 (from t_terminal3: 
 on theta_comp), 6 sensorless, 7 fault. A terminal switch whose precondition does not hold waits and says why in the
 log (category <code>logEvents</code>). <code>transition = 1</code> is the baseline: straight from terminal 1 to closed-loop
 sensorless control at t_terminal2.</p>
+<h2>Resistance identification (output <code>R_identified</code>)</h2>
+<p>During align the rotor stands still and carries a constant current, so the surface voltage is the resistive
+drop of motor and cable alone, v<sub>c</sub> = R i<sub>s</sub>. Over the last <code>r_ident_window</code> seconds of
+align the controller fits R = &Sigma;(v&middot;i) / &Sigma;|i|&sup2; over the &alpha;&beta; samples (least squares,
+which averages sensor noise: with N samples, align current |i| and noise &sigma;<sub>v</sub>, &sigma;<sub>i</sub> per phase,
+the random error is about &sigma;<sub>v</sub>&radic;(2/3)/(|i|&radic;N) and the current noise biases R low by the factor
+|i|&sup2;/(|i|&sup2; + 4&sigma;<sub>i</sub>&sup2;/3); with the defaults and 0.5&nbsp;% noise on 50&nbsp;A / 1000&nbsp;V full
+scales, about 0.05&nbsp;&Omega; and 0.1&nbsp;%). At the end of align the identified R replaces <code>R_est</code> in the
+back-EMF observer and in u<sub>q</sub>' for the rest of this start, and a <code>logEvents</code> line gives it. It is
+refused, and <code>R_est</code> stays, when the align current was below half of <code>i_start</code> or R falls outside
+[<code>R_est</code>/<code>r_ident_ratio_max</code>, <code>R_est</code>&middot;<code>r_ident_ratio_max</code>] (the log says
+which). <code>identify_r = false</code> uses <code>R_est</code> throughout.</p>
 <h2>Faults (output <code>fault</code>)</h2>
 {{FAULTS}}
 <p>In fault the outputs go to a safe state: zero modulation, the DC-link current ramped down. The fault stays
@@ -257,6 +273,9 @@ fn params(v: &Values) -> Result<ControllerParams, String> {
         los_emf_ratio_max: v.real(los_emf_ratio_max),
         los_time: v.real(los_time),
         los_min_speed: v.real(los_min_speed),
+        identify_r: v.boolean(identify_r),
+        r_ident_window: v.real(r_ident_window),
+        r_ident_ratio_max: v.real(r_ident_ratio_max),
     })
 }
 
@@ -338,6 +357,7 @@ impl Model for ControllerModel {
             (iq_ctrl, o.iq_ctrl),
             (iq_ref, o.iq_ref),
             (i_dc_ref, o.i_dc_ref),
+            (R_identified, o.r_identified),
         ] {
             v.set_real(var, x);
         }
