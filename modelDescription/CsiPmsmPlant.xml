@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="CsiPmsmPlant" guid="{23941891-c7b9-ca88-dd2f-d68dfe2124b8}" description="CSI-fed surface PMSM submersible-pump drive: diode front end with asymmetric H-bridge, DC-link inductor, averaged current-source inverter, output filter capacitors, long cable (series R-L or one pi section), SPMSM and pump load with breakaway friction." version="0.1.0" generationTool="csifoc 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="CsiPmsmPlant" guid="{ef9ee0e0-a9ee-da70-8796-456dbb706018}" description="CSI-fed surface PMSM submersible-pump drive: diode front end with asymmetric H-bridge, DC-link inductor, averaged current-source inverter, output filter capacitors, long cable (series R-L or one pi section), SPMSM and pump load with breakaway friction." version="0.1.0" generationTool="csifoc 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="CsiPmsmPlant" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="A">
@@ -165,11 +165,38 @@
     <ScalarVariable name="i_q" valueReference="35" description="True motor current, rotor q axis (verification only)" causality="output" variability="continuous" initial="calculated">
       <Real unit="A"/>
     </ScalarVariable>
-    <ScalarVariable name="v_dc" valueReference="36" description="CSI DC-side voltage v_inv = 1.5 (m_alpha v_alpha + m_beta v_beta)" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="v_dc" valueReference="36" description="CSI DC-side voltage v_inv = 1.5 (m_alpha v_alpha + m_beta v_beta); with inverter_model = 1, m_alphabeta is the switching vector of the segment the last step ended in" causality="output" variability="continuous" initial="calculated">
       <Real unit="V"/>
     </ScalarVariable>
     <ScalarVariable name="m_limited" valueReference="37" description="True when |m_alphabeta| exceeded 1 and was limited in the last step" causality="output" variability="discrete" initial="calculated">
       <Boolean/>
+    </ScalarVariable>
+    <ScalarVariable name="inverter_model" valueReference="38" description="0: averaged CSI; 1: switched CSI, symmetric 7-segment space-vector modulation with period T_sw" causality="parameter" variability="fixed" initial="exact">
+      <Integer start="0" min="0" max="1"/>
+    </ScalarVariable>
+    <ScalarVariable name="T_sw" valueReference="39" description="Switching period of the switched CSI (inverter_model = 1); periods start at the experiment's start time" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="s" start="0.0001" min="1e-5" max="0.01"/>
+    </ScalarVariable>
+    <ScalarVariable name="rectifier_model" valueReference="40" description="0: constant v_rect = 1.35 V_grid; 1: 6-pulse diode rectifier, v_rect = sqrt(2) V_grid cos(mod(2 pi f_grid (t - t_start) + pi/6, pi/3) - pi/6)" causality="parameter" variability="fixed" initial="exact">
+      <Integer start="0" min="0" max="1"/>
+    </ScalarVariable>
+    <ScalarVariable name="noise_i" valueReference="41" description="Standard deviation of the Gaussian noise on i_a, i_b, i_c, i_dc (a new sample per output per communication point)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="A" start="0" min="0" max="1000"/>
+    </ScalarVariable>
+    <ScalarVariable name="noise_v" valueReference="42" description="Standard deviation of the Gaussian noise on v_a, v_b, v_c" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="V" start="0" min="0" max="10000"/>
+    </ScalarVariable>
+    <ScalarVariable name="adc_bits" valueReference="43" description="ADC resolution of the measurements i_a..v_c, i_dc (0: ideal): 2^adc_bits codes over [-fs, fs), clamped" causality="parameter" variability="fixed" initial="exact">
+      <Integer start="0" min="0" max="24"/>
+    </ScalarVariable>
+    <ScalarVariable name="i_fs" valueReference="44" description="Full scale of the current ADC: it covers [-i_fs, i_fs)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="A" start="50" min="0.001" max="1000000"/>
+    </ScalarVariable>
+    <ScalarVariable name="v_fs" valueReference="45" description="Full scale of the voltage ADC: it covers [-v_fs, v_fs)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="V" start="1000" min="0.001" max="10000000"/>
+    </ScalarVariable>
+    <ScalarVariable name="noise_seed" valueReference="46" description="Seed of the measurement noise (the same seed gives the same noise on every platform)" causality="parameter" variability="fixed" initial="exact">
+      <Integer start="0" min="0" max="2147483647"/>
     </ScalarVariable>
   </ModelVariables>
   <ModelStructure>

@@ -3,7 +3,8 @@
 //! 1. the closed loop of scenario "paper" through the Rust master (real-time factor),
 //!    whose every-step recording of the signals between the FMUs the next rows replay;
 //! 2. the plant FMU alone for each cable model (`cable_model` 0 and 1, set as a
-//!    parameter), fed the recorded modulation and duty (real-time factor);
+//!    parameter), fed the recorded modulation and duty (real-time factor), averaged and
+//!    switched (`inverter_model` = 1 with `rectifier_model` = 1);
 //! 3. the controller FMU alone, `fmi2DoStep` with h = Ts, fed the recorded plant outputs
 //!    (ns per control cycle: set + step, the sets alone, and the step = the difference);
 //! 4. the same closed loop in fmpy (`tools/bench_fmpy.py`), when the test venv `.venv`
@@ -159,6 +160,11 @@ fn rounds(work: &mut [Workload<'_>]) -> Result<Vec<Stats>, BenchError> {
 
 const CONTROLLER_INPUTS: [&str; 7] = ["i_a", "i_b", "i_c", "v_a", "v_b", "v_c", "i_dc"];
 const PLANT_INPUTS: [&str; 4] = ["m_a", "m_b", "m_c", "duty_dc"];
+/// The plant's demanding mode (switched CSI, 6-pulse rectifier ripple) per cable model.
+const SWITCHED: [[(&str, i32); 3]; 2] = [
+    [("cable_model", 0), ("inverter_model", 1), ("rectifier_model", 1)],
+    [("cable_model", 1), ("inverter_model", 1), ("rectifier_model", 1)],
+];
 
 fn var(instance: &str, variable: &str) -> VarRef {
     VarRef { instance: instance.into(), variable: variable.into() }
@@ -306,12 +312,14 @@ pub fn run() -> Result<String, BenchError> {
         Box::new(|| closed_loop(&sc, &fmus, &every_step, sc.stop_time).map(|_| ())),
         Box::new(|| replay(&plant, &PLANT_INPUTS, &[("cable_model", 0)], &p_rows, sc.step, true)),
         Box::new(|| replay(&plant, &PLANT_INPUTS, &[("cable_model", 1)], &p_rows, sc.step, true)),
+        Box::new(|| replay(&plant, &PLANT_INPUTS, &SWITCHED[0], &p_rows, sc.step, true)),
+        Box::new(|| replay(&plant, &PLANT_INPUTS, &SWITCHED[1], &p_rows, sc.step, true)),
         Box::new(|| replay(&ctrl, &CONTROLLER_INPUTS, &[], &c_rows, sc.step, true)),
         Box::new(|| replay(&ctrl, &CONTROLLER_INPUTS, &[], &c_rows, sc.step, false)),
     ];
     let stats = rounds(&mut work)?;
     drop(work);
-    let [master, plant0, plant1, with_sets, sets_only] = stats[..] else {
+    let [master, plant0, plant1, switched0, switched1, with_sets, sets_only] = stats[..] else {
         return Err(BenchError("the rounds lost a workload".into()));
     };
     let plants = [(0, plant0), (1, plant1)];
@@ -363,6 +371,16 @@ pub fn run() -> Result<String, BenchError> {
             t,
             (format!("{f:.1} x RT"), format!("({:.1})", rt(t.median))),
             &format!(">= 500 x: {}", verdict(f >= 500.0)),
+        );
+    }
+    for (cable, t) in [(0, switched0), (1, switched1)] {
+        let f = rt(t.best);
+        line(
+            &mut out,
+            &format!("plant FMU alone, switched CSI + rectifier ripple, cable {cable}"),
+            t,
+            (format!("{f:.1} x RT"), format!("({:.1})", rt(t.median))),
+            &format!(">= 100 x: {}", verdict(f >= 100.0)),
         );
     }
     let ns = |t: Timing| cpu_or_wall(t) / steps as f64 * 1e9;

@@ -1,8 +1,11 @@
-//! The CSI-fed PMSM drive plant of DESIGN.md §2–3: diode rectifier and H-bridge, DC link,
-//! averaged current-source inverter, output filter, long cable (series or one π section),
-//! surface PMSM and pump load with breakaway (a stick/slip regime), integrated with an
-//! exponential RK4 scheme that propagates the linear filter/cable network exactly and
-//! resolves the stick/slip and diode events inside the internal steps.
+//! The CSI-fed PMSM drive plant of DESIGN.md §2–3: diode rectifier (constant or 6-pulse) and
+//! H-bridge, DC link, current-source inverter (averaged, or switched with space-vector
+//! modulation), output filter, long cable (series or one π section), surface PMSM and pump
+//! load with breakaway (a stick/slip regime), and the sensors of the measured outputs (noise,
+//! ADC). The averaged CSI is integrated with an exponential RK4 scheme that propagates the
+//! linear filter/cable network exactly, the switched CSI with classic RK4 pieces cut at every
+//! switching-segment boundary; both resolve the stick/slip and diode events inside their
+//! steps.
 //!
 //! Owns: the plant physics ([`Plant`], [`PlantParams`], [`PlantInputs`], [`PlantOutputs`],
 //! [`CableModel`], [`PlantError`]), the parameter [`ranges`] and their validation.
@@ -19,9 +22,11 @@
 mod model;
 mod network;
 mod params;
+mod sensors;
 mod state;
+mod switching;
 #[cfg(test)]
 mod tests;
 
 pub use model::{Plant, PlantInputs, PlantOutputs};
-pub use params::{CableModel, H_MAX_LIMIT, H_MAX_MIN, PlantError, PlantParams, ranges};
+pub use params::{CableModel, H_MAX_LIMIT, H_MAX_MIN, InverterModel, PlantError, PlantParams, RectifierModel, ranges};

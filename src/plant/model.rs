@@ -14,15 +14,31 @@
 //! at the event (bisection on its length to machine precision), the event's variable is set
 //! exactly (ω_m = 0, i_dc = 0) and the regime is decided again there.
 //!
+//! Switched CSI (`inverter_model = 1`, sequence in `switching.rs`): the segment boundaries of
+//! the space-vector sequence are integration events. Each segment, with its switching vector
+//! s held (i_w = s i_dc, v_inv = 1.5 s·v: the averaged equations with m_αβ replaced by s), is
+//! cut into ceil(length/h_sw) equal classic RK4 pieces, h_sw =
+//! [`PlantParams::switched_step_bound`], each cut at its events as above. Segment lengths vary
+//! continuously, which rules out the exponential integrator's cached coefficients; classic
+//! RK4 at 2.5 inverse fastest-mode rates stays stable and, because the filter capacitors take
+//! the current pulses, within 1e-3 of range of much finer pieces (tests).
+//!
+//! The 6-pulse rectifier makes the forcing time dependent: u_dc = duty_dc v_rect(τ) is
+//! evaluated at each stage time (ETDRK4: start, middle, end of an internal step; RK4: its
+//! stages) and at the times the diode regime is decided or tested. τ is the time since the
+//! experiment's start, kept in the state.
+//!
 //! Owns: [`Plant`], [`PlantInputs`], [`PlantOutputs`], the regimes and the derivative
 //! functions. Must not touch: FMI (the model bindings call [`Plant::try_step`] and
 //! [`Plant::outputs`]), the controller, parameter validation rules (in `params.rs`).
 
 use super::network::{Block, EtdCoeffs, network_matrix, network_size};
-use super::params::{CableModel, PlantError, PlantParams};
+use super::params::{CableModel, InverterModel, PlantError, PlantParams, RectifierModel};
+use super::sensors::{Channel, gaussian, measure};
 use super::state::{I_DC, IM_A, IM_B, IS_A, IS_B, PSI_A, PSI_B, PlantState, THETA, V_A, V_B, VM_A, VM_B, W_M};
+use super::switching::{Dwell, SEGMENTS, Switching};
 use serde::{Deserialize, Serialize};
-use std::f64::consts::TAU;
+use std::f64::consts::{FRAC_PI_3, FRAC_PI_6, SQRT_2, TAU};
 
 /// Ideal 6-pulse diode rectifier: v_rect = 1.35 V_grid (3√2/π of the line rms voltage).
 const RECTIFIER_GAIN: f64 = 1.35;
@@ -38,6 +54,11 @@ const MAX_EVENTS_PER_STEP: usize = 64;
 /// Bisection halvings when locating an event: enough to reach the resolution of the piece's
 /// length (2⁻⁶⁴ of it).
 const MAX_BISECTIONS: usize = 64;
+
+/// Fraction of T_sw within which a time counts as a switching-segment boundary: a step that
+/// ends that close to a boundary ends on it, and a period ending that close to a step's start
+/// has ended (communication points computed in floating point rarely hit n·T_sw exactly).
+const BOUNDARY_SLACK: f64 = 1e-9;
 
 /// Relative slack when counting internal steps, so that h = k·h_max computed in floating
 /// point (e.g. 1e-4 / 1e-6 = 100.00000000000001) gives k steps, not k + 1. An internal step
@@ -148,8 +169,12 @@ pub(super) fn modulation(m_a: f64, m_b: f64, m_c: f64) -> (f64, f64, bool) {
 /// Coefficients derived from the parameters, computed once per [`Plant::step`].
 #[derive(Clone, Copy, Debug)]
 struct Coeffs {
-    /// v_rect = 1.35 V_grid.
+    /// v_rect = 1.35 V_grid (constant rectifier).
     v_rect: f64,
+    /// The 6-pulse rectifier: its peak √2 V_grid and the grid's angular frequency 2π f_grid.
+    six_pulse: bool,
+    v_peak: f64,
+    omega_grid: f64,
     r_dc: f64,
     inv_l_dc: f64,
     /// 1/C_o (series cable) or 1/(C_o + C_c/2) (π cable: sending-end half lumped with C_o).
@@ -175,6 +200,9 @@ impl Coeffs {
         };
         Coeffs {
             v_rect: RECTIFIER_GAIN * p.v_grid,
+            six_pulse: p.rectifier_model == RectifierModel::SixPulse,
+            v_peak: SQRT_2 * p.v_grid,
+            omega_grid: TAU * p.f_grid,
             r_dc: p.r_dc,
             inv_l_dc: 1.0 / p.l_dc,
             inv_c_node: 1.0 / c_node,
@@ -196,8 +224,10 @@ struct Drive {
     /// Applied modulation m_αβ (common mode removed, |m| ≤ 1).
     m_alpha: f64,
     m_beta: f64,
-    /// duty_dc · v_rect (V).
+    /// duty_dc · v_rect (V), at the time the drive is evaluated at ([`Stepper::at`]).
     u_dc: f64,
+    /// duty_dc, clamped to [−1, 1].
+    duty: f64,
     /// load_torque (N·m).
     load_torque: f64,
 }
@@ -320,27 +350,6 @@ fn forcing_into<const N: usize, const M: usize, L: Layout<M>>(
     f[THETA] = omega_e;
 }
 
-/// z ↦ A z on the top-left M×M block.
-#[inline(always)]
-fn mat_vec<const M: usize>(a: &Block, z: &[f64; M]) -> [f64; M] {
-    let mut y = [0.0; M];
-    for (i, yi) in y.iter_mut().enumerate() {
-        for (j, zj) in z.iter().enumerate() {
-            *yi += a[i][j] * zj;
-        }
-    }
-    y
-}
-
-#[inline(always)]
-fn gather<const N: usize, const M: usize>(x: &[f64; N], idx: &[usize; M]) -> [f64; M] {
-    let mut z = [0.0; M];
-    for (zk, &i) in z.iter_mut().zip(idx) {
-        *zk = x[i];
-    }
-    z
-}
-
 /// The full state derivative: forcing plus the network's A z on both axes.
 #[inline(always)]
 fn derivative<const N: usize, const M: usize, L: Layout<M>>(
@@ -351,11 +360,11 @@ fn derivative<const N: usize, const M: usize, L: Layout<M>>(
     x: &[f64; N],
 ) -> [f64; N] {
     let mut f = forcing::<N, M, L>(c, d, r, x);
-    for idx in [&L::ALPHA, &L::BETA] {
-        let az = mat_vec(a, &gather(x, idx));
-        for (k, &i) in idx.iter().enumerate() {
-            f[i] += az[k];
-        }
+    // both axes at once (each lane in the order of `mat_vec`)
+    let az = mat_vec_pairs(a, &gather_pairs::<N, M, L>(x));
+    for (k, azk) in az.iter().enumerate() {
+        f[L::ALPHA[k]] += azk[0];
+        f[L::BETA[k]] += azk[1];
     }
     f
 }
@@ -384,14 +393,15 @@ fn axpy<const N: usize>(x: &[f64; N], a: f64, k: &[f64; N]) -> [f64; N] {
     y
 }
 
-/// One classic RK4 step of size dt (the event pieces).
+/// One classic RK4 step of size dt (the event pieces and the switched CSI's segments);
+/// `f(τ, x)` is the derivative at the stage time offset τ (0, dt/2, dt/2, dt).
 #[inline(always)]
-fn rk4<const N: usize>(x: &[f64; N], dt: f64, f: impl Fn(&[f64; N]) -> [f64; N]) -> [f64; N] {
+fn rk4<const N: usize>(x: &[f64; N], dt: f64, f: impl Fn(f64, &[f64; N]) -> [f64; N]) -> [f64; N] {
     let half = 0.5 * dt;
-    let k1 = f(x);
-    let k2 = f(&axpy(x, half, &k1));
-    let k3 = f(&axpy(x, half, &k2));
-    let k4 = f(&axpy(x, dt, &k3));
+    let k1 = f(0.0, x);
+    let k2 = f(half, &axpy(x, half, &k1));
+    let k3 = f(half, &axpy(x, half, &k2));
+    let k4 = f(dt, &axpy(x, dt, &k3));
     let sixth = dt / 6.0;
     let mut y = *x;
     for i in 0..N {
@@ -465,31 +475,36 @@ fn add_pairs<const M: usize>(u: &[Pair; M], v: &[Pair; M]) -> [Pair; M] {
 /// One exponential RK4 step (Cox–Matthews ETDRK4, coefficients `e` for this step length
 /// `dt`): classic RK4 for the states outside the network ([`SLOW`]), and for the network
 /// block z of both axes: a = E½ z + Q n(x), b = E½ z + Q n(a), c = E½ a + Q (2 n(b) − n(x)),
-/// z⁺ = E z + F₁ n(x) + F₂ (n(a) + n(b)) + F₃ n(c).
+/// z⁺ = E z + F₁ n(x) + F₂ (n(a) + n(b)) + F₃ n(c). The drive is evaluated at the stage
+/// times: `d` at the step's start (n(x)), `d_half` at its middle (n(a), n(b)), `d_end` at its
+/// end (n(c)).
 #[inline(always)]
+#[allow(clippy::too_many_arguments)] // the step's data: state, length, coefficients, drives, regime
 fn etd_rk4<const N: usize, const M: usize, L: Layout<M>>(
     x: &[f64; N],
     dt: f64,
     e: &EtdCoeffs,
     c: &Coeffs,
     d: &Drive,
+    d_half: &Drive,
+    d_end: &Drive,
     r: Regime,
 ) -> [f64; N] {
-    let f = |s: &[f64; N], out: &mut [f64; N]| forcing_into::<N, M, L>(c, d, r, s, out);
+    let f = |d: &Drive, s: &[f64; N], out: &mut [f64; N]| forcing_into::<N, M, L>(c, d, r, s, out);
     let half = 0.5 * dt;
     let (mut n_x, mut n_a, mut n_b, mut n_c) = ([0.0; N], [0.0; N], [0.0; N], [0.0; N]);
-    f(x, &mut n_x);
+    f(d, x, &mut n_x);
     let z = gather_pairs::<N, M, L>(x);
     // a = E½ z + Q n(x)
     let mut a = slow_axpy(x, half, &n_x);
     let e_half_z = mat_vec_pairs(&e.e_half, &z);
     let z_a = add_pairs(&e_half_z, &forced_pairs::<N, M, L>(&e.q, &n_x));
     scatter_pairs::<N, M, L>(&mut a, &z_a);
-    f(&a, &mut n_a);
+    f(d_half, &a, &mut n_a);
     // b = E½ z + Q n(a)
     let mut b = slow_axpy(x, half, &n_a);
     scatter_pairs::<N, M, L>(&mut b, &add_pairs(&e_half_z, &forced_pairs::<N, M, L>(&e.q, &n_a)));
-    f(&b, &mut n_b);
+    f(d_half, &b, &mut n_b);
     // c = E½ a + Q (2 n(b) − n(x))
     let mut cc = slow_axpy(x, dt, &n_b);
     let mut n_bx = [0.0; N];
@@ -504,7 +519,7 @@ fn etd_rk4<const N: usize, const M: usize, L: Layout<M>>(
         &mut cc,
         &add_pairs(&mat_vec_pairs(&e.e_half, &z_a), &forced_pairs::<N, M, L>(&e.q, &n_bx)),
     );
-    f(&cc, &mut n_c);
+    f(d_end, &cc, &mut n_c);
     let sixth = dt / 6.0;
     let mut y = *x;
     for i in SLOW {
@@ -528,13 +543,27 @@ struct Stepper<'a, const M: usize, L: Layout<M>> {
     event_step: f64,
 }
 
+/// 6-pulse rectifier: v_rect(τ) = √2 V_grid cos(mod(2π f_grid τ + π/6, π/3) − π/6), the
+/// envelope of the six line-to-line voltages (peak at τ = 0, mean 1.35 V_grid).
+#[inline(always)]
+fn six_pulse_voltage(c: &Coeffs, tau: f64) -> f64 {
+    c.v_peak * csifoc_math::cos((c.omega_grid * tau + FRAC_PI_6).rem_euclid(FRAC_PI_3) - FRAC_PI_6)
+}
+
 impl<const M: usize, L: Layout<M>> Stepper<'_, M, L> {
-    /// The regime at the start of a piece, from the state (which it may settle: a
-    /// non-positive i_dc is set to 0). Stuck while ω_m = 0 and |T_e − load_torque| ≤
+    /// The drive at elapsed time τ: u_dc = duty_dc · v_rect(τ) with the 6-pulse rectifier,
+    /// the step's constant drive otherwise.
+    #[inline(always)]
+    fn at(&self, tau: f64) -> Drive {
+        if self.c.six_pulse { Drive { u_dc: self.d.duty * six_pulse_voltage(self.c, tau), ..self.d } } else { self.d }
+    }
+
+    /// The regime at the start of a piece at elapsed time τ, from the state (which it may
+    /// settle: a non-positive i_dc is set to 0). Stuck while ω_m = 0 and |T_e − load_torque| ≤
     /// T_break, else slipping in the direction of the motion (or of the net torque when
     /// breaking away); conducting while i_dc > 0 or the drive duty v_rect − v_inv is positive.
-    fn decide<const N: usize>(&self, x: &mut [f64; N]) -> Regime {
-        let (c, d) = (self.c, &self.d);
+    fn decide<const N: usize>(&self, x: &mut [f64; N], tau: f64) -> Regime {
+        let (c, d) = (self.c, &self.at(tau));
         let omega_m = x[W_M];
         let motion = if c.t_break == 0.0 || omega_m > 0.0 {
             Motion::Slipping { sign: 1.0 } // without stiction the sign does not enter
@@ -552,9 +581,10 @@ impl<const M: usize, L: Layout<M>> Stepper<'_, M, L> {
         Regime { motion, diodes }
     }
 
-    /// Whether the piece from a state in regime `r` ended at `y` across an event.
-    fn crossed<const N: usize>(&self, r: Regime, y: &[f64; N]) -> bool {
-        let (c, d) = (self.c, &self.d);
+    /// Whether the piece from a state in regime `r` ended at `y`, at elapsed time τ, across
+    /// an event.
+    fn crossed<const N: usize>(&self, r: Regime, y: &[f64; N], tau: f64) -> bool {
+        let (c, d) = (self.c, &self.at(tau));
         let motion = match r.motion {
             // ω_m passed through zero (a zero crossing only matters with stiction)
             Motion::Slipping { sign } => c.t_break > 0.0 && sign * y[W_M] < 0.0,
@@ -583,50 +613,64 @@ impl<const M: usize, L: Layout<M>> Stepper<'_, M, L> {
         y
     }
 
-    fn rk4_piece<const N: usize>(&self, x: &[f64; N], r: Regime, len: f64) -> [f64; N] {
-        rk4(x, len, |s| derivative::<N, M, L>(self.c, &self.d, r, self.a, s))
+    /// One classic RK4 piece of length `len` from elapsed time τ in regime `r`.
+    fn rk4_piece<const N: usize>(&self, x: &[f64; N], tau: f64, r: Regime, len: f64) -> [f64; N] {
+        if self.c.six_pulse {
+            rk4(x, len, |offset, s| derivative::<N, M, L>(self.c, &self.at(tau + offset), r, self.a, s))
+        } else {
+            rk4(x, len, |_, s| derivative::<N, M, L>(self.c, &self.d, r, self.a, s))
+        }
     }
 
-    /// One internal step of length `dt`: ETDRK4 when no event falls inside, else classic
-    /// RK4 in pieces of at most `event_step`, each cut at its events.
-    fn internal_step<const N: usize>(&self, x: &mut [f64; N], dt: f64, e: &EtdCoeffs) {
+    /// Classic RK4 over [τ, τ + len] in one piece, cut at the events inside it (each located
+    /// by bisection on the piece's length to machine precision); `events` counts the events
+    /// of the enclosing internal step or segment.
+    fn rk4_span<const N: usize>(&self, x: &mut [f64; N], tau: f64, len: f64, events: &mut usize) {
+        let (mut left, mut tau) = (len, tau);
+        while left > 0.0 {
+            let r = self.decide(x, tau);
+            let y = self.rk4_piece(x, tau, r, left);
+            if *events >= MAX_EVENTS_PER_STEP || !self.crossed(r, &y, tau + left) {
+                *x = self.settle(r, y);
+                break;
+            }
+            // Locate the event: the shortest piece that ends across it.
+            let (mut lo, mut hi, mut y_hi) = (0.0, left, y);
+            for _ in 0..MAX_BISECTIONS {
+                let mid = 0.5 * (lo + hi);
+                if mid <= lo || mid >= hi {
+                    break;
+                }
+                let y_mid = self.rk4_piece(x, tau, r, mid);
+                if self.crossed(r, &y_mid, tau + mid) {
+                    (hi, y_hi) = (mid, y_mid);
+                } else {
+                    lo = mid;
+                }
+            }
+            *x = self.settle(r, y_hi);
+            left -= hi;
+            tau += hi;
+            *events += 1;
+        }
+    }
+
+    /// One internal step of length `dt` from elapsed time τ: ETDRK4 when no event falls
+    /// inside, else classic RK4 in pieces of at most `event_step`, each cut at its events.
+    fn internal_step<const N: usize>(&self, x: &mut [f64; N], tau: f64, dt: f64, e: &EtdCoeffs) {
         let mut x0 = *x;
-        let r = self.decide(&mut x0);
-        let y = etd_rk4::<N, M, L>(&x0, dt, e, self.c, &self.d, r);
-        if !self.crossed(r, &y) {
+        let r = self.decide(&mut x0, tau);
+        let (d, d_half, d_end) = (self.at(tau), self.at(tau + 0.5 * dt), self.at(tau + dt));
+        let y = etd_rk4::<N, M, L>(&x0, dt, e, self.c, &d, &d_half, &d_end, r);
+        if !self.crossed(r, &y, tau + dt) {
             *x = self.settle(r, y);
             return;
         }
         let pieces = substeps(dt, self.event_step);
         let piece = dt / pieces as f64;
         let mut events = 0;
-        for _ in 0..pieces {
-            let mut left = piece;
-            while left > 0.0 {
-                let r = self.decide(x);
-                let y = self.rk4_piece(x, r, left);
-                if events >= MAX_EVENTS_PER_STEP || !self.crossed(r, &y) {
-                    *x = self.settle(r, y);
-                    break;
-                }
-                // Locate the event: the shortest piece that ends across it.
-                let (mut lo, mut hi, mut y_hi) = (0.0, left, y);
-                for _ in 0..MAX_BISECTIONS {
-                    let mid = 0.5 * (lo + hi);
-                    if mid <= lo || mid >= hi {
-                        break;
-                    }
-                    let y_mid = self.rk4_piece(x, r, mid);
-                    if self.crossed(r, &y_mid) {
-                        (hi, y_hi) = (mid, y_mid);
-                    } else {
-                        lo = mid;
-                    }
-                }
-                *x = self.settle(r, y_hi);
-                left -= hi;
-                events += 1;
-            }
+        for k in 0..pieces {
+            self.rk4_span(x, tau + k as f64 * piece, piece, &mut events);
         }
     }
 }
@@ -645,6 +689,8 @@ struct DerivedData {
     event_step: f64,
     /// [`PlantParams::internal_step_bound`].
     step_bound: f64,
+    /// [`PlantParams::switched_step_bound`].
+    switched_step: f64,
     etd: [Option<(u64, EtdCoeffs)>; 2],
     next: usize,
 }
@@ -664,6 +710,7 @@ impl Derived {
                 a: network_matrix(params),
                 event_step: params.event_step(),
                 step_bound: params.internal_step_bound(),
+                switched_step: params.switched_step_bound(),
                 etd: [None, None],
                 next: 0,
             })
@@ -699,23 +746,86 @@ impl DerivedData {
     }
 }
 
-/// Run `n` internal steps of length `dt` on the state vector `x`.
+/// Keep |ψ| = ψ_f (the rotation is integrated to 5th order; this removes the drift), after
+/// every internal step or piece, so the trajectory does not depend on how the importer groups
+/// them into communication steps.
+#[inline(always)]
+fn renormalize_flux<const N: usize>(c: &Coeffs, x: &mut [f64; N]) {
+    let scale = c.psi_f / (x[PSI_A] * x[PSI_A] + x[PSI_B] * x[PSI_B]).sqrt();
+    x[PSI_A] *= scale;
+    x[PSI_B] *= scale;
+}
+
+/// Run `n` internal steps of length `dt` on the state vector `x`, from elapsed time τ₀.
 fn integrate<const N: usize, const M: usize, L: Layout<M>>(
     st: &Stepper<'_, M, L>,
     x: &mut [f64; N],
+    tau0: f64,
     n: u64,
     dt: f64,
     e: &EtdCoeffs,
 ) {
-    for _ in 0..n {
-        st.internal_step(x, dt, e);
-        // Keep |ψ| = ψ_f (the rotation is integrated to 5th order; this removes the drift),
-        // after every internal step, so the trajectory does not depend on how the importer
-        // groups internal steps into communication steps.
-        let scale = st.c.psi_f / (x[PSI_A] * x[PSI_A] + x[PSI_B] * x[PSI_B]).sqrt();
-        x[PSI_A] *= scale;
-        x[PSI_B] *= scale;
+    for k in 0..n {
+        st.internal_step(x, tau0 + k as f64 * dt, dt, e);
+        renormalize_flux(st.c, x);
     }
+}
+
+/// The switched CSI over one communication step [τ₀, τ₀ + h] (module doc of `switching.rs`
+/// for the sequence): the step is cut at every segment boundary, a period that starts inside
+/// the step latches its dwell fractions from the reference `m` (the inputs held over this
+/// step), and each segment is integrated with the switching vector s held (i_w = s i_dc,
+/// v_inv = 1.5 s·v) in ceil(length/`piece`) equal classic RK4 pieces, cut at events.
+/// `on_piece(τ, length, s)` sees every piece (tests check that none crosses a boundary).
+/// Returns the switching vector of the segment the step ended in.
+#[allow(clippy::too_many_arguments)] // the step's data: stepper, state, latch, reference, times, observer
+fn integrate_switched<const N: usize, const M: usize, L: Layout<M>>(
+    st: &mut Stepper<'_, M, L>,
+    x: &mut [f64; N],
+    sw: &mut Switching,
+    m: (f64, f64),
+    (tau0, h): (f64, f64),
+    t_sw: f64,
+    piece: f64,
+    mut on_piece: impl FnMut(f64, f64, (f64, f64)),
+) -> (f64, f64) {
+    let slack = BOUNDARY_SLACK * t_sw;
+    let tau_end = tau0 + h;
+    let mut tau = tau0;
+    let mut last = (st.d.m_alpha, st.d.m_beta);
+    while tau_end - tau > slack {
+        let start = sw.period as f64 * t_sw;
+        // A period ends: latch the next one from the inputs held now.
+        if !sw.latched || tau >= start + t_sw - slack {
+            sw.period = if sw.latched { sw.period + 1 } else { ((tau + slack) / t_sw).floor() as u64 };
+            sw.dwell = Dwell::of(m.0, m.1);
+            sw.latched = true;
+            continue;
+        }
+        // The segment τ is in (zero-length segments are skipped).
+        let ends = sw.dwell.boundaries();
+        let segments = sw.dwell.segments();
+        let Some(j) = ends.iter().position(|&f| start + f * t_sw > tau + slack) else {
+            unreachable!("τ is before the period's end, the last boundary")
+        };
+        let seg_end = if j == SEGMENTS - 1 { start + t_sw } else { start + ends[j] * t_sw };
+        let stop = if seg_end < tau_end - slack { seg_end } else { tau_end };
+        let s = segments[j].1;
+        (st.d.m_alpha, st.d.m_beta) = s;
+        let len = stop - tau;
+        let n = substeps(len, piece);
+        let dt = len / n as f64;
+        let mut events = 0;
+        for k in 0..n {
+            let at = tau + k as f64 * dt;
+            on_piece(at, dt, s);
+            st.rk4_span(x, at, dt, &mut events);
+            renormalize_flux(st.c, x);
+        }
+        tau = stop;
+        last = s;
+    }
+    last
 }
 
 /// The CSI-fed PMSM drive with its parameters and state.
@@ -797,12 +907,19 @@ impl Plant {
     /// [`PlantParams::internal_step_bound`], h/h_int taken with a relative slack of 1e-9 so
     /// that exact multiples are not split into one step more. A step with an event adds a
     /// bounded number of short pieces.
+    ///
+    /// With the switched CSI: ceil(h / [`PlantParams::switched_step_bound`]) RK4 pieces plus
+    /// one per segment boundary, 7 per switching period the step touches.
     pub fn internal_steps(&self, h: f64) -> u64 {
-        let bound = match &self.derived.0 {
-            Some(data) => data.step_bound,
-            None => self.params.internal_step_bound(),
+        let (bound, switched) = match &self.derived.0 {
+            Some(data) => (data.step_bound, data.switched_step),
+            None => (self.params.internal_step_bound(), self.params.switched_step_bound()),
         };
-        substeps(h, bound)
+        match self.params.inverter_model {
+            InverterModel::Averaged => substeps(h, bound),
+            InverterModel::Switched => substeps(h, switched)
+                .saturating_add((SEGMENTS as u64).saturating_mul(substeps(h, self.params.t_sw) + 1)),
+        }
     }
 
     /// Advance by `h` > 0 with the inputs held over the step (zero-order hold).
@@ -817,43 +934,143 @@ impl Plant {
         if !(h.is_finite() && h > 0.0) {
             return Ok(()); // nothing to advance (and never loop forever on h = ∞)
         }
+        match self.params.inverter_model {
+            InverterModel::Averaged => self.step_averaged(inputs, h),
+            InverterModel::Switched => self.step_switched(inputs, h, |_, _, _| {}),
+        }
+        self.state.time += h;
+        self.state.sample += 1;
+        Ok(())
+    }
+
+    /// The step's drive: the limited modulation (and whether it was limited, counted), the
+    /// clamped duty and u_dc = duty_dc · 1.35 V_grid (the 6-pulse rectifier replaces u_dc at
+    /// each stage time, [`Stepper::at`]).
+    fn drive(&mut self, inputs: &PlantInputs, c: &Coeffs) -> (Drive, bool) {
         let (m_alpha, m_beta, limited) = modulation(inputs.m_a, inputs.m_b, inputs.m_c);
+        let duty = inputs.duty_dc.clamp(-1.0, 1.0);
+        let d = Drive { m_alpha, m_beta, u_dc: duty * c.v_rect, duty, load_torque: inputs.load_torque };
+        (d, limited)
+    }
+
+    /// The averaged CSI: n equal exponential-RK4 internal steps (module doc).
+    fn step_averaged(&mut self, inputs: &PlantInputs, h: f64) {
+        let n = substeps(h, self.derived.data(&self.params).step_bound);
+        let dt = h / n as f64;
+        let c = self.derived.data(&self.params).c;
+        let (d, limited) = self.drive(inputs, &c);
         if limited {
             self.limit_count += 1;
         }
-        let n = substeps(h, self.derived.data(&self.params).step_bound);
-        let dt = h / n as f64;
         let (data, slot) = self.derived.get(&self.params, dt);
         let (c, a, e) = (&data.c, &data.a, data.etd(slot));
-        let d = Drive {
-            m_alpha,
-            m_beta,
-            u_dc: inputs.duty_dc.clamp(-1.0, 1.0) * c.v_rect,
-            load_torque: inputs.load_torque,
-        };
         let event_step = data.event_step;
+        let tau0 = self.state.time;
         match self.params.cable_model {
             CableModel::Series => {
                 let st = Stepper::<2, Series> { c, d, layout: std::marker::PhantomData, a, event_step };
                 let mut x = self.state.series_vector();
-                integrate(&st, &mut x, n, dt, e);
+                integrate(&st, &mut x, tau0, n, dt, e);
                 self.state.load_series(&x);
             }
             CableModel::Pi => {
                 let st = Stepper::<4, Pi> { c, d, layout: std::marker::PhantomData, a, event_step };
                 let mut x = self.state.pi_vector();
-                integrate(&st, &mut x, n, dt, e);
+                integrate(&st, &mut x, tau0, n, dt, e);
                 self.state.load_pi(&x);
             }
         }
-        self.state.m_alpha = m_alpha;
-        self.state.m_beta = m_beta;
+        self.state.m_alpha = d.m_alpha;
+        self.state.m_beta = d.m_beta;
         self.state.m_limited = limited;
-        Ok(())
     }
 
-    /// Outputs from the state only (no direct feedthrough from the inputs).
+    /// The switched CSI: [`integrate_switched`] on the state vector of the cable model;
+    /// `on_piece` sees every RK4 piece (start, length, switching vector).
+    fn step_switched(&mut self, inputs: &PlantInputs, h: f64, on_piece: impl FnMut(f64, f64, (f64, f64))) {
+        let c = self.derived.data(&self.params).c;
+        let (d, limited) = self.drive(inputs, &c);
+        if limited {
+            self.limit_count += 1;
+        }
+        let data = self.derived.data(&self.params);
+        let (c, a, event_step, piece) = (&data.c, &data.a, data.event_step, data.switched_step);
+        let m = (d.m_alpha, d.m_beta);
+        // The vector the previous step ended on, until a segment is integrated.
+        let d = Drive { m_alpha: self.state.m_alpha, m_beta: self.state.m_beta, ..d };
+        let span = (self.state.time, h);
+        let (t_sw, mut sw) = (self.params.t_sw, self.state.switching);
+        let sw = &mut sw;
+        let s = match self.params.cable_model {
+            CableModel::Series => {
+                let mut st = Stepper::<2, Series> { c, d, layout: std::marker::PhantomData, a, event_step };
+                let mut x = self.state.series_vector();
+                let s = integrate_switched(&mut st, &mut x, sw, m, span, t_sw, piece, on_piece);
+                self.state.load_series(&x);
+                s
+            }
+            CableModel::Pi => {
+                let mut st = Stepper::<4, Pi> { c, d, layout: std::marker::PhantomData, a, event_step };
+                let mut x = self.state.pi_vector();
+                let s = integrate_switched(&mut st, &mut x, sw, m, span, t_sw, piece, on_piece);
+                self.state.load_pi(&x);
+                s
+            }
+        };
+        self.state.switching = *sw;
+        (self.state.m_alpha, self.state.m_beta) = s;
+        self.state.m_limited = limited;
+    }
+
+    /// The rectifier voltage v_rect (V) at elapsed time τ (for the tests).
+    #[cfg(test)]
+    pub(super) fn rectifier_voltage(&self, tau: f64) -> f64 {
+        let c = Coeffs::new(&self.params);
+        if c.six_pulse { six_pulse_voltage(&c, tau) } else { c.v_rect }
+    }
+
+    /// [`Plant::try_step`] of the switched CSI with finite inputs, returning every RK4
+    /// piece (start, length, switching vector), for the tests.
+    #[cfg(test)]
+    pub(super) fn step_switched_pieces(&mut self, inputs: &PlantInputs, h: f64) -> Vec<(f64, f64, (f64, f64))> {
+        let mut pieces = Vec::new();
+        self.step_switched(inputs, h, |tau, len, s| pieces.push((tau, len, s)));
+        self.state.time += h;
+        self.state.sample += 1;
+        pieces
+    }
+
+    /// Outputs from the state only (no direct feedthrough from the inputs), the measurements
+    /// i_a … v_c, i_dc through the sensors: noise of standard deviation `noise_i`, `noise_v`
+    /// (sample [`Plant::sample`] of each channel), then the `adc_bits` ADC over ±`i_fs`,
+    /// ±`v_fs` (`sensors.rs`). The true quantities (theta_e, speed, torque, i_d, i_q), v_dc
+    /// and m_limited are exact.
     pub fn outputs(&self) -> PlantOutputs {
+        let o = self.ideal_outputs();
+        let p = &self.params;
+        let (seed, sample, bits) = (p.noise_seed, self.state.sample, p.adc_bits);
+        let current = |x: f64, ch: Channel| measure(x, p.noise_i, || gaussian(seed, sample, ch), p.i_fs, bits);
+        let voltage = |x: f64, ch: Channel| measure(x, p.noise_v, || gaussian(seed, sample, ch), p.v_fs, bits);
+        PlantOutputs {
+            i_a: current(o.i_a, Channel::IA),
+            i_b: current(o.i_b, Channel::IB),
+            i_c: current(o.i_c, Channel::IC),
+            v_a: voltage(o.v_a, Channel::VA),
+            v_b: voltage(o.v_b, Channel::VB),
+            v_c: voltage(o.v_c, Channel::VC),
+            i_dc: current(o.i_dc, Channel::IDc),
+            ..o
+        }
+    }
+
+    /// The measurement sample the outputs carry: the number of steps taken since
+    /// [`Plant::new`] (the initial outputs carry sample 0).
+    pub fn sample(&self) -> u64 {
+        self.state.sample
+    }
+
+    /// The outputs without the sensors (no noise, no quantization): the state's values.
+    pub fn ideal_outputs(&self) -> PlantOutputs {
         let s = &self.state;
         let p = &self.params;
         // Motor current: i_s for the series cable, i_m behind the motor-end C_c/2 for π.

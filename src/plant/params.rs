@@ -53,6 +53,24 @@ pub mod ranges {
     pub const THETA0: (f64, f64) = (-1e3, 1e3);
     /// `h_max` (s): [`super::H_MAX_MIN`], [`super::H_MAX_LIMIT`].
     pub const H_MAX: (f64, f64) = (super::H_MAX_MIN, super::H_MAX_LIMIT);
+    /// `inverter_model` (–): 0 averaged, 1 switched.
+    pub const INVERTER_MODEL: (f64, f64) = (0.0, 1.0);
+    /// `T_sw` (s): switching period of the switched CSI.
+    pub const T_SW: (f64, f64) = (1e-5, 1e-2);
+    /// `rectifier_model` (–): 0 constant, 1 six-pulse ripple.
+    pub const RECTIFIER_MODEL: (f64, f64) = (0.0, 1.0);
+    /// `noise_i` (A): standard deviation of the current measurement noise.
+    pub const NOISE_I: (f64, f64) = (0.0, 1e3);
+    /// `noise_v` (V): standard deviation of the voltage measurement noise.
+    pub const NOISE_V: (f64, f64) = (0.0, 1e4);
+    /// `adc_bits` (–): 0 ideal measurements, else the ADC resolution.
+    pub const ADC_BITS: (f64, f64) = (0.0, 24.0);
+    /// `i_fs` (A): full scale of the current ADC.
+    pub const I_FS: (f64, f64) = (1e-3, 1e6);
+    /// `v_fs` (V): full scale of the voltage ADC.
+    pub const V_FS: (f64, f64) = (1e-3, 1e7);
+    /// `noise_seed` (–): seed of the measurement noise.
+    pub const NOISE_SEED: (f64, f64) = (0.0, 2_147_483_647.0);
 }
 
 /// Largest accepted `h_max` (s): coarser internal steps cannot resolve the cable dynamics.
@@ -79,6 +97,13 @@ const NETWORK_STEP_LIMIT: f64 = 0.75 * TAU;
 /// of the fastest mode's amplitude).
 const EVENT_STEP_RATE: f64 = 0.25;
 
+/// Switched-mode RK4 pieces: at most this many inverse fastest-mode rates, below classic
+/// RK4's stability limits (2.78 on the real axis, 2√2 on the imaginary one); the rate is a
+/// Gershgorin bound (the π cable's true fastest mode is about 7.6e4 rad/s against the bound's
+/// 8.8e4, so ω h ≈ 2.2). One 100 µs period is then 7 pieces with either cable and the
+/// defaults; the open-loop error against 1 µs pieces is ≤ 2.6e-4 of range (π cable, torque).
+const SWITCHED_STEP_RATE: f64 = 2.5;
+
 /// Cable representation between the output filter and the motor (DESIGN `cable_model`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum CableModel {
@@ -104,6 +129,56 @@ impl CableModel {
     }
 }
 
+/// CSI representation (`inverter_model`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum InverterModel {
+    /// `inverter_model = 0`: averaged CSI, i_w = m_αβ i_dc.
+    Averaged = 0,
+    /// `inverter_model = 1`: switched CSI, space-vector modulation with period `T_sw`.
+    Switched = 1,
+}
+
+impl InverterModel {
+    /// The model for the integer code (0 averaged, 1 switched), `None` for any other code.
+    pub fn from_code(code: i32) -> Option<InverterModel> {
+        match code {
+            0 => Some(InverterModel::Averaged),
+            1 => Some(InverterModel::Switched),
+            _ => None,
+        }
+    }
+
+    /// The integer code of this model (0 averaged, 1 switched).
+    pub fn code(self) -> i32 {
+        self as i32
+    }
+}
+
+/// Rectifier representation (`rectifier_model`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum RectifierModel {
+    /// `rectifier_model = 0`: constant v_rect = 1.35 V_grid.
+    Constant = 0,
+    /// `rectifier_model = 1`: the 6-pulse envelope of the line-to-line voltages.
+    SixPulse = 1,
+}
+
+impl RectifierModel {
+    /// The model for the integer code (0 constant, 1 six-pulse), `None` for any other code.
+    pub fn from_code(code: i32) -> Option<RectifierModel> {
+        match code {
+            0 => Some(RectifierModel::Constant),
+            1 => Some(RectifierModel::SixPulse),
+            _ => None,
+        }
+    }
+
+    /// The integer code of this model (0 constant, 1 six-pulse).
+    pub fn code(self) -> i32 {
+        self as i32
+    }
+}
+
 /// Parameters of the CSI-fed PMSM drive (DESIGN.md §3 table; SI units, names in the doc
 /// comments are the FMU parameter names).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -122,7 +197,7 @@ pub struct PlantParams {
     pub pole_pairs: u32,
     /// `V_grid` (V): grid line-to-line rms voltage feeding the diode rectifier.
     pub v_grid: f64,
-    /// `f_grid` (Hz): grid frequency (not used by the averaged model; kept for a switched mode).
+    /// `f_grid` (Hz): grid frequency (the 6-pulse rectifier's ripple is at 6 f_grid).
     pub f_grid: f64,
     /// `L_dc` (H): DC-link inductance.
     pub l_dc: f64,
@@ -149,6 +224,25 @@ pub struct PlantParams {
     /// [`PlantParams::internal_step_bound`] (h_max, or less where the network's fastest mode
     /// needs it), and shorter pieces where an event (stick/slip, diode) falls inside one.
     pub h_max: f64,
+    /// `inverter_model` (–): averaged (0) or switched (1) CSI.
+    pub inverter_model: InverterModel,
+    /// `T_sw` (s): switching period of the switched CSI (periods start at the experiment's
+    /// start time).
+    pub t_sw: f64,
+    /// `rectifier_model` (–): constant (0) or 6-pulse (1) rectifier voltage.
+    pub rectifier_model: RectifierModel,
+    /// `noise_i` (A): standard deviation of the noise on i_a, i_b, i_c, i_dc.
+    pub noise_i: f64,
+    /// `noise_v` (V): standard deviation of the noise on v_a, v_b, v_c.
+    pub noise_v: f64,
+    /// `adc_bits` (–): resolution of the measurement ADC (0: ideal, no quantization).
+    pub adc_bits: u32,
+    /// `i_fs` (A): full scale of the current ADC, which covers [−i_fs, i_fs].
+    pub i_fs: f64,
+    /// `v_fs` (V): full scale of the voltage ADC, which covers [−v_fs, v_fs].
+    pub v_fs: f64,
+    /// `noise_seed` (–): seed of the measurement noise.
+    pub noise_seed: u32,
 }
 
 impl Default for PlantParams {
@@ -174,6 +268,15 @@ impl Default for PlantParams {
             theta0: 0.3,
             cable_model: CableModel::Series,
             h_max: 1e-4,
+            inverter_model: InverterModel::Averaged,
+            t_sw: 1e-4,
+            rectifier_model: RectifierModel::Constant,
+            noise_i: 0.0,
+            noise_v: 0.0,
+            adc_bits: 0,
+            i_fs: 50.0,
+            v_fs: 1000.0,
+            noise_seed: 0,
         }
     }
 }
@@ -244,6 +347,16 @@ pub enum PlantError {
     /// A `cable_model` integer code other than 0 or 1 (for callers mapping integer codes
     /// with [`CableModel::from_code`]).
     UnknownCableModel {
+        /// The refused code.
+        code: i32,
+    },
+    /// An `inverter_model` integer code other than 0 or 1.
+    UnknownInverterModel {
+        /// The refused code.
+        code: i32,
+    },
+    /// A `rectifier_model` integer code other than 0 or 1.
+    UnknownRectifierModel {
         /// The refused code.
         code: i32,
     },
@@ -318,6 +431,22 @@ fn describe(name: &str) -> (&'static str, &'static str, &'static str) {
             "set theta0 to the rotor's electrical angle at t = 0 (0.3 rad by default)",
         ),
         "h_max" => ("s", "the largest internal step", "set h_max to 1e-4 s (the default) or smaller"),
+        "T_sw" => {
+            ("s", "the switching period of the switched CSI", "set T_sw to the modulator's period (1e-4 s by default)")
+        }
+        "noise_i" => {
+            ("A", "the current noise standard deviation", "set noise_i to 0 for noise-free currents (the default)")
+        }
+        "noise_v" => {
+            ("V", "the voltage noise standard deviation", "set noise_v to 0 for noise-free voltages (the default)")
+        }
+        "i_fs" => ("A", "the current ADC's full scale", "set i_fs to the current sensor's range (50 A by default)"),
+        "v_fs" => ("V", "the voltage ADC's full scale", "set v_fs to the voltage sensor's range (1000 V by default)"),
+        "adc_bits" => (
+            "",
+            "the ADC resolution",
+            "set adc_bits to 0 for ideal measurements (the default) or to the ADC's bits (e.g. 12)",
+        ),
         _ => ("", "the parameter", "check the parameter table in DESIGN.md §3"),
     }
 }
@@ -376,6 +505,16 @@ impl fmt::Display for PlantError {
                 "cable_model = {code}: unknown cable model; set cable_model to 0 (series \
                  R-L cable) or 1 (one pi section)"
             ),
+            PlantError::UnknownInverterModel { code } => write!(
+                f,
+                "inverter_model = {code}: unknown inverter model; set inverter_model to 0 \
+                 (averaged CSI) or 1 (switched CSI, space-vector modulation with period T_sw)"
+            ),
+            PlantError::UnknownRectifierModel { code } => write!(
+                f,
+                "rectifier_model = {code}: unknown rectifier model; set rectifier_model to 0 \
+                 (constant 1.35 V_grid) or 1 (6-pulse ripple at 6 f_grid)"
+            ),
             PlantError::InputNotFinite { name, value } => write!(
                 f,
                 "{name} = {value}: the input must be a finite number; the step was not taken, \
@@ -396,7 +535,7 @@ impl std::error::Error for PlantError {}
 
 impl PlantParams {
     /// Real parameters with their FMU names and accepted ranges, in table order.
-    fn reals(&self) -> [(&'static str, f64, (f64, f64)); 17] {
+    fn reals(&self) -> [(&'static str, f64, (f64, f64)); 22] {
         [
             ("R_s", self.r_s, ranges::R_S),
             ("L_s", self.l_s, ranges::L_S),
@@ -415,6 +554,11 @@ impl PlantParams {
             ("R_dc", self.r_dc, ranges::R_DC),
             ("theta0", self.theta0, ranges::THETA0),
             ("h_max", self.h_max, ranges::H_MAX),
+            ("T_sw", self.t_sw, ranges::T_SW),
+            ("noise_i", self.noise_i, ranges::NOISE_I),
+            ("noise_v", self.noise_v, ranges::NOISE_V),
+            ("i_fs", self.i_fs, ranges::I_FS),
+            ("v_fs", self.v_fs, ranges::V_FS),
         ]
     }
 
@@ -424,7 +568,8 @@ impl PlantParams {
     /// `L_s`, `L_c`, `L_dc`, `C_o`, `psi_f`, `J`, `V_grid`, `f_grid`, `h_max` ≤ 0; `C_c` < 0
     /// (≤ 0 with `cable_model = 1`); `pole_pairs` = 0; any value outside [`ranges`];
     /// `h_max` > [`H_MAX_LIMIT`]; an `h_max` with which the explicit couplings would be
-    /// unstable (at the internal step the plant takes).
+    /// unstable (at the internal step the plant takes); `T_sw`, `noise_i`, `noise_v`, `i_fs`,
+    /// `v_fs`, `adc_bits` outside [`ranges`] (`noise_i`, `noise_v` ≥ 0; `T_sw`, `i_fs`, `v_fs` > 0).
     pub fn validate(&self) -> Result<(), PlantError> {
         for (name, value, _) in self.reals() {
             if !value.is_finite() {
@@ -438,6 +583,8 @@ impl PlantParams {
             ("B", self.b),
             ("k_pump", self.k_pump),
             ("T_break", self.t_break),
+            ("noise_i", self.noise_i),
+            ("noise_v", self.noise_v),
         ];
         for (name, value) in non_negative {
             if value < 0.0 {
@@ -454,6 +601,9 @@ impl PlantParams {
             ("V_grid", self.v_grid),
             ("f_grid", self.f_grid),
             ("h_max", self.h_max),
+            ("T_sw", self.t_sw),
+            ("i_fs", self.i_fs),
+            ("v_fs", self.v_fs),
         ];
         for (name, value) in positive {
             if value <= 0.0 {
@@ -485,6 +635,11 @@ impl PlantParams {
             let (min, max) = ranges::POLE_PAIRS;
             return Err(PlantError::OutOfRange { name: "pole_pairs", value: pole_pairs, min, max });
         }
+        let adc_bits = f64::from(self.adc_bits);
+        if !(ranges::ADC_BITS.0..=ranges::ADC_BITS.1).contains(&adc_bits) {
+            let (min, max) = ranges::ADC_BITS;
+            return Err(PlantError::OutOfRange { name: "adc_bits", value: adc_bits, min, max });
+        }
         let rate = self.fastest_rate();
         if H_MAX_MIN * rate > NETWORK_STEP_LIMIT {
             return Err(PlantError::NetworkTooFast { rate });
@@ -506,6 +661,12 @@ impl PlantParams {
     /// `C_c/2` resonates at > 10 kHz with the defaults: 5.4e-5 s there).
     pub fn internal_step_bound(&self) -> f64 {
         self.h_max.min(NETWORK_STEP_LIMIT / self.fastest_rate())
+    }
+
+    /// Longest classic-RK4 piece (s) of the switched CSI's segments: the internal step bound,
+    /// or [`SWITCHED_STEP_RATE`] over the fastest network rate when that is shorter.
+    pub fn switched_step_bound(&self) -> f64 {
+        self.internal_step_bound().min(SWITCHED_STEP_RATE / self.fastest_rate())
     }
 
     /// Longest classic-RK4 piece (s) for the internal steps that contain an event:

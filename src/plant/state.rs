@@ -4,6 +4,7 @@
 //! Owns: `PlantState` (private to the plant) and the array layouts of the two cable models.
 //! Must not touch: the equations (in `model.rs`), parameters, FMI.
 
+use super::switching::Switching;
 use serde::{Deserialize, Serialize};
 
 /// Everything the plant remembers between steps, all in the stationary αβ frame.
@@ -30,11 +31,20 @@ pub(super) struct PlantState {
     pub(super) psi_beta: f64,
     /// θ_e (rad): electrical rotor angle, unwrapped.
     pub(super) theta_e: f64,
-    /// m_α, m_β (–): modulation applied during the last step (after limiting).
+    /// m_α, m_β (–): modulation applied during the last step (after limiting); with the
+    /// switched CSI the switching vector of the segment the last step ended in.
     pub(super) m_alpha: f64,
     pub(super) m_beta: f64,
     /// Whether |m_αβ| had to be limited during the last step.
     pub(super) m_limited: bool,
+    /// Elapsed time since the experiment's start (s): the sum of the steps taken. The
+    /// switching periods and the rectifier ripple are timed from it.
+    pub(super) time: f64,
+    /// Measurement sample counter: the number of steps taken (the noise of the outputs at a
+    /// communication point is sample `sample`).
+    pub(super) sample: u64,
+    /// The switched CSI's latched switching period.
+    pub(super) switching: Switching,
 }
 
 impl PlantState {
@@ -58,6 +68,9 @@ impl PlantState {
             m_alpha: 0.0,
             m_beta: 0.0,
             m_limited: false,
+            time: 0.0,
+            sample: 0,
+            switching: Switching::NONE,
         }
     }
 }

@@ -885,3 +885,369 @@ fn open_loop_rotating_modulation_drags_rotor_to_synchronous_speed_series_cable()
 fn open_loop_rotating_modulation_drags_rotor_to_synchronous_speed_pi_cable() {
     check_drag_to_synchronous_speed(CableModel::Pi);
 }
+
+// ---- switched CSI, 6-pulse rectifier, sensors (issue 10) -----------------------------------
+
+use super::sensors::quantize;
+use super::switching::{ACTIVE, Dwell};
+
+fn switched(cable_model: CableModel) -> PlantParams {
+    PlantParams { inverter_model: InverterModel::Switched, ..params_with(cable_model) }
+}
+
+/// m_αβ of a vector of magnitude `mag` at angle `phi` (rad).
+fn m_ab(mag: f64, phi: f64) -> (f64, f64) {
+    (mag * phi.cos(), mag * phi.sin())
+}
+
+#[test]
+fn switched_dwell_fractions_follow_the_sector_formulas_at_a_few_angles() {
+    // (angle in degrees, expected sector)
+    let cases = [
+        (0.0, 0),
+        (-29.0, 0),
+        (29.9, 0),
+        (30.01, 1),
+        (45.0, 1),
+        (100.0, 2),
+        (151.0, 3),
+        (200.0, 3),
+        (230.0, 4),
+        (271.0, 5),
+        (329.0, 5),
+    ];
+    for (deg, sector) in cases {
+        for mag in [0.2, 0.8, 1.0] {
+            let phi = f64::to_radians(deg);
+            let (ma, mb) = m_ab(mag, phi);
+            let d = Dwell::of(ma, mb);
+            assert_eq!(usize::from(d.sector), sector, "{deg}°");
+            let theta_s = (phi - f64::to_radians(60.0 * sector as f64 - 30.0)).rem_euclid(TAU);
+            let (d1, d2) = (mag * (PI / 3.0 - theta_s).sin(), mag * theta_s.sin());
+            assert!((d.d1 - d1).abs() < 1e-12 && (d.d2 - d2).abs() < 1e-12, "{deg}°: {d:?}");
+            assert!((d.d0 + d.d1 + d.d2 - 1.0).abs() < 1e-12 && d.d0 >= 0.0, "{deg}°: {d:?}");
+            // d1 I_k + d2 I_{k+1} = m_αβ
+            let (ik, ik1) = (ACTIVE[sector], ACTIVE[(sector + 1) % 6]);
+            assert!((d.d1 * ik.0 + d.d2 * ik1.0 - ma).abs() < 1e-12, "{deg}°");
+            assert!((d.d1 * ik.1 + d.d2 * ik1.1 - mb).abs() < 1e-12, "{deg}°");
+        }
+    }
+    assert_eq!(Dwell::of(0.0, 0.0), Dwell::IDLE);
+}
+
+#[test]
+fn active_vectors_are_two_over_root_three_at_k_times_60_minus_30_degrees() {
+    for (k, (a, b)) in ACTIVE.iter().enumerate() {
+        let angle = f64::to_radians(60.0 * k as f64 - 30.0);
+        let mag = 2.0 / 3f64.sqrt();
+        assert!((a - mag * angle.cos()).abs() < 1e-15 && (b - mag * angle.sin()).abs() < 1e-15, "I_{k}");
+    }
+    // I_0 = (a+, b−): i_a = i_dc, i_b = −i_dc, i_c = 0 through Clarke
+    assert_eq!(ACTIVE[0].0, 1.0);
+    assert!((ACTIVE[0].1 + 1.0 / 3f64.sqrt()).abs() < 1e-16);
+}
+
+#[test]
+fn the_switching_sequence_is_symmetric_and_averages_to_the_reference_over_a_period() {
+    for deg in [5.0, 77.0, 190.0, 333.0] {
+        let (ma, mb) = m_ab(0.7, f64::to_radians(deg));
+        let d = Dwell::of(ma, mb);
+        let seg = d.segments();
+        let k = usize::from(d.sector);
+        let (z, ik, ik1) = ((0.0, 0.0), ACTIVE[k], ACTIVE[(k + 1) % 6]);
+        let want = [
+            (0.25 * d.d0, z),
+            (0.5 * d.d1, ik),
+            (0.5 * d.d2, ik1),
+            (0.5 * d.d0, z),
+            (0.5 * d.d2, ik1),
+            (0.5 * d.d1, ik),
+            (0.25 * d.d0, z),
+        ];
+        assert_eq!(seg, want, "{deg}°");
+        let (avg_a, avg_b) = seg.iter().fold((0.0, 0.0), |(a, b), (f, s)| (a + f * s.0, b + f * s.1));
+        assert!((avg_a - ma).abs() < 1e-12 && (avg_b - mb).abs() < 1e-12, "{deg}°");
+        assert_eq!(d.boundaries()[6], 1.0);
+    }
+    // m = 0: the zero vector for the whole period
+    assert!(Dwell::of(0.0, 0.0).segments().iter().all(|(f, s)| *f == 0.0 || *s == (0.0, 0.0)));
+}
+
+/// The switching segments of the period starting at `start` (s) with dwell `d`: (start, end, s).
+fn segments_of(d: &Dwell, start: f64, t_sw: f64) -> Vec<(f64, f64, (f64, f64))> {
+    let mut from = start;
+    d.segments()
+        .iter()
+        .zip(d.boundaries())
+        .map(|((_, s), end)| {
+            let seg = (from, start + end * t_sw, *s);
+            from = seg.1;
+            seg
+        })
+        .collect()
+}
+
+#[test]
+fn no_switched_piece_crosses_a_segment_boundary_and_each_uses_its_segments_vector() {
+    for model in [CableModel::Series, CableModel::Pi] {
+        let p = switched(model);
+        let t_sw = p.t_sw;
+        let mut plant = Plant::new(p).unwrap();
+        // Steps of 37 µs (starting inside periods), constant reference: every period has
+        // the same dwell times.
+        let inputs = inputs_at(0.8, 0.4, 0.25, 0.0);
+        let (ma, mb, _) = super::model::modulation(inputs.m_a, inputs.m_b, inputs.m_c);
+        let d = Dwell::of(ma, mb);
+        let mut pieces = Vec::new();
+        for _ in 0..100 {
+            pieces.extend(plant.step_switched_pieces(&inputs, 37e-6));
+        }
+        // Then aligned steps of T_sw with a rotating reference: period n latches step n's m.
+        let mut latched = Vec::new();
+        for n in 0..50 {
+            let inputs = inputs_at(0.6, 0.1 * n as f64, 0.25, 0.0);
+            let (ma, mb, _) = super::model::modulation(inputs.m_a, inputs.m_b, inputs.m_c);
+            latched.push(Dwell::of(ma, mb));
+            pieces.extend(plant.step_switched_pieces(&inputs, t_sw));
+        }
+        let end_first = 100.0 * 37e-6;
+        assert!(pieces.len() > 7 * 80, "{model:?}: {} pieces", pieces.len());
+        for &(tau, len, s) in &pieces {
+            let mid = tau + 0.5 * len;
+            let n = (mid / t_sw).floor();
+            let dwell = if mid < end_first { d } else { latched[(n as usize).saturating_sub(37)] };
+            let segs = segments_of(&dwell, n * t_sw, t_sw);
+            let Some(seg) = segs.iter().find(|(a, b, _)| *a <= mid && mid < *b) else { panic!("{mid}") };
+            let tol = 1e-9 * t_sw;
+            assert!(tau >= seg.0 - tol && tau + len <= seg.1 + tol, "{model:?}: piece {tau}+{len} crosses {seg:?}");
+            assert_eq!(s, seg.2, "{model:?}: piece at {tau}");
+        }
+    }
+}
+
+/// The open-loop drag of [`drag_run`] for `duration`, the outputs after every step.
+fn drag_trace(p: PlantParams, h: f64, duration: f64) -> Vec<PlantOutputs> {
+    let mut plant = Plant::new(p).unwrap();
+    let mut out = Vec::new();
+    drag_run(&mut plant, h, duration, 1.0, |_, plant, _| out.push(plant.outputs()));
+    out
+}
+
+/// The switched plant at its default pieces against the same plant at h_max = 1e-6 (pieces of
+/// at most 1 µs): the open-loop drag agrees to 1e-3 of each signal's range, for both cables.
+#[test]
+fn switched_plant_agrees_with_much_finer_pieces_within_1e_3_of_range() {
+    for model in [CableModel::Series, CableModel::Pi] {
+        let coarse = drag_trace(switched(model), 1e-4, 0.6);
+        let fine = drag_trace(PlantParams { h_max: 1e-6, ..switched(model) }, 1e-4, 0.6);
+        for (name, rel) in trace_error(&coarse, &fine) {
+            println!("switched {model:?} {name}: {rel:.2e} of range");
+            assert!(rel < 1e-3, "switched {model:?} {name}: {rel:.3e} of range");
+        }
+    }
+}
+
+/// Sampled at the period starts (communication step T_sw), the switched plant follows the
+/// averaged plant: the symmetric sequence puts the samples at the middle of the zero
+/// vector, where the ripple of the filter voltage crosses its average.
+#[test]
+fn switched_plant_sampled_at_period_starts_agrees_with_the_averaged_plant() {
+    for model in [CableModel::Series, CableModel::Pi] {
+        let sw = drag_trace(switched(model), 1e-4, 1.5);
+        let avg = drag_trace(params_with(model), 1e-4, 1.5);
+        for (name, rel) in trace_error(&sw, &avg) {
+            println!("switched vs averaged {model:?} {name}: {rel:.2e} of range");
+            let bound = match name {
+                "v_dc" => continue, // the zero vector's 0 at the sampling instant
+                _ => 5e-3,          // measured ≤ 1.5e-3 (torque, π cable)
+            };
+            assert!(rel < bound, "{model:?} {name}: {rel:.3e} of range");
+        }
+    }
+}
+
+#[test]
+fn six_pulse_rectifier_has_mean_1_35_v_grid_peak_at_start_and_ripple_at_six_f_grid() {
+    let p = PlantParams { rectifier_model: RectifierModel::SixPulse, ..PlantParams::default() };
+    let plant = Plant::new(p.clone()).unwrap();
+    let period = 1.0 / p.f_grid;
+    let n = 60_000;
+    let mean = (0..n).map(|k| plant.rectifier_voltage((k as f64 + 0.5) * period / n as f64)).sum::<f64>() / n as f64;
+    let exact = 3.0 * 2f64.sqrt() / PI * p.v_grid; // 1.3505 V_grid
+    assert!((mean - exact).abs() < 1e-6 * exact, "mean {mean}");
+    assert!((mean / p.v_grid - 1.35).abs() < 1e-3, "mean {mean}");
+    assert_eq!(plant.rectifier_voltage(0.0), 2f64.sqrt() * p.v_grid);
+    // period 1/(6 f_grid), minimum √2 V cos 30° halfway
+    let ripple = period / 6.0;
+    for k in 0..50 {
+        let tau = 0.37e-3 * k as f64;
+        let (a, b) = (plant.rectifier_voltage(tau), plant.rectifier_voltage(tau + ripple));
+        assert!((a - b).abs() < 1e-9 * a, "{tau}");
+    }
+    let low = plant.rectifier_voltage(0.5 * ripple);
+    assert!((low - 2f64.sqrt() * p.v_grid * (PI / 6.0).cos()).abs() < 1e-9 * low);
+    // through the plant: the DC-link current ripples at 6 f_grid around the constant
+    // rectifier's current (a locked rotor, diodes conducting)
+    for inverter_model in [InverterModel::Averaged, InverterModel::Switched] {
+        let stiff = PlantParams { t_break: 1e5, inverter_model, ..p.clone() };
+        let mut ripple_plant = Plant::new(stiff.clone()).unwrap();
+        let mut flat = Plant::new(PlantParams { rectifier_model: RectifierModel::Constant, ..stiff }).unwrap();
+        let inputs = inputs_at(0.8, 0.0, 0.2, 0.0);
+        let steps_per_ripple = (ripple / 1e-4).round() as usize; // 28 (≈ 2.78 ms)
+        let (mut sum_r, mut sum_f, mut lo, mut hi) = (0.0, 0.0, f64::INFINITY, f64::NEG_INFINITY);
+        let mut trace = Vec::new();
+        for k in 0..8000 {
+            ripple_plant.step(&inputs, 1e-4);
+            flat.step(&inputs, 1e-4);
+            if k >= 6000 {
+                let i = ripple_plant.outputs().i_dc;
+                trace.push(i);
+                (sum_r, sum_f) = (sum_r + i, sum_f + flat.outputs().i_dc);
+                (lo, hi) = (lo.min(i), hi.max(i));
+            }
+        }
+        let (mean_r, mean_f) = (sum_r / 2000.0, sum_f / 2000.0);
+        assert!((mean_r / mean_f - exact / (1.35 * p.v_grid)).abs() < 2e-3, "{mean_r} vs {mean_f}");
+        assert!(hi - lo > 1e-3 * mean_r, "no ripple: {lo}..{hi}");
+        // autocorrelation of the ripple peaks at one ripple period (1/360 s), not at half of it
+        let centred: Vec<f64> = trace.iter().map(|i| i - mean_r).collect();
+        let corr = |lag: usize| centred.iter().zip(&centred[lag..]).map(|(a, b)| a * b).sum::<f64>();
+        let at_period = corr(steps_per_ripple);
+        assert!(at_period > 0.0 && corr(steps_per_ripple / 2) < 0.0, "{inverter_model:?}: {at_period}");
+    }
+}
+
+fn noisy(noise_i: f64, noise_v: f64, adc_bits: u32, noise_seed: u32) -> PlantParams {
+    PlantParams { noise_i, noise_v, adc_bits, noise_seed, ..PlantParams::default() }
+}
+
+#[test]
+fn measurement_noise_has_the_set_standard_deviation_and_zero_mean() {
+    let mut plant = Plant::new(noisy(0.5, 2.0, 0, 7)).unwrap(); // at rest: the outputs are the noise
+    let n = 40_000;
+    let mut sums = [(0.0, 0.0); 7];
+    for k in 0..n {
+        plant.state.sample = k;
+        let o = plant.outputs();
+        for (s, x) in sums.iter_mut().zip([o.i_a, o.i_b, o.i_c, o.v_a, o.v_b, o.v_c, o.i_dc]) {
+            *s = (s.0 + x, s.1 + x * x);
+        }
+    }
+    for (ch, (sum, sq)) in sums.iter().enumerate() {
+        let sigma = if (3..6).contains(&ch) { 2.0 } else { 0.5 };
+        let mean = sum / n as f64;
+        let std = (sq / n as f64 - mean * mean).sqrt();
+        assert!((std / sigma - 1.0).abs() < 0.03, "channel {ch}: std {std}");
+        assert!(mean.abs() < 4.0 * sigma / (n as f64).sqrt(), "channel {ch}: mean {mean}");
+    }
+}
+
+#[test]
+fn noise_is_reproducible_from_the_seed_and_differs_between_seeds_samples_and_channels() {
+    let run = |seed: u32| {
+        let mut plant = Plant::new(noisy(0.5, 2.0, 0, seed)).unwrap();
+        let mut out = Vec::new();
+        drag_run(&mut plant, 1e-4, 0.05, 0.0, |_, plant, _| out.push(bits(&plant.outputs())));
+        out
+    };
+    assert_eq!(run(3), run(3));
+    assert_ne!(run(3), run(4));
+    let plant = Plant::new(noisy(1.0, 1.0, 0, 0)).unwrap();
+    let o = plant.outputs(); // sample 0 at rest
+    assert_eq!(plant.sample(), 0);
+    let channels = [o.i_a, o.i_b, o.i_c, o.v_a, o.v_b, o.v_c, o.i_dc];
+    for (i, a) in channels.iter().enumerate() {
+        assert!(*a != 0.0 && channels[i + 1..].iter().all(|b| b != a), "{channels:?}");
+    }
+}
+
+#[test]
+fn sensors_leave_the_truth_outputs_and_the_state_untouched() {
+    for model in [CableModel::Series, CableModel::Pi] {
+        let mut clean = Plant::new(params_with(model)).unwrap();
+        let mut sensed = Plant::new(PlantParams { cable_model: model, ..noisy(0.3, 1.5, 10, 11) }).unwrap();
+        let mut differs = 0;
+        let mut k = 0;
+        drag_run(&mut clean, 1e-4, 0.2, 0.5, |_, clean, inputs| {
+            sensed.step(inputs, 1e-4);
+            k += 1;
+            assert_eq!(sensed.state, clean.state, "{model:?} step {k}");
+            let (a, b) = (sensed.outputs(), clean.outputs());
+            assert_eq!(bits(&sensed.ideal_outputs()), bits(&b));
+            for (x, y) in [
+                (a.theta_e, b.theta_e),
+                (a.speed, b.speed),
+                (a.torque, b.torque),
+                (a.i_d, b.i_d),
+                (a.i_q, b.i_q),
+                (a.v_dc, b.v_dc),
+            ] {
+                assert_eq!(x.to_bits(), y.to_bits(), "{model:?} step {k}");
+            }
+            differs += usize::from(a.i_a != b.i_a && a.v_b != b.v_b && a.i_dc != b.i_dc);
+        });
+        assert_eq!(differs, k, "{model:?}: every measurement carries noise");
+    }
+}
+
+#[test]
+fn the_adc_quantizes_to_full_scale_over_half_the_codes_and_clamps() {
+    let q = 50.0 / 128.0; // 8 bits over ±50
+    assert_eq!(quantize(0.0, 50.0, 8), 0.0);
+    assert_eq!(quantize(0.2, 50.0, 8), q); // 0.512 q rounds up
+    assert_eq!(quantize(0.19, 50.0, 8), 0.0);
+    assert_eq!(quantize(-10.0 * q - 0.1 * q, 50.0, 8), -10.0 * q);
+    assert_eq!(quantize(1e9, 50.0, 8), 127.0 * q); // clamped to the top code
+    assert_eq!(quantize(-1e9, 50.0, 8), -50.0);
+    assert_eq!(quantize(12.345, 50.0, 0), 12.345); // 0 bits: ideal
+    // through the plant: every measurement is a whole number of steps
+    let mut plant = Plant::new(noisy(0.0, 0.0, 12, 0)).unwrap();
+    let (qi, qv) = (50.0 / 2048.0, 1000.0 / 2048.0);
+    drag_run(&mut plant, 1e-4, 0.1, 0.0, |_, plant, _| {
+        let o = plant.outputs();
+        for (x, q) in [(o.i_a, qi), (o.i_b, qi), (o.i_c, qi), (o.i_dc, qi), (o.v_a, qv), (o.v_b, qv), (o.v_c, qv)] {
+            assert_eq!((x / q).fract(), 0.0, "{x}");
+        }
+        let ideal = plant.ideal_outputs();
+        assert!((o.i_a - ideal.i_a).abs() <= 0.5 * qi && (o.v_a - ideal.v_a).abs() <= 0.5 * qv);
+    });
+}
+
+#[test]
+fn noise_continues_identically_after_a_serialization_round_trip() {
+    let mut plant = Plant::new(PlantParams { cable_model: CableModel::Pi, ..switched(CableModel::Pi) }).unwrap();
+    plant = Plant::new(PlantParams { noise_i: 0.2, noise_v: 1.0, adc_bits: 12, ..plant.params().clone() }).unwrap();
+    drag_run(&mut plant, 1e-4, 0.05, 0.0, |_, _, _| {});
+    let bytes = postcard::to_stdvec(&plant).unwrap();
+    let mut back: Plant = postcard::from_bytes(&bytes).unwrap();
+    let inputs = inputs_at(0.8, 1.0, 0.2, 0.0);
+    for _ in 0..20 {
+        plant.step(&inputs, 37e-6);
+        back.step(&inputs, 37e-6);
+        assert_eq!(bits(&back.outputs()), bits(&plant.outputs()));
+    }
+}
+
+#[test]
+fn new_switches_and_sensor_parameters_are_validated_with_messages_naming_them() {
+    type Edit = fn(&mut PlantParams);
+    let cases: Vec<(&str, Edit)> = vec![
+        ("T_sw", |p| p.t_sw = 1e-6),
+        ("T_sw", |p| p.t_sw = f64::NAN),
+        ("noise_i", |p| p.noise_i = -1.0),
+        ("noise_v", |p| p.noise_v = f64::INFINITY),
+        ("i_fs", |p| p.i_fs = 0.0),
+        ("v_fs", |p| p.v_fs = 1e9),
+        ("adc_bits", |p| p.adc_bits = 25),
+    ];
+    for (name, edit) in cases {
+        let mut p = PlantParams::default();
+        edit(&mut p);
+        let msg = p.validate().expect_err(name).to_string();
+        assert!(msg.starts_with(name), "{name}: {msg}");
+    }
+    assert_eq!(InverterModel::from_code(1), Some(InverterModel::Switched));
+    assert_eq!(RectifierModel::from_code(2), None);
+    let msg = PlantError::UnknownInverterModel { code: 2 }.to_string();
+    assert!(msg.starts_with("inverter_model = 2") && msg.contains("set inverter_model"), "{msg}");
+}

@@ -11,7 +11,9 @@
 use serde::{Deserialize, Serialize};
 
 use csifoc_fmi2::{DefaultExperiment, Model, ModelInfo, StepLog, Values, VarDecl, variables};
-use csifoc_plant::{CableModel, Plant, PlantInputs, PlantParams, ranges as R};
+use csifoc_plant::{
+    CableModel, InverterModel, Plant, PlantError, PlantInputs, PlantParams, RectifierModel, ranges as R,
+};
 
 variables! {
     /// Variables of `CsiPmsmPlant`; the discriminant is the value reference. Parameter
@@ -56,8 +58,17 @@ variables! {
         torque = real_output("N.m").initially_depends_on(&[]).describe("Electromagnetic torque (verification only)"),
         i_d = real_output("A").initially_depends_on(&[]).describe("True motor current, rotor d axis (verification only)"),
         i_q = real_output("A").initially_depends_on(&[]).describe("True motor current, rotor q axis (verification only)"),
-        v_dc = real_output("V").initially_depends_on(&[]).describe("CSI DC-side voltage v_inv = 1.5 (m_alpha v_alpha + m_beta v_beta)"),
+        v_dc = real_output("V").initially_depends_on(&[]).describe("CSI DC-side voltage v_inv = 1.5 (m_alpha v_alpha + m_beta v_beta); with inverter_model = 1, m_alphabeta is the switching vector of the segment the last step ended in"),
         m_limited = boolean_output().initially_depends_on(&[]).describe("True when |m_alphabeta| exceeded 1 and was limited in the last step"),
+        inverter_model = integer_parameter(0).min(R::INVERTER_MODEL.0).max(R::INVERTER_MODEL.1).describe("0: averaged CSI; 1: switched CSI, symmetric 7-segment space-vector modulation with period T_sw"),
+        T_sw = real_parameter(1e-4, "s").min(R::T_SW.0).max(R::T_SW.1).describe("Switching period of the switched CSI (inverter_model = 1); periods start at the experiment's start time"),
+        rectifier_model = integer_parameter(0).min(R::RECTIFIER_MODEL.0).max(R::RECTIFIER_MODEL.1).describe("0: constant v_rect = 1.35 V_grid; 1: 6-pulse diode rectifier, v_rect = sqrt(2) V_grid cos(mod(2 pi f_grid (t - t_start) + pi/6, pi/3) - pi/6)"),
+        noise_i = real_parameter(0.0, "A").min(R::NOISE_I.0).max(R::NOISE_I.1).describe("Standard deviation of the Gaussian noise on i_a, i_b, i_c, i_dc (a new sample per output per communication point)"),
+        noise_v = real_parameter(0.0, "V").min(R::NOISE_V.0).max(R::NOISE_V.1).describe("Standard deviation of the Gaussian noise on v_a, v_b, v_c"),
+        adc_bits = integer_parameter(0).min(R::ADC_BITS.0).max(R::ADC_BITS.1).describe("ADC resolution of the measurements i_a..v_c, i_dc (0: ideal): 2^adc_bits codes over [-fs, fs), clamped"),
+        i_fs = real_parameter(50.0, "A").min(R::I_FS.0).max(R::I_FS.1).describe("Full scale of the current ADC: it covers [-i_fs, i_fs)"),
+        v_fs = real_parameter(1000.0, "V").min(R::V_FS.0).max(R::V_FS.1).describe("Full scale of the voltage ADC: it covers [-v_fs, v_fs)"),
+        noise_seed = integer_parameter(0).min(R::NOISE_SEED.0).max(R::NOISE_SEED.1).describe("Seed of the measurement noise (the same seed gives the same noise on every platform)"),
     }
 }
 
@@ -105,6 +116,55 @@ motor current after the motor-end half of C_c.</li>
 T_break and breaks away, with T_break opposing it, when the net torque exceeds T_break. Within an internal step
 the friction sign is that of the motion at its start; a zero crossing of the speed ends the step there and stick
 or slip is decided again (a decelerating rotor stops and stays stopped).</li>
+</ul>
+<h2>Switched CSI (inverter_model = 1)</h2>
+<ul>
+<li>The reference is the limited m<sub>&alpha;&beta;</sub> of the averaged model (common mode removed, |m| &le; 1).
+Active vector I<sub>k</sub> (k = 0..5): upper switch of leg x and lower switch of leg y conducting, of magnitude
+2/&radic;3 per unit i_dc at k&middot;60&deg; &minus; 30&deg;: I<sub>0</sub> = (a+, b&minus;), I<sub>1</sub> = (a+, c&minus;),
+I<sub>2</sub> = (b+, c&minus;), I<sub>3</sub> = (b+, a&minus;), I<sub>4</sub> = (c+, a&minus;), I<sub>5</sub> = (c+, b&minus;);
+the zero (bypass) vector carries no inverter current.</li>
+<li>Sector k: the angle &phi; of m<sub>&alpha;&beta;</sub> in [k&middot;60&deg; &minus; 30&deg;, k&middot;60&deg; + 30&deg;)
+(&phi; in [&minus;30&deg;, 330&deg;)), &theta;<sub>s</sub> = &phi; &minus; (k&middot;60&deg; &minus; 30&deg;). Dwell fractions
+d1 = |m| sin(60&deg; &minus; &theta;<sub>s</sub>) (I<sub>k</sub>), d2 = |m| sin &theta;<sub>s</sub> (I<sub>k+1 mod 6</sub>),
+d0 = 1 &minus; d1 &minus; d2 (zero vector); m = 0 is the zero vector for the whole period.</li>
+<li>Switching periods start at t_start + n&middot;T_sw (t_start: the start time of fmi2SetupExperiment). Each period is
+the symmetric sequence Z (d0/4) &middot; I<sub>k</sub> (d1/2) &middot; I<sub>k+1</sub> (d2/2) &middot; Z (d0/2) &middot;
+I<sub>k+1</sub> (d2/2) &middot; I<sub>k</sub> (d1/2) &middot; Z (d0/4), each times T_sw. The dwell times are latched at the
+period's start from the inputs held at that instant; a communication step that starts inside a period keeps the dwell
+times the period latched.</li>
+<li>During a segment with switching vector s: i<sub>w</sub> = s&middot;i_dc into the filter capacitors (current pulses) and
+v<sub>inv</sub> = 1.5 (s<sub>&alpha;</sub> v<sub>&alpha;</sub> + s<sub>&beta;</sub> v<sub>&beta;</sub>) on the DC side
+(for I<sub>0</sub>: v<sub>a</sub> &minus; v<sub>b</sub>).</li>
+<li>Integration: segment boundaries are integration events (no internal step crosses one; a communication point within
+10<sup>&minus;9</sup> T_sw of a boundary counts as on it). Each segment is integrated by classic RK4 in equal pieces of at most
+min(h_int, 2.5/&omega;<sub>fast</sub>) (1e-4 s for cable_model = 0, 2.8e-5 s for cable_model = 1 with the defaults), cut at
+stick/slip and diode events as above.</li>
+<li>Outputs are the state at the communication point: with a communication step equal to T_sw and aligned periods that is
+the start of a period, as a DSP's synchronous sampling sees it. <code>v_dc</code> is v<sub>inv</sub> of the segment the
+step ended in (at a period's start: the last zero segment of the period that ended, so 0 unless d0 = 0).</li>
+</ul>
+<h2>Rectifier (rectifier_model = 1)</h2>
+<ul>
+<li>Ideal diodes, no overlap: v<sub>rect</sub>(t) = &radic;2 V_grid cos(mod(2&pi; f_grid (t &minus; t_start) + &pi;/6, &pi;/3)
+&minus; &pi;/6), the envelope of the six line-to-line voltages: peak at t_start, mean 1.35 V_grid, ripple at 6 f_grid.
+u<sub>dc</sub> = duty_dc&middot;v<sub>rect</sub>(t) enters the DC link. The integrator evaluates it at each stage time (the
+exponential RK4 at the start, middle and end of an internal step; RK4 pieces at theirs; the diode events at the times they
+are tested).</li>
+</ul>
+<h2>Sensors (noise_i, noise_v, adc_bits)</h2>
+<ul>
+<li>Applied to the measurement outputs i_a, i_b, i_c, v_a, v_b, v_c, i_dc only (never to theta_e, speed, torque, i_d, i_q,
+v_dc, nor to the state): first noise x + &sigma;&middot;n (&sigma; = noise_i for currents, noise_v for voltages), then, with
+adc_bits = b &gt; 0, a bipolar mid-tread ADC of 2<sup>b</sup> codes over [&minus;fs, fs): q = fs/2<sup>b&minus;1</sup>,
+x &#8614; q&middot;clamp(round(x/q), &minus;2<sup>b&minus;1</sup>, 2<sup>b&minus;1</sup> &minus; 1) (fs = i_fs or v_fs; round half away
+from zero).</li>
+<li>A new sample per output per communication point: the outputs after the k-th fmi2DoStep carry sample k, the initial
+outputs sample 0. n is standard normal from a counter-based generator: key = SplitMix64(SplitMix64(SplitMix64(noise_seed)
+&oplus; k) &oplus; channel) with channel 0..6 = i_a, i_b, i_c, v_a, v_b, v_c, i_dc; u<sub>1</sub> = (&lfloor;key/2<sup>11</sup>&rfloor;
++ 1)&middot;2<sup>&minus;53</sup>, u<sub>2</sub> = &lfloor;SplitMix64(key)/2<sup>11</sup>&rfloor;&middot;2<sup>&minus;53</sup>,
+n = &radic;(&minus;2 ln u<sub>1</sub>)&middot;cos(2&pi; u<sub>2</sub>). The counter is part of the FMU state, so
+fmi2GetFMUstate/SetFMUstate and serialization reproduce the noise exactly, on every platform.</li>
 </ul>"#;
 
 /// The plant FMU's model: the plant plus what the binding remembers between steps.
@@ -125,6 +185,16 @@ fn params(v: &Values) -> Result<PlantParams, String> {
     let code = v.integer(cable_model);
     let cable = CableModel::from_code(code)
         .ok_or_else(|| format!("cable_model = {code} is not a cable model; use 0 (series R-L) or 1 (pi section)"))?;
+    let code = v.integer(inverter_model);
+    let inverter =
+        InverterModel::from_code(code).ok_or_else(|| PlantError::UnknownInverterModel { code }.to_string())?;
+    let code = v.integer(rectifier_model);
+    let rectifier =
+        RectifierModel::from_code(code).ok_or_else(|| PlantError::UnknownRectifierModel { code }.to_string())?;
+    let code = v.integer(adc_bits);
+    let bits = u32::try_from(code).map_err(|_| format!("adc_bits = {code}: set adc_bits to 0 (ideal) or 1..24"))?;
+    let code = v.integer(noise_seed);
+    let seed = u32::try_from(code).map_err(|_| format!("noise_seed = {code}: set noise_seed to a value >= 0"))?;
     Ok(PlantParams {
         r_s: v.real(R_s),
         l_s: v.real(L_s),
@@ -145,6 +215,15 @@ fn params(v: &Values) -> Result<PlantParams, String> {
         theta0: v.real(theta0),
         cable_model: cable,
         h_max: v.real(h_max),
+        inverter_model: inverter,
+        t_sw: v.real(T_sw),
+        rectifier_model: rectifier,
+        noise_i: v.real(noise_i),
+        noise_v: v.real(noise_v),
+        adc_bits: bits,
+        i_fs: v.real(i_fs),
+        v_fs: v.real(v_fs),
+        noise_seed: seed,
     })
 }
 
