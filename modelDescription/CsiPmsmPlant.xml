@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="CsiPmsmPlant" guid="{ef9ee0e0-a9ee-da70-8796-456dbb706018}" description="CSI-fed surface PMSM submersible-pump drive: diode front end with asymmetric H-bridge, DC-link inductor, averaged current-source inverter, output filter capacitors, long cable (series R-L or one pi section), SPMSM and pump load with breakaway friction." version="0.1.0" generationTool="csifoc 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="CsiPmsmPlant" guid="{1c8b3855-086a-c683-c664-b81600d6fc83}" description="CSI-fed surface PMSM submersible-pump drive: diode front end with asymmetric H-bridge, DC-link inductor, averaged current-source inverter, output filter capacitors, long cable (series R-L or one pi section), SPMSM and pump load with breakaway friction." version="0.1.0" generationTool="csifoc 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="CsiPmsmPlant" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="A">
@@ -63,7 +63,7 @@
     <ScalarVariable name="L_s" valueReference="1" description="Stator inductance per phase (&gt;= 1e-6 H)" causality="parameter" variability="fixed" initial="exact">
       <Real unit="H" displayUnit="mH" start="0.00456" min="0" max="10"/>
     </ScalarVariable>
-    <ScalarVariable name="R_c" valueReference="2" description="Cable series resistance per phase" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="R_c" valueReference="2" description="Cable series resistance per phase (tunable: a new value applies from the next fmi2DoStep, e.g. a cable warming up)" causality="parameter" variability="tunable" initial="exact">
       <Real unit="Ohm" start="11.76" min="0" max="1000"/>
     </ScalarVariable>
     <ScalarVariable name="L_c" valueReference="3" description="Cable series inductance per phase (&gt;= 1e-6 H)" causality="parameter" variability="fixed" initial="exact">

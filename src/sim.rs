@@ -70,6 +70,9 @@ pub struct SimConfig {
     pub speed_ref: Vec<(f64, f64)>,
     /// Enable steps `(time (s), on)`; true before the first.
     pub enable: Vec<(f64, bool)>,
+    /// A drift of the cable resistance: `(t0, t1, R_c at t1)`, linear from the plant's
+    /// `R_c` at `t0`, set before every step in between (a cable warming up).
+    pub r_c_ramp: Option<(f64, f64, f64)>,
 }
 
 impl Default for SimConfig {
@@ -85,6 +88,7 @@ impl Default for SimConfig {
             load_torque: Vec::new(),
             speed_ref: Vec::new(),
             enable: Vec::new(),
+            r_c_ramp: None,
         }
     }
 }
@@ -275,8 +279,15 @@ pub fn simulate(cfg: &SimConfig) -> Result<Trace, SimError> {
     };
     let mut tr = Trace::default();
     let mut events = Vec::new();
+    let r_c0 = cfg.plant.r_c;
     for k in 0..n_steps {
         let t = k as f64 * h;
+        if let Some((t0, t1, r_c1)) = cfg.r_c_ramp
+            && t >= t0
+        {
+            let f = ((t - t0) / (t1 - t0)).clamp(0.0, 1.0);
+            plant.set_cable_resistance(r_c0 + f * (r_c1 - r_c0)).map_err(SimError::Plant)?;
+        }
         let po = plant.outputs();
         let mut inp = ControllerInputs {
             i_a: po.i_a,

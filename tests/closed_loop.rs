@@ -7,7 +7,7 @@ use csifoc::controller::{
     Controller, ControllerEvent, ControllerInputs, ControllerParams, FaultCode, Mode, Transition,
 };
 use csifoc::metrics::{StartupMetrics, Timeline};
-use csifoc::plant::{Plant, PlantInputs, PlantParams};
+use csifoc::plant::{InverterModel, Plant, PlantInputs, PlantParams, RectifierModel};
 use csifoc::sim::{NoiseConfig, SimConfig, Trace, simulate};
 use std::sync::OnceLock;
 
@@ -71,8 +71,47 @@ fn r_c_sweep_cases() -> Vec<(String, SimConfig)> {
     v
 }
 
+/// The demanding plant of issue 10: switched CSI, 6-pulse rectifier ripple, 0.5 % noise
+/// of the ADC full scales (50 A, 1000 V) and 12-bit ADCs.
+fn demanding(mut c: SimConfig) -> SimConfig {
+    c.plant.inverter_model = InverterModel::Switched;
+    c.plant.rectifier_model = RectifierModel::SixPulse;
+    c.plant.noise_i = 0.005 * c.plant.i_fs;
+    c.plant.noise_v = 0.005 * c.plant.v_fs;
+    c.plant.adc_bits = 12;
+    c
+}
+
+/// The R_c drift after sensorless is reached: +30 % from 6 s to 36 s, run to 36 s.
+fn drifting(mut c: SimConfig) -> SimConfig {
+    c.stop_time = 36.0;
+    c.output_interval = 1e-3;
+    c.r_c_ramp = Some((6.0, 36.0, 1.3 * c.plant.r_c));
+    c
+}
+
+/// Cases on the demanding plant: the method, the baseline, identification off, the R_c
+/// sweep, and the drift on the averaged and the demanding plant.
+fn demanding_cases() -> Vec<(String, SimConfig)> {
+    let mut v = vec![("demanding".to_string(), demanding(SimConfig::default()))];
+    let mut c = demanding(SimConfig::default());
+    c.controller.transition = Transition::Direct;
+    v.push(("demanding baseline".into(), c));
+    let mut c = demanding(SimConfig::default());
+    c.controller.identify_r = false;
+    v.push(("demanding R_est".into(), c));
+    for k in R_C_SWEEP {
+        let mut c = demanding(SimConfig::default());
+        c.plant.r_c *= k;
+        v.push((format!("demanding R_c x{k}"), c));
+    }
+    v.push(("drift".into(), drifting(SimConfig::default())));
+    v.push(("demanding drift".into(), drifting(demanding(SimConfig::default()))));
+    v
+}
+
 /// All cases: "paper" (the method), "baseline" (direct switch), then robustness, then
-/// the R_c sweep.
+/// the R_c sweep, then the demanding plant.
 fn all_cases() -> Vec<(String, SimConfig)> {
     let paper = SimConfig::default();
     let mut baseline = paper.clone();
@@ -80,6 +119,7 @@ fn all_cases() -> Vec<(String, SimConfig)> {
     let mut v = vec![("paper".to_string(), paper), ("baseline".to_string(), baseline)];
     v.extend(robustness_cases());
     v.extend(r_c_sweep_cases());
+    v.extend(demanding_cases());
     v
 }
 
@@ -267,7 +307,68 @@ fn figures_table_for_the_closing_note() {
             t_s
         );
     }
-    assert_eq!(runs().len(), 2 + robustness_cases().len() + r_c_sweep_cases().len());
+    assert_eq!(runs().len(), 2 + robustness_cases().len() + r_c_sweep_cases().len() + demanding_cases().len());
+}
+
+#[test]
+fn on_the_switched_noisy_plant_the_method_reaches_the_papers_speed_and_angle_figures() {
+    let m = &run("demanding").m;
+    println!("demanding plant: {m:?}");
+    for name in ["demanding", "demanding baseline", "demanding R_est"] {
+        let r = run(name);
+        assert_eq!(last_mode(&r.trace), Mode::Sensorless, "{name}");
+        assert!(faults(&r.trace).is_empty(), "{name}: {:?}", faults(&r.trace));
+    }
+    // the paper: dn_t23 <= 11 rpm, t_conv <= 0.7 s; aimed: dn_t23 <= 2 rpm, t_conv <=
+    // 0.35 s, angle_err <= 0.5 deg (di_osc is not reached there: see docs/performance.md)
+    assert!(m.dn_t23 <= 2.0, "dn_t23 = {} rpm", m.dn_t23);
+    let t_conv = m.t_conv.expect("frames never converged");
+    assert!(t_conv <= 0.35, "t_conv = {t_conv} s");
+    assert!(m.angle_err_deg <= 0.5, "angle_err = {} deg", m.angle_err_deg);
+    // the method's speed dip at the switch stays far below the baseline's
+    assert!(run("demanding baseline").m.dn_switch > 10.0 * m.dn_switch);
+}
+
+#[test]
+fn on_the_switched_noisy_plant_r_c_from_half_to_one_and_a_half_keeps_dn_t23_within_1_rpm() {
+    let nominal = run("demanding").m.dn_t23;
+    let mut failures = Vec::new();
+    for k in R_C_SWEEP {
+        let r = run(&format!("demanding R_c x{k}"));
+        println!(
+            "demanding R_c x{k}: dn_t23 {:.3} rpm (nominal {nominal:.3}), R identified {:?}",
+            r.m.dn_t23,
+            identified(&r.trace)
+        );
+        if last_mode(&r.trace) != Mode::Sensorless || !faults(&r.trace).is_empty() || (r.m.dn_t23 - nominal).abs() > 1.0
+        {
+            failures.push(format!(
+                "R_c x{k}: mode {}, dn_t23 {:.3} rpm, faults {:?}",
+                last_mode(&r.trace),
+                r.m.dn_t23,
+                faults(&r.trace)
+            ));
+        }
+    }
+    assert!(failures.is_empty(), "{failures:#?}");
+}
+
+#[test]
+fn a_30_percent_cable_resistance_drift_after_sensorless_keeps_the_drive_sensorless_within_5_rpm() {
+    for name in ["drift", "demanding drift"] {
+        let tr = &run(name).trace;
+        assert!(faults(tr).is_empty(), "{name}: {:?}", faults(tr));
+        let mut worst: f64 = 0.0;
+        for (k, &t) in tr.time.iter().enumerate() {
+            if t >= 6.0 {
+                assert_eq!(Mode::from_i32(tr.mode[k] as i32), Some(Mode::Sensorless), "{name}: mode at {t} s");
+                worst = worst.max((tr.speed[k] - 300.0).abs());
+            }
+        }
+        println!("{name}: max |n - 300| over the R_c ramp (6..36 s): {worst:.3} rpm");
+        assert!(worst < 5.0, "{name}: |n - n_ref| reached {worst} rpm");
+        assert!((tr.time.last().unwrap() - 36.0).abs() < 2e-3);
+    }
 }
 
 #[test]
@@ -278,8 +379,10 @@ fn the_resistance_identified_at_standstill_is_the_plants_lumped_resistance() {
     for (name, k) in names.iter().zip(R_C_SWEEP) {
         cases.push((name, p.r_s + k * p.r_c, 1e-4));
     }
-    // 0.5 % noise on the measurements (sim's NoiseConfig): the fit averages it out
+    // 0.5 % noise on the measurements (sim's NoiseConfig): the fit averages it out; and
+    // the switched plant with 0.5 % of full scale noise and 12-bit ADCs
     cases.push(("noise 0.5 %", p.r_s + p.r_c, 5e-3));
+    cases.push(("demanding", p.r_s + p.r_c, 1e-2));
     for (name, r_true, tol) in cases {
         let r = identified(&run(name).trace).unwrap_or_else(|| panic!("{name}: no R identified"));
         println!("{name}: R identified {r:.5} Ohm, true {r_true:.5} Ohm ({:+.2e})", r / r_true - 1.0);

@@ -20,7 +20,7 @@ use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 
 use common::{CONTROLLER_FMU, PLANT_FMU, fmu_path};
-use csifoc::fmi2::{Causality, VarDecl, VarType};
+use csifoc::fmi2::{Causality, VarDecl, VarType, Variability};
 use csifoc::fmi2_import::{Functions, Slave, status_name};
 use csifoc::master::Fmu;
 use rand::rngs::StdRng;
@@ -919,7 +919,9 @@ impl<'a> World<'a> {
                     refused = true;
                     break;
                 };
-                let fixed_now = m.fsm == Fsm::StepComplete && d.causality == Causality::Parameter;
+                let fixed_now = m.fsm == Fsm::StepComplete
+                    && d.causality == Causality::Parameter
+                    && d.variability != Variability::Tunable;
                 if !settable(d) || fixed_now || !v.is_finite() || !in_range(d, v) {
                     refused = true;
                     // a controller that goes to its safe state on a non-finite measurement

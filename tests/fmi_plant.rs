@@ -203,6 +203,33 @@ fn fixed_parameters_after_initialization_and_outputs_cannot_be_set() {
     assert_eq!(b, [false]);
 }
 
+/// R_c is tunable (a cable warming up): set after initialization it applies from the next
+/// step, the state carries on, and a serialized state taken in between still restores.
+#[test]
+fn the_cable_resistance_is_tunable_after_initialization_and_applies_from_the_next_step() {
+    let fmu = open_plant();
+    let (r_c, i_dc) = (vr(&fmu, "R_c"), vr(&fmu, "i_dc"));
+    let (mut a, mut b) = (ready_named(&fmu, "a"), ready_named(&fmu, "b"));
+    for s in [&mut a, &mut b] {
+        run(s, 0.0, H, 200, drive(Inputs::of(&fmu)), nothing);
+    }
+    set_reals(&mut b, &[r_c], &[11.76 * 1.3]);
+    assert_eq!(get_real(&mut b, r_c), 11.76 * 1.3);
+    // not yet stepped: the outputs are the same
+    assert_eq!(get_real(&mut a, i_dc).to_bits(), get_real(&mut b, i_dc).to_bits());
+    let st = b.get_state().unwrap();
+    let bytes = b.serialize_state(&st).unwrap();
+    assert!(b.deserialize_state(&bytes).is_ok(), "a state with R_c set but not yet applied restores");
+    for s in [&mut a, &mut b] {
+        run(s, 200.0 * H, H, 200, drive(Inputs::of(&fmu)), nothing);
+    }
+    let (ia, ib) = (get_real(&mut a, i_dc), get_real(&mut b, i_dc));
+    assert!(ia.is_finite() && ib.is_finite() && ia != ib, "R_c x1.3 must change the drive: {ia} vs {ib}");
+    // out of its range it is refused like any parameter
+    let st = b.set_real(&[r_c], &[-1.0]);
+    expect_error(&b, st, &["R_c", "minimum"], "fmi2SetReal(R_c = -1)");
+}
+
 #[test]
 fn nan_and_infinity_are_refused_on_inputs_and_parameters() {
     let fmu = open_plant();

@@ -145,7 +145,34 @@ fn shipped_scenarios_load() {
         }
     }
     names.sort();
-    assert_eq!(names, ["heavy-load", "paper", "speed-steps"]);
+    assert_eq!(names, ["heavy-load", "paper", "speed-steps", "switched"]);
+}
+
+/// scenarios/switched.toml through the FMU master: the startup on the switched, noisy plant
+/// reaches the paper's dn_t23 and t_conv, and the drive stays sensorless at 300 rpm while
+/// R_c drifts +30 % from 6 s to 36 s (docs/demanding-plant.md).
+#[test]
+fn switched_scenario_through_the_master_reaches_the_paper_and_rides_through_the_r_c_drift() {
+    let sc = Scenario::load(&packager::repo_root().join("scenarios/switched.toml")).unwrap();
+    let runs = study::run(&sc, &packager::fmu_dir(), &mut |_, _| {}).unwrap();
+    println!("{}", study::table(&runs, sc.stop_time));
+    let m = runs[0].metrics.expect("method metrics");
+    assert!(m.dn_t23 <= 2.0, "dn_t23 = {}", m.dn_t23);
+    assert!(m.t_conv.is_some_and(|t| t <= 0.35), "t_conv = {:?}", m.t_conv);
+    assert!(m.angle_err_deg <= 0.5, "angle_err = {}", m.angle_err_deg);
+    let tr = &runs[0].trace;
+    let col = |n: &str| tr.column(n).unwrap_or_else(|| panic!("trace lacks {n}"));
+    let (time, speed, mode, fault) = (col("time"), col("plant.speed"), col("controller.mode"), col("controller.fault"));
+    assert!(*time.last().unwrap() > 35.9);
+    for k in 0..time.len() {
+        if time[k] >= 6.0 {
+            assert_eq!(mode[k], 6.0, "mode {} at t = {} s", mode[k], time[k]);
+            assert!((speed[k] - 300.0).abs() < 5.0, "speed {} rpm at t = {} s", speed[k], time[k]);
+        }
+        assert_eq!(fault[k], 0.0, "fault at t = {} s", time[k]);
+    }
+    let r = col("controller.R_identified");
+    assert!((r.last().unwrap() / 13.92 - 1.0).abs() < 1e-2, "R_identified = {}", r.last().unwrap());
 }
 
 #[test]

@@ -796,7 +796,7 @@ impl<M: Model> Instance<M> {
                 return self.fail("fmi2DoStep: internal error: no model in state StepComplete");
             };
             // The work bound (DoStep may not run for ever): refused before anything changes.
-            let cost = model.step_cost(h);
+            let cost = model.step_cost(h, &self.core.values);
             if cost.is_nan() || cost > MAX_STEP_COST {
                 let retry = if cost.is_finite() && cost > 0.0 {
                     // three significant digits, rounded down

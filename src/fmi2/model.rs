@@ -145,13 +145,14 @@ pub trait Model: Sized + Clone + Send + Serialize + DeserializeOwned + 'static {
     /// The work a step of size `h` from the present state would take, in the model's
     /// internal steps (integration steps, control cycles). `fmi2DoStep` refuses a step
     /// whose cost exceeds [`MAX_STEP_COST`] (or is not a number) with `fmi2Discard`
-    /// before calling [`Model::do_step`], so no call runs for ever.
+    /// before calling [`Model::do_step`], so no call runs for ever. `values` are those the
+    /// step would run with (a tunable parameter set since the last step included).
     ///
     /// The default counts default communication steps
     /// ([`DefaultExperiment::step_size`]) in `h`: right for a model whose work per step does
     /// not depend on `h`, a coarse bound otherwise — a model with an internal step should
     /// return `ceil(h / internal step)`.
-    fn step_cost(&self, h: f64) -> f64 {
+    fn step_cost(&self, h: f64, _values: &Values) -> f64 {
         (h / Self::info().default_experiment.step_size).ceil()
     }
 

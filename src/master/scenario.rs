@@ -24,6 +24,14 @@
 //! set = "controller.speed_ref"
 //! value = 600
 //!
+//! [[events]]                # a ramp: from `from` at `time` to `value` at `until`,
+//! time = 6.0                # one set every `every` seconds (a tunable parameter or
+//! until = 36.0              # an input)
+//! set = "plant.R_c"
+//! from = 11.76
+//! value = 15.288
+//! every = 0.01
+//!
 //! [variants.baseline]       # extra runs beside the main one ("method"), with overrides
 //! "controller.transition" = 1
 //!
@@ -62,16 +70,43 @@ impl ScalarValue {
     }
 }
 
-/// One timed input change.
+/// One timed input change, or a ramp of them.
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Event {
-    /// When [s].
+    /// When [s] (a ramp: when it starts).
     pub time: f64,
     /// `instance.variable`.
     pub set: String,
-    /// New value.
+    /// New value (a ramp: the value at `until`).
     pub value: ScalarValue,
+    /// A ramp: when it ends [s].
+    #[serde(default)]
+    pub until: Option<f64>,
+    /// A ramp: the value at `time`.
+    #[serde(default)]
+    pub from: Option<f64>,
+    /// A ramp: the interval between its sets [s].
+    #[serde(default)]
+    pub every: Option<f64>,
+}
+
+impl Event {
+    /// The sets this event stands for: itself, or the ramp's sets at `time + k·every`
+    /// (k = 0 … n, the last at `until` with `value`), linear from `from` to `value`.
+    fn sets(&self) -> Vec<(f64, ScalarValue)> {
+        let (Some(until), Some(from), Some(every)) = (self.until, self.from, self.every) else {
+            return vec![(self.time, self.value.clone())];
+        };
+        let n = ((until - self.time) / every).round().max(1.0) as u64;
+        let to = self.value.as_f64();
+        (0..=n)
+            .map(|k| {
+                let f = k as f64 / n as f64;
+                (self.time + f * (until - self.time), ScalarValue::Float(from + f * (to - from)))
+            })
+            .collect()
+    }
 }
 
 fn default_step() -> f64 {
@@ -213,6 +248,29 @@ impl Scenario {
             if e.time.is_nan() || e.time < self.start_time || e.time > self.stop_time {
                 return Err(err(&e.set, format!("event time {} is outside the run", e.time)));
             }
+            match (e.until, e.from, e.every) {
+                (None, None, None) => {}
+                (Some(until), Some(from), Some(every)) => {
+                    if !(until > e.time && until <= self.stop_time) {
+                        return Err(err(
+                            &e.set,
+                            format!("ramp: until = {until} must be after time = {} and within the run", e.time),
+                        ));
+                    }
+                    if !(every > 0.0 && every <= until - e.time) {
+                        return Err(err(&e.set, format!("ramp: every = {every} must be > 0 and at most until - time")));
+                    }
+                    if !from.is_finite() || matches!(e.value, ScalarValue::Bool(_)) {
+                        return Err(err(&e.set, "ramp: from and value must be numbers".into()));
+                    }
+                }
+                _ => {
+                    return Err(err(
+                        &e.set,
+                        "a ramp needs all of until, from and every (or none for a single set)".into(),
+                    ));
+                }
+            }
         }
         for (name, sets) in &self.variants {
             if name == "method" {
@@ -271,10 +329,13 @@ impl Scenario {
             events: self
                 .events
                 .iter()
-                .map(|e| TimedSet {
-                    time: e.time,
-                    target: VarRef::parse(&e.set).expect("checked"),
-                    value: to_value(&e.value),
+                .flat_map(|e| {
+                    let target = VarRef::parse(&e.set).expect("checked");
+                    e.sets().into_iter().map(move |(time, v)| TimedSet {
+                        time,
+                        target: target.clone(),
+                        value: to_value(&v),
+                    })
                 })
                 .collect(),
             record,
@@ -343,6 +404,29 @@ value = 600
         let bad = OK.replace("set = \"controller.speed_ref\"", "set = \"ctrl.speed_ref\"");
         let e = Scenario::parse(&bad, "t.toml").unwrap_err().0;
         assert!(e.contains("t.toml:11:") && e.contains("ctrl"), "{e}");
+    }
+
+    #[test]
+    fn a_ramp_event_expands_into_linear_sets_every_interval_and_ends_at_its_value() {
+        let ramp = OK.replace(
+            "time = 0.5\nset = \"controller.speed_ref\"\nvalue = 600",
+            "time = 0.5\nuntil = 0.9\nset = \"plant.R_c\"\nfrom = 10.0\nvalue = 14.0\nevery = 0.1",
+        );
+        let s = Scenario::parse(&ramp, "t.toml").unwrap();
+        let sets: Vec<(f64, Value)> =
+            s.config(None, vec![], vec![]).events.into_iter().map(|e| (e.time, e.value)).collect();
+        assert_eq!(sets.len(), 5, "{sets:?}");
+        for (k, (t, v)) in sets.iter().enumerate() {
+            assert!((t - (0.5 + 0.1 * k as f64)).abs() < 1e-12, "{sets:?}");
+            assert_eq!(*v, Value::Real(10.0 + k as f64));
+        }
+    }
+
+    #[test]
+    fn a_ramp_without_all_of_until_from_and_every_is_refused_naming_the_key() {
+        let half = OK.replace("value = 600", "value = 600\nuntil = 0.9");
+        let e = Scenario::parse(&half, "t.toml").unwrap_err().0;
+        assert!(e.contains("until, from and every") && e.contains("speed_ref"), "{e}");
     }
 
     #[test]

@@ -891,9 +891,23 @@ impl Plant {
         Ok(plant)
     }
 
-    /// The parameters the plant was built with.
+    /// The parameters the plant was built with (and `R_c` as last set).
     pub fn params(&self) -> &PlantParams {
         &self.params
+    }
+
+    /// Change the cable resistance `R_c` (Ω) from the next step on — a cable warming up in
+    /// the well. The state is kept; the network coefficients are derived again. Refused,
+    /// leaving the plant unchanged, when the parameter set with it would be.
+    pub fn set_cable_resistance(&mut self, r_c: f64) -> Result<(), PlantError> {
+        if r_c == self.params.r_c {
+            return Ok(());
+        }
+        let params = PlantParams { r_c, ..self.params.clone() };
+        params.validate()?;
+        self.params = params;
+        self.derived = Derived::default();
+        Ok(())
     }
 
     /// [`Plant::try_step`], for callers whose inputs are known to be finite: a refused

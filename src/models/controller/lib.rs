@@ -320,7 +320,7 @@ impl Model for ControllerModel {
     }
 
     /// One control cycle per sample instant in the step, plus one.
-    fn step_cost(&self, h: f64) -> f64 {
+    fn step_cost(&self, h: f64, _values: &Values) -> f64 {
         (h / self.controller.params().ts).ceil() + 1.0
     }
 
@@ -438,12 +438,12 @@ mod tests {
 
     #[test]
     fn step_cost_counts_control_cycles() {
-        let m = ControllerModel::initialize(&Values::from_table(ControllerVar::TABLE), 0.0, &mut StepLog::default())
-            .unwrap();
-        assert_eq!(m.step_cost(1e-4), 2.0);
-        assert_eq!(m.step_cost(1.0), 10_001.0);
-        assert!(m.step_cost(1e9) > csifoc_fmi2::MAX_STEP_COST);
-        assert!(m.step_cost(1e300) > csifoc_fmi2::MAX_STEP_COST);
+        let values = Values::from_table(ControllerVar::TABLE);
+        let m = ControllerModel::initialize(&values, 0.0, &mut StepLog::default()).unwrap();
+        assert_eq!(m.step_cost(1e-4, &values), 2.0);
+        assert_eq!(m.step_cost(1.0, &values), 10_001.0);
+        assert!(m.step_cost(1e9, &values) > csifoc_fmi2::MAX_STEP_COST);
+        assert!(m.step_cost(1e300, &values) > csifoc_fmi2::MAX_STEP_COST);
     }
 
     #[test]

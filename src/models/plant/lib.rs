@@ -24,7 +24,7 @@ variables! {
     pub enum PlantVar {
         R_s = real_parameter(2.16, "Ohm").min(R::R_S.0).max(R::R_S.1).describe("Stator resistance per phase"),
         L_s = real_parameter(4.56e-3, "H").min(0.0).max(R::L_S.1).display("mH").describe("Stator inductance per phase (>= 1e-6 H)"),
-        R_c = real_parameter(11.76, "Ohm").min(R::R_C.0).max(R::R_C.1).describe("Cable series resistance per phase"),
+        R_c = real_parameter(11.76, "Ohm").min(R::R_C.0).max(R::R_C.1).tunable().describe("Cable series resistance per phase (tunable: a new value applies from the next fmi2DoStep, e.g. a cable warming up)"),
         L_c = real_parameter(9.7e-3, "H").min(0.0).max(R::L_C.1).display("mH").describe("Cable series inductance per phase (>= 1e-6 H)"),
         C_c = real_parameter(111e-9, "F").min(R::C_C.0).max(R::C_C.1).display("uF").describe("Cable shunt capacitance per phase (pi section: half at each end; > 0 with cable_model = 1)"),
         pole_pairs = integer_parameter(6).min(R::POLE_PAIRS.0).max(R::POLE_PAIRS.1).describe("Motor pole pairs P"),
@@ -253,14 +253,25 @@ impl Model for PlantModel {
     }
 
     /// Internal steps of a communication step ([`Plant::internal_steps`]; a step with a
-    /// stick/slip or diode event adds a bounded number of short pieces).
-    fn step_cost(&self, h: f64) -> f64 {
-        self.plant.internal_steps(h) as f64
+    /// stick/slip or diode event adds a bounded number of short pieces), with the `R_c`
+    /// the step will use.
+    fn step_cost(&self, h: f64, values: &Values) -> f64 {
+        let r_c = values.real(PlantVar::R_c);
+        if r_c == self.plant.params().r_c {
+            return self.plant.internal_steps(h) as f64;
+        }
+        let mut next = self.plant.clone();
+        match next.set_cable_resistance(r_c) {
+            Ok(()) => next.internal_steps(h) as f64,
+            Err(_) => self.plant.internal_steps(h) as f64, // the step will refuse it
+        }
     }
 
     fn validate(&self, values: &Values) -> Result<(), String> {
         self.plant.params().validate().map_err(|e| e.to_string())?;
-        if params(values)? != *self.plant.params() {
+        // R_c is tunable: a value set since the last step is applied at the next one
+        let stored = PlantParams { r_c: self.plant.params().r_c, ..params(values)? };
+        if stored != *self.plant.params() {
             return Err("the plant's parameters differ from the parameter values stored with it".into());
         }
         if !self.plant.state_is_finite() {
@@ -293,6 +304,12 @@ impl Model for PlantModel {
     }
 
     fn do_step(&mut self, t: f64, h: f64, values: &Values, log: &mut StepLog) -> Result<(), String> {
+        // the tunable R_c, as last set
+        let r_c = values.real(PlantVar::R_c);
+        if r_c != self.plant.params().r_c {
+            let before = self.plant.params().r_c;
+            self.plant.set_cable_resistance(r_c).map_err(|e| format!("t = {t}: {e}; R_c stays {before} Ohm"))?;
+        }
         let was_limited = self.plant.m_limited();
         self.plant.try_step(&inputs(values), h).map_err(|e| format!("t = {t}: {e}"))?;
         if self.plant.m_limited() && !was_limited {
@@ -330,9 +347,9 @@ mod tests {
     fn step_cost_counts_internal_steps_and_validate_refuses_parameters_that_differ() {
         let values = Values::from_table(PlantVar::TABLE);
         let m = PlantModel::initialize(&values, 0.0, &mut StepLog::default()).unwrap();
-        assert_eq!(m.step_cost(1e-4), 1.0); // the default h_max = 1e-4 s, series cable
-        assert_eq!(m.step_cost(1e-3), 10.0);
-        assert!(m.step_cost(1e9) > csifoc_fmi2::MAX_STEP_COST);
+        assert_eq!(m.step_cost(1e-4, &values), 1.0); // the default h_max = 1e-4 s, series cable
+        assert_eq!(m.step_cost(1e-3, &values), 10.0);
+        assert!(m.step_cost(1e9, &values) > csifoc_fmi2::MAX_STEP_COST);
         m.validate(&values).unwrap();
         let mut other = values.clone();
         other.set_real(PlantVar::h_max, 1e-6);
