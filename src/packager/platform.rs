@@ -146,15 +146,16 @@ impl Platform {
         }
     }
 
-    /// Where cargo writes the cdylib of a model for this platform.
+    /// Where cargo writes the cdylib of a model for this platform ([`FMU_PROFILE`]).
     pub fn built_library(self, id: &str) -> PathBuf {
         let (dir, file) = match self {
-            Platform::Host => {
-                ("release".to_string(), format!("{}{id}{}", std::env::consts::DLL_PREFIX, std::env::consts::DLL_SUFFIX))
-            }
-            Platform::Linux64 => ("x86_64-unknown-linux-gnu/release".into(), format!("lib{id}.so")),
-            Platform::LinuxAarch64 => ("aarch64-unknown-linux-gnu/release".into(), format!("lib{id}.so")),
-            Platform::Win64 => ("x86_64-pc-windows-gnu/release".into(), format!("{id}.dll")),
+            Platform::Host => (
+                FMU_PROFILE.to_string(),
+                format!("{}{id}{}", std::env::consts::DLL_PREFIX, std::env::consts::DLL_SUFFIX),
+            ),
+            Platform::Linux64 => (format!("x86_64-unknown-linux-gnu/{FMU_PROFILE}"), format!("lib{id}.so")),
+            Platform::LinuxAarch64 => (format!("aarch64-unknown-linux-gnu/{FMU_PROFILE}"), format!("lib{id}.so")),
+            Platform::Win64 => (format!("x86_64-pc-windows-gnu/{FMU_PROFILE}"), format!("{id}.dll")),
         };
         target_dir().join(dir).join(file)
     }
@@ -252,14 +253,17 @@ pub fn check_toolchains(platforms: &[Platform]) -> Result<Option<PathBuf>, PackE
     Ok(Some(zb))
 }
 
-/// Build the given cargo packages for the given platforms, in release mode: the host with
-/// plain cargo, every other platform in one `cargo zigbuild` call.
+/// The cargo profile of the FMU binaries (Cargo.toml: release with fat LTO).
+pub const FMU_PROFILE: &str = "fmu-release";
+
+/// Build the given cargo packages for the given platforms with [`FMU_PROFILE`]: the host
+/// with plain cargo, every other platform in one `cargo zigbuild` call.
 pub fn cargo_build(packages: &[&str], platforms: &[Platform]) -> Result<(), PackError> {
     let zb = check_toolchains(platforms)?;
     let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
     if platforms.contains(&Platform::Host) {
         let mut cmd = Command::new(&cargo);
-        cmd.current_dir(repo_root()).args(["build", "--release", "--quiet"]);
+        cmd.current_dir(repo_root()).args(["build", "--profile", FMU_PROFILE, "--quiet"]);
         for p in packages {
             cmd.args(["-p", p]);
         }
@@ -267,7 +271,7 @@ pub fn cargo_build(packages: &[&str], platforms: &[Platform]) -> Result<(), Pack
     }
     if let Some(zb) = zb {
         let mut cmd = Command::new(&zb);
-        cmd.current_dir(repo_root()).args(["zigbuild", "--release", "--quiet"]);
+        cmd.current_dir(repo_root()).args(["zigbuild", "--profile", FMU_PROFILE, "--quiet"]);
         for p in packages {
             cmd.args(["-p", p]);
         }
