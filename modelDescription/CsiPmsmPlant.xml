@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="CsiPmsmPlant" guid="{1c8b3855-086a-c683-c664-b81600d6fc83}" description="CSI-fed surface PMSM submersible-pump drive: diode front end with asymmetric H-bridge, DC-link inductor, averaged current-source inverter, output filter capacitors, long cable (series R-L or one pi section), SPMSM and pump load with breakaway friction." version="0.1.0" generationTool="csifoc 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="CsiPmsmPlant" guid="{98d7bd0d-a347-cd25-d54a-06ed6ac35179}" description="CSI-fed surface PMSM submersible-pump drive: diode front end with asymmetric H-bridge, DC-link inductor, averaged current-source inverter, output filter capacitors, long cable (series R-L or one pi section), SPMSM and pump load with breakaway friction." version="0.1.0" generationTool="csifoc 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="CsiPmsmPlant" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="A">
@@ -111,7 +111,7 @@
     <ScalarVariable name="cable_model" valueReference="17" description="0: series R-L cable; 1: one pi section" causality="parameter" variability="fixed" initial="exact">
       <Integer start="0" min="0" max="1"/>
     </ScalarVariable>
-    <ScalarVariable name="h_max" valueReference="18" description="Upper bound on the internal step: ceil(h/h_int) equal steps per communication step h, h_int = min(h_max, three quarters of a period of the fastest filter/cable mode), shorter ones around stick/slip and diode events" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="h_max" valueReference="18" description="Upper bound on the internal step: ceil(h/h_int) equal steps per communication step h, h_int = min(h_max, 3/2 of a period of the fastest filter/cable mode), shorter ones around stick/slip and diode events" causality="parameter" variability="fixed" initial="exact">
       <Real unit="s" start="0.0001" min="1e-7" max="0.001"/>
     </ScalarVariable>
     <ScalarVariable name="m_a" valueReference="19" description="CSI modulation, phase a (any finite value: common mode removed, |m_alphabeta| limited to 1)" causality="input" variability="continuous">

@@ -334,7 +334,7 @@ fn zero_inertia_is_refused_at_exit_initialization_mode_naming_j() {
 }
 
 /// h_max is an upper bound: with the π cable, whose motor-end resonance needs steps of at
-/// most 5.4e-5 s, an h_max of 1e-4 or 1e-3 is accepted and the plant takes its own shorter
+/// most 1.07e-4 s, an h_max of 1e-4 or 1e-3 is accepted and the plant takes its own
 /// internal steps — the same ones, so the same trajectory bit for bit.
 #[test]
 fn an_h_max_beyond_the_pi_cables_bound_is_accepted_and_the_plant_takes_its_own_steps() {

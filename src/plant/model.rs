@@ -2,7 +2,7 @@
 //! both cable models, the stick/slip and diode regimes, and their integration.
 //!
 //! Integration: each communication step h is cut into n = ceil(h/h_int) equal internal steps,
-//! h_int = [`PlantParams::internal_step_bound`] (h_max, or 3/4 of a period of the fastest
+//! h_int = [`PlantParams::internal_step_bound`] (h_max, or 3/2 of a period of the fastest
 //! filter/cable mode when that is shorter).
 //! An internal step is one exponential Runge–Kutta step (ETDRK4, `network.rs`): the linear
 //! filter/cable network of each αβ axis is propagated exactly, the rest (DC link and CSI,
@@ -472,10 +472,13 @@ fn add_pairs<const M: usize>(u: &[Pair; M], v: &[Pair; M]) -> [Pair; M] {
     y
 }
 
-/// One exponential RK4 step (Cox–Matthews ETDRK4, coefficients `e` for this step length
+/// One exponential RK4 step (Krogstad's ETDRK4-B, coefficients `e` for this step length
 /// `dt`): classic RK4 for the states outside the network ([`SLOW`]), and for the network
-/// block z of both axes: a = E½ z + Q n(x), b = E½ z + Q n(a), c = E½ a + Q (2 n(b) − n(x)),
-/// z⁺ = E z + F₁ n(x) + F₂ (n(a) + n(b)) + F₃ n(c). The drive is evaluated at the stage
+/// block z of both axes: a = E½ z + Q n(x), b = a + h φ₂(hA/2) (n(a) − n(x)),
+/// c = E z + h φ₁(hA) n(x) + 2h φ₂(hA) (n(b) − n(x)),
+/// z⁺ = E z + F₁ n(x) + F₂ (n(a) + n(b)) + F₃ n(c). (Its stages keep their order for the
+/// fast lightly damped cable mode better than Cox–Matthews' b = E½ z + Q n(a),
+/// c = E½ a + Q (2 n(b) − n(x)); both reduce to classic RK4 for A = 0.) The drive is evaluated at the stage
 /// times: `d` at the step's start (n(x)), `d_half` at its middle (n(a), n(b)), `d_end` at its
 /// end (n(c)).
 #[inline(always)]
@@ -501,24 +504,28 @@ fn etd_rk4<const N: usize, const M: usize, L: Layout<M>>(
     let z_a = add_pairs(&e_half_z, &forced_pairs::<N, M, L>(&e.q, &n_x));
     scatter_pairs::<N, M, L>(&mut a, &z_a);
     f(d_half, &a, &mut n_a);
-    // b = E½ z + Q n(a)
+    // b = E½ z + Q n(x) + h φ₂(hA/2) (n(a) − n(x))   (Krogstad)
     let mut b = slow_axpy(x, half, &n_a);
-    scatter_pairs::<N, M, L>(&mut b, &add_pairs(&e_half_z, &forced_pairs::<N, M, L>(&e.q, &n_a)));
-    f(d_half, &b, &mut n_b);
-    // c = E½ a + Q (2 n(b) − n(x))
-    let mut cc = slow_axpy(x, dt, &n_b);
-    let mut n_bx = [0.0; N];
-    let mut n_ab = [0.0; N];
+    let (mut n_ax, mut n_bx, mut n_ab) = ([0.0; N], [0.0; N], [0.0; N]);
     for k in L::FORCED {
         for i in [L::ALPHA[k], L::BETA[k]] {
-            n_bx[i] = 2.0 * n_b[i] - n_x[i];
+            n_ax[i] = n_a[i] - n_x[i];
+        }
+    }
+    scatter_pairs::<N, M, L>(&mut b, &add_pairs(&z_a, &forced_pairs::<N, M, L>(&e.r2, &n_ax)));
+    f(d_half, &b, &mut n_b);
+    // c = E z + h φ₁(hA) n(x) + 2h φ₂(hA) (n(b) − n(x))   (Krogstad)
+    let mut cc = slow_axpy(x, dt, &n_b);
+    for k in L::FORCED {
+        for i in [L::ALPHA[k], L::BETA[k]] {
+            n_bx[i] = n_b[i] - n_x[i];
             n_ab[i] = n_a[i] + n_b[i];
         }
     }
-    scatter_pairs::<N, M, L>(
-        &mut cc,
-        &add_pairs(&mat_vec_pairs(&e.e_half, &z_a), &forced_pairs::<N, M, L>(&e.q, &n_bx)),
-    );
+    let ez = mat_vec_pairs(&e.e, &z);
+    let c_net =
+        add_pairs(&add_pairs(&ez, &forced_pairs::<N, M, L>(&e.p1, &n_x)), &forced_pairs::<N, M, L>(&e.p2, &n_bx));
+    scatter_pairs::<N, M, L>(&mut cc, &c_net);
     f(d_end, &cc, &mut n_c);
     let sixth = dt / 6.0;
     let mut y = *x;
@@ -527,7 +534,7 @@ fn etd_rk4<const N: usize, const M: usize, L: Layout<M>>(
         y[i] += sixth * (n_x[i] + 2.0 * (n_a[i] + n_b[i]) + n_c[i]);
     }
     // z⁺ = E z + F₁ n(x) + F₂ (n(a) + n(b)) + F₃ n(c)
-    let ez_f1 = add_pairs(&mat_vec_pairs(&e.e, &z), &forced_pairs::<N, M, L>(&e.f1, &n_x));
+    let ez_f1 = add_pairs(&ez, &forced_pairs::<N, M, L>(&e.f1, &n_x));
     let with_f2 = add_pairs(&ez_f1, &forced_pairs::<N, M, L>(&e.f2, &n_ab));
     scatter_pairs::<N, M, L>(&mut y, &add_pairs(&with_f2, &forced_pairs::<N, M, L>(&e.f3, &n_c)));
     y

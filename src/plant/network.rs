@@ -62,7 +62,7 @@ pub(super) fn network_matrix(p: &PlantParams) -> Block {
     a
 }
 
-/// Coefficients of one exponential Runge–Kutta step of length `h` (Cox–Matthews ETDRK4)
+/// Coefficients of one exponential Runge–Kutta step of length `h` (Krogstad's ETDRK4-B)
 /// for `dz/dt = A z + n(t)`, with φ₁(x) = (eˣ − 1)/x, φ₂ = (eˣ − 1 − x)/x², φ₃ = (eˣ − 1 − x − x²/2)/x³:
 /// - stages: `a = E½ z + Q n(z)`, `b = E½ z + Q n(a)`, `c = E½ a + Q (2 n(b) − n(z))`;
 /// - step: `z⁺ = E z + F₁ n(z) + F₂ (n(a) + n(b)) + F₃ n(c)`;
@@ -77,6 +77,10 @@ pub(super) struct EtdCoeffs {
     pub(super) f1: Block,
     pub(super) f2: Block,
     pub(super) f3: Block,
+    /// Krogstad's stages: h φ₂(hA/2), h φ₁(hA), 2h φ₂(hA).
+    pub(super) r2: Block,
+    pub(super) p1: Block,
+    pub(super) p2: Block,
 }
 
 impl EtdCoeffs {
@@ -91,7 +95,7 @@ impl EtdCoeffs {
             }
             m
         };
-        let (e_half, phi1_half, _, _) = phi_functions(&scaled(0.5 * h), n);
+        let (e_half, phi1_half, phi2_half, _) = phi_functions(&scaled(0.5 * h), n);
         let (e, phi1, phi2, phi3) = phi_functions(&scaled(h), n);
         let mut c = EtdCoeffs {
             e: [[0.0; NET]; NET],
@@ -100,6 +104,9 @@ impl EtdCoeffs {
             f1: [[0.0; NET]; NET],
             f2: [[0.0; NET]; NET],
             f3: [[0.0; NET]; NET],
+            r2: [[0.0; NET]; NET],
+            p1: [[0.0; NET]; NET],
+            p2: [[0.0; NET]; NET],
         };
         for i in 0..n {
             for j in 0..n {
@@ -110,6 +117,9 @@ impl EtdCoeffs {
                 c.f1[i][j] = h * (phi1[k] - 3.0 * phi2[k] + 4.0 * phi3[k]);
                 c.f2[i][j] = 2.0 * h * (phi2[k] - 2.0 * phi3[k]);
                 c.f3[i][j] = h * (4.0 * phi3[k] - phi2[k]);
+                c.r2[i][j] = h * phi2_half[k];
+                c.p1[i][j] = h * phi1[k];
+                c.p2[i][j] = 2.0 * h * phi2[k];
             }
         }
         c

@@ -85,12 +85,12 @@ pub const H_MAX_MIN: f64 = 1e-7;
 const RK4_STABILITY_LIMIT: f64 = 2.78;
 
 /// The exponential integrator propagates the linear network exactly, but its explicit
-/// stages (h/2 apart) must still sample the fastest network mode: an internal step times
-/// its angular frequency stays below 3π/2 (four steps per three periods). The error grows
-/// as (h ω)⁴; at 3π/2 the π cable with the defaults (ω ≈ 8.8e4 rad/s, steps ≤ 5.4e-5 s)
-/// stays within half of the 1e-5-of-range accuracy contract against the reference plant,
-/// where a whole period per step (2π) exceeded it (1.9e-5 in the torque).
-const NETWORK_STEP_LIMIT: f64 = 0.75 * TAU;
+/// stages (h/2 apart) still sample the fastest network mode through the couplings: an
+/// internal step times its angular frequency stays below 3π. With Krogstad's stages the π
+/// cable with the defaults (ω ≈ 8.8e4 rad/s) takes one step of 1e-4 s (ω h ≈ 8.8) within
+/// 5.1e-6 of range of a 100× finer integration, as close as the series cable; the
+/// Cox–Matthews stages it replaced were at 1.5e-5 there, over the 1e-5 contract.
+const NETWORK_STEP_LIMIT: f64 = 1.5 * TAU; // 3π
 
 /// Internal steps that contain an event (stick/slip, diode) are redone with classic RK4 in
 /// pieces of at most this many inverse fastest-mode rates (one-step error ≈ 0.25⁵/120 ≈ 1e-5
@@ -655,10 +655,10 @@ impl PlantParams {
         Ok(())
     }
 
-    /// Longest internal step the plant takes (s): `h_max`, or 3/4 of a period of the fastest
+    /// Longest internal step the plant takes (s): `h_max`, or 3/2 of a period of the fastest
     /// filter/cable mode ([`NETWORK_STEP_LIMIT`] over its rate) when that is shorter — the plant
     /// goes below `h_max` on its own where the network needs it (the π cable's motor-end
-    /// `C_c/2` resonates at > 10 kHz with the defaults: 5.4e-5 s there).
+    /// `C_c/2` resonates at > 10 kHz with the defaults: 1.07e-4 s there).
     pub fn internal_step_bound(&self) -> f64 {
         self.h_max.min(NETWORK_STEP_LIMIT / self.fastest_rate())
     }

@@ -106,12 +106,15 @@ fn defaults_equal_design_table() {
     assert_eq!(p.cable_model, CableModel::Series);
     // h_max is an upper bound on the internal step (DESIGN §3 as redefined by the speed
     // issue): 1e-4 s gives one exponential-RK4 step per 100 µs communication step for the
-    // series cable; the π cable goes below it on its own (two steps, its bound 5.4e-5 s).
+    // series cable; the π cable's own bound, 1.07e-4 s, leaves it one step too.
     assert_eq!(p.h_max, 1e-4);
     assert_eq!(Plant::new(p.clone()).unwrap().internal_steps(1e-4), 1);
     let pi = params_with(CableModel::Pi);
-    assert!((pi.internal_step_bound() - 5.4e-5).abs() < 0.1e-5, "{}", pi.internal_step_bound());
-    assert_eq!(Plant::new(pi).unwrap().internal_steps(1e-4), 2);
+    assert!((pi.internal_step_bound() - 1e-4).abs() < 1e-12, "{}", pi.internal_step_bound());
+    let mut coarse_pi = params_with(CableModel::Pi);
+    coarse_pi.h_max = 1e-3;
+    assert!((coarse_pi.internal_step_bound() - 1.07e-4).abs() < 0.01e-4, "{}", coarse_pi.internal_step_bound());
+    assert_eq!(Plant::new(pi).unwrap().internal_steps(1e-4), 1);
     assert_eq!(p.validate(), Ok(()));
     assert_eq!(params_with(CableModel::Pi).validate(), Ok(()));
 }
@@ -522,10 +525,9 @@ fn trace_error(a: &[PlantOutputs], b: &[PlantOutputs]) -> [(&'static str, f64); 
 }
 
 /// The exponential RK4 at the default h_max against the same plant at h_max = 1e-6 (100×
-/// finer for the series cable, 50× for π): the open-loop drag with a breakaway, a load step
+/// finer): the open-loop drag with a breakaway, a load step
 /// and the diode clamp agrees to 1e-5 of each signal's range (the accuracy contract), for
-/// both cables (measured: ≤ 5.4e-6, in i_dc of the series cable, whose one 100 µs step
-/// carries the DC-link mode; ≤ 4e-7 for π).
+/// both cables (measured: ≤ 5.1e-6, in i_dc, with one 100 µs step for either cable).
 #[test]
 fn default_internal_step_agrees_with_a_much_finer_one() {
     for model in [CableModel::Series, CableModel::Pi] {

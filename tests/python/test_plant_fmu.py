@@ -223,10 +223,10 @@ def test_libcosim_loads_fmu_runs_1_s_and_observes_finite_outputs(plant_fmu):
 COMM_STEP = 1e-3
 T_END = 2.0
 # of each signal's range over the run: the FMU's exponential RK4 (default h_max = 1e-4 s; at
-# these 1 ms steps 10 internal steps of 1e-4 s for the series cable, 19 of 5.3e-5 s for π,
+# these 1 ms steps 10 internal steps of 1e-4 s for either cable (π: its own bound 1.07e-4 s),
 # whose fastest mode bounds them; the network exact, events located to machine precision)
 # against DOP853 at rtol 1e-9 with exact events. Measured on this profile: ≤ 7.2e-6 of range
-# for the series cable (i_dc in the over-modulated stretch), ≤ 7e-7 for π.
+# for the series cable (i_dc in the over-modulated stretch), ≤ 6.9e-6 for π.
 TOLERANCE = 1e-5
 COMPARED = ("speed", "i_a", "i_b", "i_c", "v_a", "v_b", "v_c", "i_dc", "theta_e",
             "torque", "i_d", "i_q", "v_dc")

@@ -40,7 +40,7 @@ variables! {
         R_dc = real_parameter(0.1, "Ohm").min(R::R_DC.0).max(R::R_DC.1).describe("DC-link resistance"),
         theta0 = real_parameter(0.3, "rad").min(R::THETA0.0).max(R::THETA0.1).display("deg").describe("Initial electrical rotor angle"),
         cable_model = integer_parameter(0).min(0.0).max(1.0).describe("0: series R-L cable; 1: one pi section"),
-        h_max = real_parameter(1e-4, "s").min(R::H_MAX.0).max(R::H_MAX.1).describe("Upper bound on the internal step: ceil(h/h_int) equal steps per communication step h, h_int = min(h_max, three quarters of a period of the fastest filter/cable mode), shorter ones around stick/slip and diode events"),
+        h_max = real_parameter(1e-4, "s").min(R::H_MAX.0).max(R::H_MAX.1).describe("Upper bound on the internal step: ceil(h/h_int) equal steps per communication step h, h_int = min(h_max, 3/2 of a period of the fastest filter/cable mode), shorter ones around stick/slip and diode events"),
         m_a = real_input(0.0, "").describe("CSI modulation, phase a (any finite value: common mode removed, |m_alphabeta| limited to 1)"),
         m_b = real_input(0.0, "").describe("CSI modulation, phase b"),
         m_c = real_input(0.0, "").describe("CSI modulation, phase c"),
@@ -94,10 +94,10 @@ speed is mechanical, in rpm; &omega;<sub>e</sub> = P&omega;<sub>m</sub>.</li>
 (no direct feedthrough), so the plant can be stepped in any order.</li>
 <li>Integration: each <code>fmi2DoStep</code> of size h is cut into ceil(h/h<sub>int</sub>) equal internal
 steps. <code>h_max</code> is an upper bound on the internal step, not the step the plant must use:
-h<sub>int</sub> = min(h_max, three quarters of a period of the fastest filter/cable mode) &mdash; 1e-4 s (the default h_max) for
-cable_model = 0, 5.4e-5 s for cable_model = 1 with the defaults, so a 100 &micro;s step takes one, resp. two,
-internal steps &mdash; and the plant goes below it around events. Each internal step propagates the linear filter/cable network exactly (its matrix exponential)
-and the DC link, back-EMF, torque and mechanics by an explicit 4th-order exponential Runge&ndash;Kutta scheme.
+h<sub>int</sub> = min(h_max, 3/2 of a period of the fastest filter/cable mode) &mdash; 1e-4 s (the default h_max) for
+cable_model = 0 and for cable_model = 1 with the defaults (whose own bound is 1.07e-4 s), so a 100 &micro;s step takes one
+internal step &mdash; and the plant goes below it around events. Each internal step propagates the linear filter/cable network exactly (its matrix exponential)
+and the DC link, back-EMF, torque and mechanics by an explicit 4th-order exponential Runge&ndash;Kutta scheme (Krogstad's ETDRK4-B).
 A step across an event &mdash; the speed crossing zero, a stuck rotor breaking away, i_dc reaching 0 (diode
 clamp), a blocked DC link starting to conduct &mdash; is redone in short RK4 pieces, cut at the event (located
 to machine precision); the event's variable is set exactly and the regime is decided again there.
