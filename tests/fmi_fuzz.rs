@@ -976,12 +976,12 @@ impl<'a> World<'a> {
         let per = self.insts[k].m.values[def.cost_vr];
         match self.insts[k].which {
             Which::Plant => {
-                // the plant goes below h_max where its cable needs it (the π cable)
+                // as the plant counts them (its step bound, switched pieces, a pending R_c)
                 let mut v = csifoc::fmi2::Values::from_table(def.table);
                 for (i, x) in self.insts[k].m.values.iter().enumerate() {
                     v.set(i, *x);
                 }
-                (h / csifoc::models::plant::internal_step_bound(&v).unwrap_or(per)).ceil()
+                csifoc::models::plant::internal_steps(&v, h).map_or((h / per).ceil(), |n| n as f64)
             }
             Which::Controller => (h / per).ceil() + 1.0,
         }

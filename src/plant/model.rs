@@ -540,6 +540,25 @@ fn etd_rk4<const N: usize, const M: usize, L: Layout<M>>(
     y
 }
 
+/// [`Plant::internal_steps`] with the step bounds `bound` (averaged) and `switched` of
+/// `params`.
+fn steps_of(params: &PlantParams, bound: f64, switched: f64, h: f64) -> u64 {
+    match params.inverter_model {
+        InverterModel::Averaged => substeps(h, bound),
+        InverterModel::Switched => {
+            substeps(h, switched).saturating_add((SEGMENTS as u64).saturating_mul(substeps(h, params.t_sw) + 1))
+        }
+    }
+}
+
+impl PlantParams {
+    /// [`Plant::internal_steps`] of a plant with these parameters (for a parameter set not
+    /// yet applied, such as a new `R_c`).
+    pub fn internal_steps(&self, h: f64) -> u64 {
+        steps_of(self, self.internal_step_bound(), self.switched_step_bound(), h)
+    }
+}
+
 /// Everything one communication step's integration needs.
 struct Stepper<'a, const M: usize, L: Layout<M>> {
     c: &'a Coeffs,
@@ -932,14 +951,9 @@ impl Plant {
     /// With the switched CSI: ceil(h / [`PlantParams::switched_step_bound`]) RK4 pieces plus
     /// one per segment boundary, 7 per switching period the step touches.
     pub fn internal_steps(&self, h: f64) -> u64 {
-        let (bound, switched) = match &self.derived.0 {
-            Some(data) => (data.step_bound, data.switched_step),
-            None => (self.params.internal_step_bound(), self.params.switched_step_bound()),
-        };
-        match self.params.inverter_model {
-            InverterModel::Averaged => substeps(h, bound),
-            InverterModel::Switched => substeps(h, switched)
-                .saturating_add((SEGMENTS as u64).saturating_mul(substeps(h, self.params.t_sw) + 1)),
+        match &self.derived.0 {
+            Some(data) => steps_of(&self.params, data.step_bound, data.switched_step, h),
+            None => self.params.internal_steps(h),
         }
     }
 

@@ -265,8 +265,19 @@ def open_loop_inputs(t):
     }
 
 
-def run_fmu(path, cable_model, input_fn, t_end, h):
-    """Drive the FMU open loop with fmpy's low-level API (ZOH inputs, outputs at each point)."""
+def set_parameter(fmu, var, value):
+    """Set one variable by its declared type (fmpy's low-level API)."""
+    if var.type == "Real":
+        fmu.setReal([var.valueReference], [float(value)])
+    elif var.type == "Boolean":
+        fmu.setBoolean([var.valueReference], [bool(value)])
+    else:  # Integer, Enumeration
+        fmu.setInteger([var.valueReference], [int(value)])
+
+
+def run_fmu(path, params, input_fn, t_end, h):
+    """Drive the FMU open loop with fmpy's low-level API, the parameters ``params`` (name →
+    value) set before initialization (ZOH inputs, outputs at each communication point)."""
     md = model_description(path)
     var = variables_by_name(path)
     unzipdir = extract(path)
@@ -274,11 +285,8 @@ def run_fmu(path, cable_model, input_fn, t_end, h):
                     modelIdentifier=md.coSimulation.modelIdentifier, instanceName="plant")
     try:
         fmu.instantiate()
-        cm = var["cable_model"]
-        if cm.type == "Real":
-            fmu.setReal([cm.valueReference], [float(cable_model)])
-        else:
-            fmu.setInteger([cm.valueReference], [int(cable_model)])
+        for name, value in params.items():
+            set_parameter(fmu, var[name], value)
         fmu.setupExperiment(startTime=0.0)
         fmu.enterInitializationMode()
         fmu.exitInitializationMode()
@@ -307,36 +315,47 @@ def run_reference(cable_model, input_fn, t_end, h):
     return ReferencePlant(cable_model=cable_model).simulate(lambda t, out: input_fn(t), t_end, h)
 
 
+def signal_error(fmu, ref, name):
+    """|FMU − reference| of one signal at every sample (angles wrapped)."""
+    if name == "theta_e":
+        return np.abs(wrap_angle(fmu[name] - ref[name]))
+    return np.abs(fmu[name] - ref[name])
+
+
+def agreement_row(fmu, ref, name, err, rng):
+    """The largest error of one signal, against its range, where and what it was."""
+    k = int(np.argmax(err))
+    return {"max_err": float(err[k]), "range": rng,
+            "rel": float(err[k]) / rng if rng > 0 else math.inf,
+            "t": float(ref["time"][k]), "fmu": float(fmu[name][k]),
+            "ref": float(ref[name][k])}
+
+
 def agreement_table(fmu, ref):
-    rows = {}
-    for name in COMPARED:
-        if name == "theta_e":
-            err = np.abs(wrap_angle(fmu[name] - ref[name]))
-        else:
-            err = np.abs(fmu[name] - ref[name])
-        rng = float(np.ptp(ref[name]))
-        k = int(np.argmax(err))
-        rows[name] = {"max_err": float(err[k]), "range": rng,
-                      "rel": float(err[k]) / rng if rng > 0 else math.inf,
-                      "t": float(ref["time"][k]), "fmu": float(fmu[name][k]),
-                      "ref": float(ref[name][k])}
-    return rows
+    return {name: agreement_row(fmu, ref, name, signal_error(fmu, ref, name), float(np.ptp(ref[name])))
+            for name in COMPARED}
 
 
-def format_table(cable_model, rows):
-    lines = [f"cable_model={cable_model}: FMU vs reference, {T_END:g} s at {COMM_STEP * 1e3:g} ms steps",
+def format_rows(title, rows, t_digits):
+    """The agreement table under ``title``, times with ``t_digits`` decimals."""
+    lines = [title,
              f"{'signal':>8} {'max |err|':>12} {'range':>10} {'err/range':>10} "
              f"{'at t [s]':>9} {'FMU':>12} {'reference':>12}"]
     for name, r in rows.items():
         lines.append(f"{name:>8} {r['max_err']:12.4e} {r['range']:10.4g} {r['rel']:10.2e} "
-                     f"{r['t']:9.3f} {r['fmu']:12.6g} {r['ref']:12.6g}")
+                     f"{r['t']:9.{t_digits}f} {r['fmu']:12.6g} {r['ref']:12.6g}")
     return "\n".join(lines)
+
+
+def format_table(cable_model, rows):
+    return format_rows(f"cable_model={cable_model}: FMU vs reference, {T_END:g} s at {COMM_STEP * 1e3:g} ms steps",
+                       rows, 3)
 
 
 @pytest.mark.parametrize("cable_model", [0, 1])
 def test_fmu_agrees_with_reference_plant_for_open_loop_inputs(plant_fmu, cable_model):
     path = plant_fmu.path
-    fmu = run_fmu(path, cable_model, open_loop_inputs, T_END, COMM_STEP)
+    fmu = run_fmu(path, {"cable_model": cable_model}, open_loop_inputs, T_END, COMM_STEP)
     ref = run_reference(cable_model, open_loop_inputs, T_END, COMM_STEP)
 
     # the profile does what it is meant to (checked on the reference)

@@ -19,12 +19,9 @@ and the agreement of the plant FMU with it.
 """
 
 import math
-import shutil
 
 import numpy as np
 import pytest
-from fmpy import extract
-from fmpy.fmi2 import FMU2Slave
 
 from reference_plant import (
     DEFAULT_PARAMS,
@@ -41,7 +38,16 @@ from reference_plant import (
     svm_sequence,
     wrap_angle,
 )
-from test_plant_fmu import COMPARED, model_description, open_loop_inputs, variables_by_name
+from test_plant_fmu import (
+    COMPARED,
+    agreement_row,
+    agreement_table,
+    format_rows,
+    open_loop_inputs,
+    run_fmu,
+    signal_error,
+    variables_by_name,
+)
 
 P = DEFAULT_PARAMS
 T_SW = 1e-4
@@ -69,7 +75,7 @@ def rel_errors(a, b, names=OUTPUT_NAMES):
     """max |a − b| / range(b) per signal (absolute error where the range is 0)."""
     out = {}
     for n in names:
-        d = np.abs(wrap_angle(a[n] - b[n])) if n == "theta_e" else np.abs(a[n] - b[n])
+        d = signal_error(a, b, n)
         rg = float(np.ptp(b[n]))
         out[n] = float(d.max()) / rg if rg > 0 else float(d.max())
     return out
@@ -316,51 +322,6 @@ FMU_T_END = 2.0
 SWITCH_PARAMS = ("inverter_model", "T_sw", "rectifier_model")
 
 
-def set_parameter(fmu, var, value):
-    if var.type == "Real":
-        fmu.setReal([var.valueReference], [float(value)])
-    elif var.type == "Boolean":
-        fmu.setBoolean([var.valueReference], [bool(value)])
-    else:  # Integer, Enumeration
-        fmu.setInteger([var.valueReference], [int(value)])
-
-
-def run_fmu_switched(path, params, input_fn, t_end, h):
-    """Drive the FMU open loop with fmpy's low-level API, parameters set before
-    initialization (ZOH inputs, outputs at each communication point)."""
-    md = model_description(path)
-    var = variables_by_name(path)
-    unzipdir = extract(path)
-    fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir,
-                    modelIdentifier=md.coSimulation.modelIdentifier, instanceName="plant")
-    try:
-        fmu.instantiate()
-        for name, value in params.items():
-            set_parameter(fmu, var[name], value)
-        fmu.setupExperiment(startTime=0.0)
-        fmu.enterInitializationMode()
-        fmu.exitInitializationMode()
-        in_vr = [var[n].valueReference for n in INPUT_NAMES]
-        out_vr = [var[n].valueReference for n in OUTPUT_NAMES]
-        n = int(round(t_end / h))
-        rows = [fmu.getReal(out_vr)]
-        for k in range(n):
-            t = k * h
-            u = input_fn(t)
-            fmu.setReal(in_vr, [u[name] for name in INPUT_NAMES])
-            fmu.doStep(currentCommunicationPoint=t, communicationStepSize=h)
-            rows.append(fmu.getReal(out_vr))
-        fmu.terminate()
-    finally:
-        fmu.freeInstance()
-        shutil.rmtree(unzipdir, ignore_errors=True)
-    arr = np.array(rows)
-    res = {"time": np.arange(n + 1) * h}
-    for i, name in enumerate(OUTPUT_NAMES):
-        res[name] = arr[:, i]
-    return res
-
-
 #: v_dc at an output instant whose leading switching segment is shorter than this is
 #: ill-conditioned (see ``ReferencePlant.v_dc_ignoring_short_segments``): either reading
 #: is accepted there.  1e-6 T_sw = 0.1 ns, far below anything the other outputs resolve.
@@ -392,37 +353,20 @@ def switched_agreement_table(fmu, ref):
     differs), and as nearly every period starts with the zero vector its range over the
     run is (nearly) 0: its scale is the range of both readings, or, if that is 0 too,
     the range of v_a (v_inv = 1.5 s·v with |s| = 2/√3)."""
-    rows = {}
-    for name in COMPARED:
-        if name == "theta_e":
-            err = np.abs(wrap_angle(fmu[name] - ref[name]))
-        else:
-            err = np.abs(fmu[name] - ref[name])
-        if name == "v_dc" and "v_dc_alt" in ref:
-            err = np.minimum(err, np.abs(fmu[name] - ref["v_dc_alt"]))
-        rng = float(np.ptp(ref[name]))
-        if name == "v_dc":
-            if "v_dc_alt" in ref:
-                rng = float(np.ptp(np.concatenate((ref[name], ref["v_dc_alt"]))))
-            if rng == 0.0:
-                rng = float(np.ptp(ref["v_a"]))
-        k = int(np.argmax(err))
-        rows[name] = {"max_err": float(err[k]), "range": rng,
-                      "rel": float(err[k]) / rng if rng > 0 else math.inf,
-                      "t": float(ref["time"][k]), "fmu": float(fmu[name][k]),
-                      "ref": float(ref[name][k])}
+    rows = agreement_table(fmu, ref)
+    err, rng = signal_error(fmu, ref, "v_dc"), float(np.ptp(ref["v_dc"]))
+    if "v_dc_alt" in ref:
+        err = np.minimum(err, np.abs(fmu["v_dc"] - ref["v_dc_alt"]))
+        rng = float(np.ptp(np.concatenate((ref["v_dc"], ref["v_dc_alt"]))))
+    if rng == 0.0:
+        rng = float(np.ptp(ref["v_a"]))
+    rows["v_dc"] = agreement_row(fmu, ref, "v_dc", err, rng)
     return rows
 
 
 def format_switched_table(cable_model, rows):
-    lines = [f"cable_model={cable_model}, inverter_model=1, rectifier_model=1: FMU vs "
-             f"reference, {FMU_T_END:g} s at {T_SW * 1e6:g} us steps (= T_sw)",
-             f"{'signal':>8} {'max |err|':>12} {'range':>10} {'err/range':>10} "
-             f"{'at t [s]':>9} {'FMU':>12} {'reference':>12}"]
-    for name, r in rows.items():
-        lines.append(f"{name:>8} {r['max_err']:12.4e} {r['range']:10.4g} {r['rel']:10.2e} "
-                     f"{r['t']:9.4f} {r['fmu']:12.6g} {r['ref']:12.6g}")
-    return "\n".join(lines)
+    return format_rows(f"cable_model={cable_model}, inverter_model=1, rectifier_model=1: FMU vs "
+                       f"reference, {FMU_T_END:g} s at {T_SW * 1e6:g} us steps (= T_sw)", rows, 4)
 
 
 @pytest.mark.parametrize("cable_model", [0, 1])
@@ -438,7 +382,7 @@ def test_switched_fmu_agrees_with_reference_plant_for_open_loop_inputs(plant_fmu
     assert not not_params, f"{not_params} should be parameters"
 
     params = {"cable_model": cable_model, **SWITCHED}
-    fmu = run_fmu_switched(path, params, open_loop_inputs, FMU_T_END, T_SW)
+    fmu = run_fmu(path, params, open_loop_inputs, FMU_T_END, T_SW)
     ref = run_reference_switched(params, open_loop_inputs, FMU_T_END, T_SW)
     n_short = int(np.count_nonzero(ref["v_dc_alt"] != ref["v_dc"]))
 

@@ -173,11 +173,11 @@ pub struct PlantModel {
     plant: Plant,
 }
 
-/// The longest internal step the plant takes with the parameters in `v`
-/// ([`PlantParams::internal_step_bound`]; `None` when they do not name a cable model): the
-/// step cost counts ceil(h / this) internal steps.
-pub fn internal_step_bound(v: &Values) -> Option<f64> {
-    params(v).ok().map(|p| p.internal_step_bound())
+/// The internal steps a communication step `h` takes with the parameters in `v`
+/// ([`PlantParams::internal_steps`]; `None` when they are not a workable set): what
+/// `fmi2DoStep` counts against its work bound.
+pub fn internal_steps(v: &Values, h: f64) -> Option<u64> {
+    params(v).ok().filter(|p| p.validate().is_ok()).map(|p| p.internal_steps(h))
 }
 
 fn params(v: &Values) -> Result<PlantParams, String> {
@@ -260,8 +260,8 @@ impl Model for PlantModel {
         if r_c == self.plant.params().r_c {
             return self.plant.internal_steps(h) as f64;
         }
-        let mut next = self.plant.clone();
-        match next.set_cable_resistance(r_c) {
+        let next = PlantParams { r_c, ..self.plant.params().clone() };
+        match next.validate() {
             Ok(()) => next.internal_steps(h) as f64,
             Err(_) => self.plant.internal_steps(h) as f64, // the step will refuse it
         }
@@ -305,11 +305,10 @@ impl Model for PlantModel {
 
     fn do_step(&mut self, t: f64, h: f64, values: &Values, log: &mut StepLog) -> Result<(), String> {
         // the tunable R_c, as last set
-        let r_c = values.real(PlantVar::R_c);
-        if r_c != self.plant.params().r_c {
-            let before = self.plant.params().r_c;
-            self.plant.set_cable_resistance(r_c).map_err(|e| format!("t = {t}: {e}; R_c stays {before} Ohm"))?;
-        }
+        let before = self.plant.params().r_c;
+        self.plant
+            .set_cable_resistance(values.real(PlantVar::R_c))
+            .map_err(|e| format!("t = {t}: {e}; R_c stays {before} Ohm"))?;
         let was_limited = self.plant.m_limited();
         self.plant.try_step(&inputs(values), h).map_err(|e| format!("t = {t}: {e}"))?;
         if self.plant.m_limited() && !was_limited {
