@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="CsiFocController" guid="{5ebaa1fa-0392-f449-506a-f29db4116e6d}" description="Sensorless field-oriented controller of a CSI-fed surface PMSM submersible pump: I-f startup, compensator and three-terminal smooth transition (perturb-and-observe on theta_comp) to back-EMF observer + PLL control, DC-link current regulation, protection." version="0.1.0" generationTool="csifoc 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="CsiFocController" guid="{4858843e-6a04-94ca-75de-416163f8bee3}" description="Sensorless field-oriented controller of a CSI-fed surface PMSM submersible pump: I-f startup, compensator and three-terminal smooth transition (perturb-and-observe on theta_comp) to back-EMF observer + PLL control, DC-link current regulation, protection." version="0.1.0" generationTool="csifoc 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="CsiFocController" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="A">
@@ -25,6 +25,9 @@
     <Unit name="s">
       <BaseUnit s="1"/>
       <DisplayUnit name="ms" factor="1000"/>
+    </Unit>
+    <Unit name="Hz">
+      <BaseUnit s="-1"/>
     </Unit>
     <Unit name="rad">
       <BaseUnit rad="1"/>
@@ -330,6 +333,33 @@
     </ScalarVariable>
     <ScalarVariable name="R_identified" valueReference="87" description="Resistance identified at standstill in this start; 0 while none is (align not over, identification off, or refused)" causality="output" variability="discrete" initial="calculated">
       <Real unit="Ohm"/>
+    </ScalarVariable>
+    <ScalarVariable name="estimator" valueReference="88" description="Kalman filter of the measurements (i_abc, v_abc, i_dc) in front of the control law, for noisy sensors (see documentation)" causality="parameter" variability="fixed" initial="exact">
+      <Boolean start="false"/>
+    </ScalarVariable>
+    <ScalarVariable name="est_sigma_i" valueReference="89" description="Estimator: noise (standard deviation) of each current sensor, phases and DC link" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="A" start="0.25" min="1e-6" max="1000"/>
+    </ScalarVariable>
+    <ScalarVariable name="est_sigma_v" valueReference="90" description="Estimator: noise (standard deviation) of each voltage sensor" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="V" start="5" min="1e-6" max="10000"/>
+    </ScalarVariable>
+    <ScalarVariable name="est_q_iw" valueReference="91" description="Estimator: model error of the inverter current per sample" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="A" start="0.03" min="1e-9" max="1000"/>
+    </ScalarVariable>
+    <ScalarVariable name="est_q_e" valueReference="92" description="Estimator: change of the back-EMF per sample beyond its rotation" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="V" start="0.002" min="1e-9" max="10000"/>
+    </ScalarVariable>
+    <ScalarVariable name="est_q_dc" valueReference="93" description="Estimator: change of the DC-link voltage disturbance per sample" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="V" start="0.003" min="1e-9" max="10000"/>
+    </ScalarVariable>
+    <ScalarVariable name="f_grid_est" valueReference="94" description="Estimator: grid frequency, for the rectifier ripple's 6th and 12th harmonics" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="Hz" start="60" min="1" max="10000"/>
+    </ScalarVariable>
+    <ScalarVariable name="pll_bandwidth_sensorless" valueReference="95" description="PLL natural frequency once sensorless (pll_bandwidth before)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="rad/s" start="100" min="0.001" max="1000000"/>
+    </ScalarVariable>
+    <ScalarVariable name="speed_filter_bandwidth_sensorless" valueReference="96" description="Speed-estimate filter corner once sensorless (speed_filter_bandwidth before)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="rad/s" start="100" min="0.001" max="1000000"/>
     </ScalarVariable>
   </ModelVariables>
   <ModelStructure>

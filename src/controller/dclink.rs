@@ -86,15 +86,27 @@ impl DcLink {
     /// `i_hat`; `v` is the measured `v_c,αβ` and `omega` its rotation speed (rad/s).
     /// Records `m` and the duty as the outputs that will be applied next.
     pub fn duty(&mut self, i_ref: f64, i_hat: f64, m: Cplx, v: Cplx, omega: f64, p: &DcLinkModel) -> f64 {
-        self.duty_rot(i_ref, i_hat, m, v, Cplx::expj(p.lead() * omega * p.ts), p)
+        self.duty_rot(i_ref, i_hat, m, v, Cplx::expj(p.lead() * omega * p.ts), 0.0, p)
     }
 
     /// [`DcLink::duty`] with `lead = e^{j·lead·ω·Ts}` (the rotation to the middle of the
-    /// application interval, [`DcLinkModel::lead`]) given by the caller.
-    pub fn duty_rot(&mut self, i_ref: f64, i_hat: f64, m: Cplx, v: Cplx, lead: Cplx, p: &DcLinkModel) -> f64 {
+    /// application interval, [`DcLinkModel::lead`]) given by the caller, and `d_ff` the
+    /// estimated voltage disturbance of the DC link there (V, 0 without an estimate),
+    /// which the duty cancels.
+    #[allow(clippy::too_many_arguments)]
+    pub fn duty_rot(
+        &mut self,
+        i_ref: f64,
+        i_hat: f64,
+        m: Cplx,
+        v: Cplx,
+        lead: Cplx,
+        d_ff: f64,
+        p: &DcLinkModel,
+    ) -> f64 {
         // DESIGN §3: v_inv = 1.5 Re(m·conj(v)) at the middle of the application interval.
         let v_mid = v * lead;
-        let ff = POWER_FACTOR * m.dot(v_mid) + p.r_dc * i_hat;
+        let ff = POWER_FACTOR * m.dot(v_mid) + p.r_dc * i_hat - d_ff;
         let u = self.pi.update(i_ref - i_hat, p.kp, p.ki, p.ts, -p.v_rect - ff, p.v_rect - ff);
         let duty = ((ff + u) / p.v_rect).clamp(-1.0, 1.0);
         self.m_applied = m;

@@ -14,8 +14,11 @@
 //! DESIGN §7), [`pi`] (speed PI with anti-windup), [`po`] (perturb and observe on
 //! `theta_comp`, design choices in its module doc), [`rident`] (the lumped resistance
 //! identified at standstill over the end of align, which replaces `R_est` in the observer
-//! and in `u_q'` from then on), [`clock`] (sample instants), and [`params`] (every gain
-//! and limit).
+//! and in `u_q'` from then on), [`estimator`] (with `estimator = true`: a steady-state
+//! Kalman filter of the measurements, whose estimates the current loop, the modulation,
+//! the DC-link regulator and the P&O's current use), [`clock`] (sample instants), and
+//! [`params`] (every gain and limit). Once sensorless the PLL and the speed filter use
+//! `pll_bandwidth_sensorless` and `speed_filter_bandwidth_sensorless`.
 //!
 //! Sequencer (DESIGN §4; times from the rising edge of `enable`):
 //! `Stopped → Align → If → Compensate → Terminal2 → Terminal3 → Sensorless`, or with
@@ -57,6 +60,7 @@
 pub mod clock;
 pub mod current;
 pub mod dclink;
+pub mod estimator;
 pub mod observer;
 pub mod params;
 pub mod pi;
@@ -71,6 +75,7 @@ use clock::SampleClock;
 use csifoc_math as math;
 use current::{CurrentControl, CurrentGains};
 use dclink::{DcLink, DcLinkModel};
+use estimator::{Applied, EstimatorGains, EstimatorModel, MeasurementEstimator};
 use observer::{EmfObserver, ObserverModel};
 use pi::Pi;
 use pll::Pll;
@@ -84,6 +89,10 @@ use transforms::{Cplx, clarke, inv_clarke, inv_park, park, wrap};
 /// An align current below this fraction of `i_start` (rms over the identification
 /// window) is too small to identify `R` from (–).
 const R_IDENT_CURRENT_FRACTION: f64 = 0.5;
+
+/// Samples from a sample instant to the middle of the interval in which the command
+/// computed there is applied (one cycle of computation delay, then half a cycle).
+const ESTIMATOR_LEAD: f64 = 1.5;
 
 /// Smallest DC-link current used as divisor in `m = i_w*/i_dc` (A) (numerical guard only:
 /// below it the modulation saturates at |m| = 1 anyway).
@@ -437,27 +446,64 @@ struct Derived {
     pll_kp: f64,
     pll_ki: f64,
     speed_a: f64,
+    /// PLL gains and speed-filter coefficient once sensorless.
+    pll_kp_run: f64,
+    pll_ki_run: f64,
+    speed_a_run: f64,
     /// rpm (mechanical) per rad/s (electrical).
     rpm_per_rad: f64,
     /// I-f final electrical speed (rad/s).
     omega_if: f64,
     /// I-f electrical acceleration (rad/s²).
     accel_if: f64,
+    /// Models and gains of the measurement estimator, when it is on.
+    est: Option<EstimatorGains>,
 }
 
 impl Derived {
-    fn new(p: &ControllerParams) -> Derived {
+    fn new(p: &ControllerParams) -> Result<Derived, ControllerError> {
         let (pll_kp, pll_ki) = Pll::gains(p.pll_bandwidth, p.pll_damping);
+        let (pll_kp_run, pll_ki_run) = Pll::gains(p.pll_bandwidth_sensorless, p.pll_damping);
         let rpm_per_rad = RPM_PER_RAD_S / p.pole_pairs as f64;
-        Derived {
+        let est = if p.estimator {
+            let model = EstimatorModel {
+                ts: p.ts,
+                c_filter: p.c_filter,
+                r: p.r_est,
+                l: p.l_est,
+                l_dc: p.l_dc_est,
+                r_dc: p.r_dc_est,
+                f_grid: p.f_grid_est,
+                sigma_i: p.est_sigma_i,
+                sigma_v: p.est_sigma_v,
+                q_iw: p.est_q_iw,
+                q_e: p.est_q_e,
+                q_dc: p.est_q_dc,
+                lead: ESTIMATOR_LEAD,
+            };
+            Some(EstimatorGains::new(&model).map_err(|e| ControllerError {
+                parameter: "estimator",
+                message: format!(
+                    "{e}: the estimator's gains do not settle for these noise figures; make est_q_iw, est_q_e and \
+                     est_q_dc larger against est_sigma_i and est_sigma_v, or set estimator = false"
+                ),
+            })?)
+        } else {
+            None
+        };
+        Ok(Derived {
             obs_a: EmfObserver::coefficient(p.observer_bandwidth, p.ts),
             pll_kp,
             pll_ki,
             speed_a: 1.0 - math::exp(-p.speed_filter_bandwidth * p.ts),
+            pll_kp_run,
+            pll_ki_run,
+            speed_a_run: 1.0 - math::exp(-p.speed_filter_bandwidth_sensorless * p.ts),
             rpm_per_rad,
             omega_if: p.if_speed / rpm_per_rad,
             accel_if: p.ramp_rate / rpm_per_rad,
-        }
+            est,
+        })
     }
 }
 
@@ -488,6 +534,8 @@ pub struct Controller {
     enable_prev: bool,
     /// Sample instant of the last rising edge of `enable` (s).
     t_start: f64,
+    /// The Kalman filter of the measurements (used when `estimator` is on).
+    est: MeasurementEstimator,
     obs: EmfObserver,
     pll: Pll,
     /// Filtered electrical speed estimate (rad/s).
@@ -535,12 +583,13 @@ impl Controller {
             });
         }
         Ok(Controller {
-            derived: Derived::new(&params),
+            derived: Derived::new(&params)?,
             clock: SampleClock::new(start_time, params.ts),
             mode: Mode::Stopped,
             fault: FaultCode::None,
             enable_prev: false,
             t_start: start_time,
+            est: MeasurementEstimator::default(),
             obs: EmfObserver::default(),
             pll: Pll::default(),
             omega_f: 0.0,
@@ -573,7 +622,7 @@ impl Controller {
     pub fn validate(&self) -> Result<(), ControllerError> {
         self.params.validate()?;
         let state = |message: String| Err(ControllerError { parameter: "state", message });
-        if self.derived != Derived::new(&self.params) {
+        if self.derived != Derived::new(&self.params)? {
             return state("the constants derived from the parameters do not match the parameters".into());
         }
         if !self.clock.is_consistent(self.params.ts) {
@@ -600,6 +649,7 @@ impl Controller {
             return state(format!("output `{name}` = {v} is not finite"));
         }
         for (block, finite) in [
+            ("measurement estimator", self.est.is_finite()),
             ("observer", self.obs.is_finite()),
             ("PLL", self.pll.is_finite()),
             ("speed PI", self.speed_pi.is_finite()),
@@ -669,6 +719,7 @@ impl Controller {
     /// non-finite output is a fault ([`FaultCode::NonFinite`]) with the safe outputs,
     /// never a result.
     fn sample(&mut self, tk: f64, inp: &ControllerInputs, ev: &mut Vec<ControllerEvent>) {
+        self.est.next_sample();
         self.cycle(tk, inp, ev);
         if let Some((name, value)) = self.out.first_non_finite() {
             if self.mode != Mode::Fault {
@@ -741,28 +792,48 @@ impl Controller {
         // meant to equal a switch time (e.g. 3.0 s) is not lost to rounding.
         let tau = tk - self.t_start + clock::CLOCK_TOLERANCE * ts;
         // Clarke of the surface measurements (DESIGN §2).
-        let i = clarke(inp.i_a, inp.i_b, inp.i_c);
-        let v = clarke(inp.v_a, inp.v_b, inp.v_c);
+        let i_raw = clarke(inp.i_a, inp.i_b, inp.i_c);
+        let v_raw = clarke(inp.v_a, inp.v_b, inp.v_c);
 
-        // Standstill resistance fit over the end of align (rident: v_c = R i_s).
+        // Standstill resistance fit over the end of align (rident: v_c = R i_s), on the
+        // samples themselves (it averages them).
         let p = &self.params;
         if self.mode == Mode::Align && p.identify_r && tau >= p.t_align - p.r_ident_window {
-            self.r_fit.add(i, v);
+            self.r_fit.add(i_raw, v_raw);
         }
 
+        // Measurement estimator (estimator): the control law sees its estimates.
+        let (i, v, i_dc) = match &self.derived.est {
+            Some(g) => {
+                let half_e = Cplx::expj(0.5 * self.pll.omega() * ts);
+                let x = self.est.update(i_raw, v_raw, inp.i_dc, half_e, p.v_rect_est, g);
+                (x.i, x.v, x.i_dc)
+            }
+            None => (i_raw, v_raw, inp.i_dc),
+        };
+
         // Back-EMF observer (DESIGN §4: e = v_c − R i_s − L_est di_s/dt, R identified or
-        // R_est) and PLL.
+        // R_est) and PLL, on the samples themselves: the observer filters in its own
+        // synchronous frame, and the estimator's EMF turns with the PLL's own speed, a
+        // loop its gains were not computed for (module doc of `estimator`).
         let obs_model = ObserverModel { r: self.r_used(), l: p.l_est, ts, a: self.derived.obs_a };
-        let e_hat = self.obs.update(i, v, self.pll.omega(), &obs_model);
+        let e_hat = self.obs.update(i_raw, v_raw, self.pll.omega(), &obs_model);
         let e_mag = e_hat.norm();
-        let (theta_est, est_rot) =
-            self.pll.update_with(e_hat, e_mag, self.derived.pll_kp, self.derived.pll_ki, ts, p.pll_e_floor);
+        // Tracking gains once sensorless: the narrower PLL and speed filter
+        // (`pll_bandwidth_sensorless`, `speed_filter_bandwidth_sensorless`).
+        let d = &self.derived;
+        let (pll_kp, pll_ki, speed_a) = if self.mode == Mode::Sensorless {
+            (d.pll_kp_run, d.pll_ki_run, d.speed_a_run)
+        } else {
+            (d.pll_kp, d.pll_ki, d.speed_a)
+        };
+        let (theta_est, est_rot) = self.pll.update_with(e_hat, e_mag, pll_kp, pll_ki, ts, p.pll_e_floor);
         if self.mode == Mode::Align {
             // The align current holds the rotor: no speed to estimate (keeps the PLL from
             // drifting on the vanishing EMF at standstill).
             self.pll.hold_speed();
         }
-        self.omega_f += self.derived.speed_a * (self.pll.omega() - self.omega_f);
+        self.omega_f += speed_a * (self.pll.omega() - self.omega_f);
         let n_est = self.omega_f * self.derived.rpm_per_rad;
 
         // Sequencer (DESIGN §4 steps 1–6).
@@ -805,7 +876,11 @@ impl Controller {
             Some(iq) => iq,
             None => {
                 if self.mode == Mode::Terminal3 {
-                    theta_comp_rate = self.po_cycle(v_dq, i_dq);
+                    // the sampled voltage, averaged by the search's own windows (the
+                    // estimator's v_c carries its averaged model's offset from the switched
+                    // inverter, about 0.4° in the angle found), and the estimated current
+                    let v_po = if self.derived.est.is_some() { park(v_raw, rot) } else { v_dq };
+                    theta_comp_rate = self.po_cycle(v_po, i_dq);
                 }
                 self.speed_cycle(inp.speed_ref, n_est)
             }
@@ -831,13 +906,18 @@ impl Controller {
         // the delay, else 0.5) of the modulation and the feed-forward.
         let half = Cplx::expj(0.5 * omega_ctrl * ts);
         let lead = if model.delay { half * half * half } else { half };
-        let i_hat = self.dc.predict_rot(inp.i_dc, v, half, &model);
+        let (i_hat, d_ff) = match &self.derived.est {
+            // the estimator's own prediction, and its DC-link disturbance as feed-forward
+            Some(g) => (self.est.predict_i_dc(v * half, g, p.v_rect_est), self.est.disturbance_ahead(g)),
+            None => (self.dc.predict_rot(i_dc, v, half, &model), 0.0),
+        };
         let (m_dq, limited) = i_w.scale(1.0 / i_hat.max(I_DC_DIVISOR_MIN)).limit(1.0);
         self.cur.set_limited(limited);
         let m_ab = inv_park(m_dq, rot * lead);
 
         // DC-link PI with v_inv feed-forward and delay compensation (DESIGN §7).
-        let duty = self.dc.duty_rot(self.i_dc_ref, i_hat, m_ab, v, lead, &model);
+        let duty = self.dc.duty_rot(self.i_dc_ref, i_hat, m_ab, v, lead, d_ff, &model);
+        self.est.set_command(Applied { m: m_ab, duty });
 
         let (m_out, duty_out) = if p.computation_delay {
             let prev = (self.pending_m, self.pending_duty);
@@ -1127,6 +1207,7 @@ impl Controller {
         let p = &self.params;
         self.t_start = tk;
         self.fault = FaultCode::None;
+        self.est.restart();
         self.obs = EmfObserver::default();
         self.pll = Pll::default();
         self.omega_f = 0.0;
@@ -1171,6 +1252,10 @@ impl Controller {
             Identified::Rejected(why) => (None, why),
         };
         self.r_identified = r;
+        if let (Some(r), Some(g)) = (r, &self.derived.est) {
+            // the estimator's model follows the identified R (its gains stay)
+            self.est.set_model(g.ac_model(r));
+        }
         ev.push(ControllerEvent::Identification { time: tk, r, detail });
     }
 
@@ -1192,8 +1277,9 @@ impl Controller {
             // Outputs of the safe state apply at once (no delay), with m = 0.
             let model = self.dc_model(false);
             // (no rotation at ω = 0: e^{j0} = 1 exactly)
-            self.dc.duty_rot(self.i_dc_ref, i_dc, Cplx::ZERO, Cplx::ZERO, Cplx::new(1.0, 0.0), &model)
+            self.dc.duty_rot(self.i_dc_ref, i_dc, Cplx::ZERO, Cplx::ZERO, Cplx::new(1.0, 0.0), 0.0, &model)
         };
+        self.est.set_command(Applied { m: Cplx::ZERO, duty });
         self.pending_m = Cplx::ZERO;
         self.pending_duty = 0.0;
         self.out.m_a = 0.0;
@@ -1210,6 +1296,7 @@ impl Controller {
     fn safe_step_outputs_only(&mut self) {
         self.pending_m = Cplx::ZERO;
         self.pending_duty = 0.0;
+        self.est.set_command(Applied::default());
         self.dc.rest();
         self.out.m_a = 0.0;
         self.out.m_b = 0.0;

@@ -60,8 +60,9 @@ pub struct ParamRange {
     pub unit: &'static str,
 }
 
-/// Number of numeric parameters (all but `transition`, `computation_delay` and `identify_r`).
-pub const NUMERIC_PARAMETERS: usize = 60;
+/// Number of numeric parameters (all but `transition`, `computation_delay`, `identify_r`
+/// and `estimator`).
+pub const NUMERIC_PARAMETERS: usize = 68;
 
 /// The range of every numeric parameter, in FMU order: every value inside it is
 /// workable on its own (finite results for inputs within their declared ranges); the
@@ -129,6 +130,14 @@ pub const RANGES: [ParamRange; NUMERIC_PARAMETERS] = [
     ParamRange { name: "los_min_speed", min: 0.0, max: 1e5, unit: "rpm" },
     ParamRange { name: "r_ident_window", min: 1e-4, max: 1e4, unit: "s" },
     ParamRange { name: "r_ident_ratio_max", min: 1.0, max: 1e3, unit: "" },
+    ParamRange { name: "est_sigma_i", min: 1e-6, max: 1e3, unit: "A" },
+    ParamRange { name: "est_sigma_v", min: 1e-6, max: 1e4, unit: "V" },
+    ParamRange { name: "est_q_iw", min: 1e-9, max: 1e3, unit: "A" },
+    ParamRange { name: "est_q_e", min: 1e-9, max: 1e4, unit: "V" },
+    ParamRange { name: "est_q_dc", min: 1e-9, max: 1e4, unit: "V" },
+    ParamRange { name: "f_grid_est", min: 1.0, max: 1e4, unit: "Hz" },
+    ParamRange { name: "pll_bandwidth_sensorless", min: 1e-3, max: 1e6, unit: "rad/s" },
+    ParamRange { name: "speed_filter_bandwidth_sensorless", min: 1e-3, max: 1e6, unit: "rad/s" },
 ];
 
 /// All parameters of the controller. Field name = FMU parameter name.
@@ -281,6 +290,28 @@ pub struct ControllerParams {
     /// An identified `R` is used only within [`R_est / r_ident_ratio_max`,
     /// `R_est · r_ident_ratio_max`] (–).
     pub r_ident_ratio_max: f64,
+
+    // --- Measurement estimator (`estimator`) ---------------------------------------------
+    /// Put the Kalman filter of the surface quantities in front of the control law.
+    pub estimator: bool,
+    /// Noise (standard deviation) of each current sensor, phase and DC link (A).
+    pub est_sigma_i: f64,
+    /// Noise (standard deviation) of each voltage sensor (V).
+    pub est_sigma_v: f64,
+    /// Model error of the inverter current per sample (A).
+    pub est_q_iw: f64,
+    /// Change of the back-EMF per sample beyond its rotation (V).
+    pub est_q_e: f64,
+    /// Change of the DC-link voltage disturbance per sample (V).
+    pub est_q_dc: f64,
+    /// Grid frequency, for the rectifier ripple's harmonics (Hz).
+    pub f_grid_est: f64,
+
+    // --- Tracking once sensorless -----------------------------------------------------------
+    /// PLL natural frequency in mode `Sensorless` (rad/s); `pll_bandwidth` before.
+    pub pll_bandwidth_sensorless: f64,
+    /// Speed-filter corner in mode `Sensorless` (rad/s); `speed_filter_bandwidth` before.
+    pub speed_filter_bandwidth_sensorless: f64,
 }
 
 impl Default for ControllerParams {
@@ -349,6 +380,15 @@ impl Default for ControllerParams {
             identify_r: true,
             r_ident_window: 0.2,
             r_ident_ratio_max: 3.0,
+            estimator: false,
+            est_sigma_i: 0.25,
+            est_sigma_v: 5.0,
+            est_q_iw: 0.03,
+            est_q_e: 0.002,
+            est_q_dc: 0.003,
+            f_grid_est: 60.0,
+            pll_bandwidth_sensorless: 100.0,
+            speed_filter_bandwidth_sensorless: 100.0,
         }
     }
 }
@@ -446,6 +486,14 @@ impl ControllerParams {
             ("los_min_speed", self.los_min_speed),
             ("r_ident_window", self.r_ident_window),
             ("r_ident_ratio_max", self.r_ident_ratio_max),
+            ("est_sigma_i", self.est_sigma_i),
+            ("est_sigma_v", self.est_sigma_v),
+            ("est_q_iw", self.est_q_iw),
+            ("est_q_e", self.est_q_e),
+            ("est_q_dc", self.est_q_dc),
+            ("f_grid_est", self.f_grid_est),
+            ("pll_bandwidth_sensorless", self.pll_bandwidth_sensorless),
+            ("speed_filter_bandwidth_sensorless", self.speed_filter_bandwidth_sensorless),
         ]
     }
 

@@ -206,7 +206,7 @@ fn a_non_finite_computed_output_latches_fault_4_with_finite_safe_outputs() {
     assert_eq!(c.outputs().mode, Mode::Align);
     // A PLL gain that overflows (what pll_damping = 1.797e308 did before it had a range).
     c.params.pll_damping = f64::MAX;
-    c.derived = Derived::new(&c.params);
+    c.derived = Derived::new(&c.params).unwrap();
     ev.clear();
     for k in 100..110 {
         step(&mut c, &mut t, &rotating_inputs(k, 3.0, 200.0), &mut ev);

@@ -38,7 +38,7 @@ use super::sensors::{Channel, gaussian, measure};
 use super::state::{I_DC, IM_A, IM_B, IS_A, IS_B, PSI_A, PSI_B, PlantState, THETA, V_A, V_B, VM_A, VM_B, W_M};
 use super::switching::{Dwell, SEGMENTS, Switching};
 use serde::{Deserialize, Serialize};
-use std::f64::consts::{FRAC_PI_3, FRAC_PI_6, SQRT_2, TAU};
+use std::f64::consts::{FRAC_PI_3, FRAC_PI_6, PI, SQRT_2, TAU};
 
 /// Ideal 6-pulse diode rectifier: v_rect = 1.35 V_grid (3√2/π of the line rms voltage).
 const RECTIFIER_GAIN: f64 = 1.35;
@@ -571,9 +571,39 @@ struct Stepper<'a, const M: usize, L: Layout<M>> {
 
 /// 6-pulse rectifier: v_rect(τ) = √2 V_grid cos(mod(2π f_grid τ + π/6, π/3) − π/6), the
 /// envelope of the six line-to-line voltages (peak at τ = 0, mean 1.35 V_grid).
+///
+/// It is evaluated at every stage of every piece, so it is kept cheap: the modulo is
+/// x − ⌊x·3/π⌋·π/3 (τ ≥ 0, [`floor_non_negative`]) instead of the exact remainder, which
+/// loops over the quotient's bits; and the cosine of the window phase ψ ∈ [−π/6, π/6] is
+/// its Taylor polynomial to ψ¹⁰ ([`cos_window`]). The result differs from the exact
+/// remainder and cosine by less than 1e-12 (relative: the polynomial's own error) over the
+/// first second, and later by the rounding of the phase 2π f_grid τ itself (1e-11 over
+/// 100 s, 1e-8 after a day).
 #[inline(always)]
 fn six_pulse_voltage(c: &Coeffs, tau: f64) -> f64 {
-    c.v_peak * csifoc_math::cos((c.omega_grid * tau + FRAC_PI_6).rem_euclid(FRAC_PI_3) - FRAC_PI_6)
+    let x = c.omega_grid * tau + FRAC_PI_6;
+    let window = x - floor_non_negative(x * (3.0 / PI)) * FRAC_PI_3;
+    c.v_peak * cos_window(window - FRAC_PI_6)
+}
+
+/// ⌊y⌋ for 0 ≤ y < 2⁵² by arithmetic alone (the library floor is a function call on the
+/// baseline x86-64 target, which has no rounding instruction): adding and subtracting 2⁵²
+/// rounds y to the nearest integer, one less when that rounded up.
+#[inline(always)]
+fn floor_non_negative(y: f64) -> f64 {
+    const TWO_52: f64 = 4_503_599_627_370_496.0;
+    let r = (y + TWO_52) - TWO_52;
+    if r > y { r - 1.0 } else { r }
+}
+
+/// cos ψ for |ψ| ≤ π/6 (a little beyond is harmless): Σ (−ψ²)ᵏ/(2k)! for k ≤ 5, whose first
+/// omitted term ψ¹²/12! is below 1e-12 there.
+#[inline(always)]
+fn cos_window(psi: f64) -> f64 {
+    // Horner in ψ²: 1 − ψ²/2! + ψ⁴/4! − ψ⁶/6! + ψ⁸/8! − ψ¹⁰/10!
+    const C: [f64; 6] = [1.0, -1.0 / 2.0, 1.0 / 24.0, -1.0 / 720.0, 1.0 / 40_320.0, -1.0 / 3_628_800.0];
+    let z = psi * psi;
+    C[0] + z * (C[1] + z * (C[2] + z * (C[3] + z * (C[4] + z * C[5]))))
 }
 
 impl<const M: usize, L: Layout<M>> Stepper<'_, M, L> {

@@ -1069,6 +1069,27 @@ fn switched_plant_sampled_at_period_starts_agrees_with_the_averaged_plant() {
 }
 
 #[test]
+fn six_pulse_rectifier_voltage_equals_the_exact_envelope_to_the_rounding_of_its_phase() {
+    // the fast evaluation (floor by arithmetic, Taylor cosine) against the exact remainder
+    // and the library cosine: both start from the phase 2π f_grid τ, whose own rounding
+    // (half an ulp: 3e-14 rad at 1 s, 4e-9 rad after a day) and the polynomial's own
+    // 9e-13 part them
+    let p = PlantParams { rectifier_model: RectifierModel::SixPulse, ..PlantParams::default() };
+    let plant = Plant::new(p.clone()).unwrap();
+    let (v_peak, w) = (2f64.sqrt() * p.v_grid, 2.0 * PI * p.f_grid);
+    for (span, bound) in [(1.0, 1e-12), (100.0, 1e-11), (86_400.0, 1e-8)] {
+        let mut worst = 0.0f64;
+        for k in 0..100_000u32 {
+            // irregular instants, denser near the start
+            let tau = span * (f64::from(k) / 100_000.0).powi(3) + 1.3e-5 * f64::from(k % 97);
+            let exact = v_peak * ((w * tau + PI / 6.0).rem_euclid(PI / 3.0) - PI / 6.0).cos();
+            worst = worst.max((plant.rectifier_voltage(tau) - exact).abs() / v_peak);
+        }
+        assert!(worst < bound, "over {span} s: largest relative difference {worst:e}");
+    }
+}
+
+#[test]
 fn six_pulse_rectifier_has_mean_1_35_v_grid_peak_at_start_and_ripple_at_six_f_grid() {
     let p = PlantParams { rectifier_model: RectifierModel::SixPulse, ..PlantParams::default() };
     let plant = Plant::new(p.clone()).unwrap();

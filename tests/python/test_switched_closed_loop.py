@@ -7,8 +7,11 @@
   agree.
 * The same with measurement noise of 0.5 % of the ADC full scales (0.25 A on every
   current, 5 V on every voltage) added by the harness to what the controller sees from
-  the reference plant: the method still reaches the paper's dn_t23 and t_conv and the
-  aimed angle error (the FMU's own sensor model runs in the Rust tests and the master).
+  the reference plant, and the controller set for noisy sensors as in
+  ``scenarios/switched.toml`` (its measurement estimator, the PLL and speed filter
+  narrowed once sensorless): the method reaches the paper's figures, di_osc included,
+  and the aimed dn_t23 and angle error (the FMU's own sensor model runs in the Rust
+  tests and the master).
 
 The drivers are in ``cosim.py``, the figures in ``metrics.py``.
 """
@@ -23,6 +26,8 @@ H = cosim.H
 SWITCHED = {"inverter_model": 1, "rectifier_model": 1}
 #: the harness noise: 0.5 % of i_fs = 50 A and of v_fs = 1000 V
 NOISE = {"currents": 0.25, "voltages": 5.0, "i_dc": 0.25, "seed": 7}
+#: the controller for noisy sensors, as in scenarios/switched.toml
+NOISY_SENSORS = {"estimator": True, "pll_bandwidth_sensorless": 20.0, "speed_filter_bandwidth_sensorless": 30.0}
 #: trace agreement over [0, T_AGREE) (align and the I-f ramp), of each signal's range
 #: over the run. Open loop the two switched plants agree within 2.7e-5 of range
 #: (test_switched_reference.py). Later in closed loop the DC-link loop and the P&O
@@ -77,15 +82,15 @@ def test_switched_plant_fmu_in_closed_loop_agrees_with_the_reference_plant(switc
 
 
 def test_on_the_noisy_switched_reference_plant_the_method_reaches_the_paper(controller_fmu):
-    res = cosim.run_with_reference_plant(controller_fmu.path, plant_params=SWITCHED, noise=NOISE)
+    res = cosim.run_with_reference_plant(controller_fmu.path, plant_params=SWITCHED, noise=NOISE,
+                                         controller_params=NOISY_SENSORS)
     fig = figures_of(res)
     print(format_table({"reference plant, switched + noise": fig}, "scenario paper, 0.5 % sensor noise"))
     assert mode_switches(res)[-1][0] == 6, mode_switches(res)
     assert np.all(np.asarray(res["fault"]) == 0)
-    # the paper: dn_t23 <= 11 rpm, t_conv <= 0.7 s; and the aimed angle_err <= 0.5 deg.
-    # The aimed dn_t23 <= 2 rpm depends on the noise realization here (2.7 rpm with this
-    # harness noise, 1.2 rpm with the FMU's sensor model) and di_osc is not reached with
-    # noise (docs/demanding-plant.md).
-    assert fig["dn_t23"] <= 11.0, fig
+    # the paper: dn_t23 <= 11 rpm, di_osc <= 0.09 A, t_conv <= 0.7 s; and the aimed
+    # dn_t23 <= 2 rpm and angle_err <= 0.5 deg (docs/demanding-plant.md)
+    assert fig["dn_t23"] <= 2.0, fig
+    assert fig["di_osc"] <= 0.09, fig
     assert fig["t_conv"] is not None and fig["t_conv"] <= 0.7, fig
     assert fig["angle_err"] <= 0.5, fig

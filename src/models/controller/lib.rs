@@ -110,6 +110,15 @@ variables! {
         r_ident_window = real_parameter(0.2, "s").min(1e-4).max(1e4).describe("Last part of align over which R is fitted (<= t_align - t_align_ramp)"),
         r_ident_ratio_max = real_parameter(3.0, "").min(1.0).max(1e3).describe("An identified R is used only within [R_est/ratio, R_est*ratio]"),
         R_identified = discrete_real_output("Ohm").describe("Resistance identified at standstill in this start; 0 while none is (align not over, identification off, or refused)"),
+        estimator = boolean_parameter(false).describe("Kalman filter of the measurements (i_abc, v_abc, i_dc) in front of the control law, for noisy sensors (see documentation)"),
+        est_sigma_i = real_parameter(0.25, "A").min(1e-6).max(1e3).describe("Estimator: noise (standard deviation) of each current sensor, phases and DC link"),
+        est_sigma_v = real_parameter(5.0, "V").min(1e-6).max(1e4).describe("Estimator: noise (standard deviation) of each voltage sensor"),
+        est_q_iw = real_parameter(0.03, "A").min(1e-9).max(1e3).describe("Estimator: model error of the inverter current per sample"),
+        est_q_e = real_parameter(0.002, "V").min(1e-9).max(1e4).describe("Estimator: change of the back-EMF per sample beyond its rotation"),
+        est_q_dc = real_parameter(0.003, "V").min(1e-9).max(1e4).describe("Estimator: change of the DC-link voltage disturbance per sample"),
+        f_grid_est = real_parameter(60.0, "Hz").min(1.0).max(1e4).describe("Estimator: grid frequency, for the rectifier ripple's 6th and 12th harmonics"),
+        pll_bandwidth_sensorless = real_parameter(100.0, "rad/s").min(1e-3).max(1e6).describe("PLL natural frequency once sensorless (pll_bandwidth before)"),
+        speed_filter_bandwidth_sensorless = real_parameter(100.0, "rad/s").min(1e-3).max(1e6).describe("Speed-estimate filter corner once sensorless (speed_filter_bandwidth before)"),
     }
 }
 
@@ -156,6 +165,40 @@ back-EMF observer and in u<sub>q</sub>' for the rest of this start, and a <code>
 refused, and <code>R_est</code> stays, when the align current was below half of <code>i_start</code> or R falls outside
 [<code>R_est</code>/<code>r_ident_ratio_max</code>, <code>R_est</code>&middot;<code>r_ident_ratio_max</code>] (the log says
 which). <code>identify_r = false</code> uses <code>R_est</code> throughout.</p>
+<h2>Noisy sensors: the measurement estimator (parameter <code>estimator</code>)</h2>
+<p>With <code>estimator = true</code> a Kalman filter stands between the samples and the control law. The plant
+between two samples is almost deterministic: the controller knows the modulation and the duty it applied and the
+models of the drive, so two filters predict the measurements from those models and correct the prediction with
+the samples by fixed (steady-state) gains. What the control law sees is the model's smooth estimate, pulled to
+the sensors only as far as the model's uncertainty warrants.</p>
+<ul>
+<li><b>AC filter</b>, the same for &alpha; and &beta;: states v<sub>c</sub>, i<sub>s</sub> and the back-EMF e, with
+C<sub>filter</sub>&nbsp;dv<sub>c</sub>/dt = i<sub>w</sub> &minus; i<sub>s</sub>,
+L<sub>est</sub>&nbsp;di<sub>s</sub>/dt = v<sub>c</sub> &minus; R&nbsp;i<sub>s</sub> &minus; e, e turning at the PLL's
+speed, the inverter current i<sub>w</sub> = m&nbsp;i<sub>dc</sub> of the interval, discretized exactly (zero-order
+hold). R is <code>R_est</code>, then the identified R once there is one.</li>
+<li><b>DC filter</b>: i<sub>dc</sub> and the voltage disturbance d of
+L<sub>dc</sub>&nbsp;di<sub>dc</sub>/dt = duty&middot;v<sub>rect</sub> &minus; v<sub>inv</sub> &minus; R<sub>dc</sub>&nbsp;i<sub>dc</sub> + d:
+a constant part and the 6-pulse rectifier's ripple at 6 and 12 &times; <code>f_grid_est</code> (phasors). The
+estimated disturbance is also fed forward in the duty, which cancels the rectifier ripple in the true
+i<sub>dc</sub>; the DC-link current predicted for the next sample (the instant a new modulation takes effect) is the
+filter's own prediction.</li>
+</ul>
+<p>The gains are the limits of the Riccati equation at &omega; = 0, computed once at initialization (doubling
+algorithm) from the sensor noise <code>est_sigma_i</code>, <code>est_sigma_v</code> (per phase) and the process noise
+per sample <code>est_q_iw</code> (inverter current), <code>est_q_e</code> (back-EMF), <code>est_q_dc</code> (DC-link
+disturbance). The current loop, the capacitor compensation, the modulation, the DC-link regulator and the outputs
+<code>id_ctrl</code>, <code>iq_ctrl</code> use the estimates; the perturb and observe search uses the estimated current
+and the sampled voltage (its observation windows average the voltage, and the estimated voltage carries the averaged
+model's offset from a switched inverter, about 0.4&deg; in the angle found). The back-EMF observer and PLL, the
+resistance fit and the over-current check use the samples themselves: the observer filters in its own synchronous
+frame, and the filter's EMF turns at the PLL's own speed, a loop its gains were not computed for.</p>
+<p>Once sensorless, the PLL and the speed filter may narrow (<code>pll_bandwidth_sensorless</code>,
+<code>speed_filter_bandwidth_sensorless</code>; by default the same as before): the transition needs a fast estimate,
+steady running a quiet one. With 0.5&nbsp;% noise on 50&nbsp;A / 1000&nbsp;V sensors, the estimator and 20 / 30 rad/s
+there take the motor-current ripple over [4.5, 5] s from 0.63&nbsp;A to about 0.07&nbsp;A peak to peak
+(<code>scenarios/switched.toml</code>). Off by default: on exact measurements it gains nothing and its model lag
+costs a little in the transition.</p>
 <h2>Faults (output <code>fault</code>)</h2>
 {{FAULTS}}
 <p>In fault the outputs go to a safe state: zero modulation, the DC-link current ramped down. The fault stays
@@ -276,6 +319,15 @@ fn params(v: &Values) -> Result<ControllerParams, String> {
         identify_r: v.boolean(identify_r),
         r_ident_window: v.real(r_ident_window),
         r_ident_ratio_max: v.real(r_ident_ratio_max),
+        estimator: v.boolean(estimator),
+        est_sigma_i: v.real(est_sigma_i),
+        est_sigma_v: v.real(est_sigma_v),
+        est_q_iw: v.real(est_q_iw),
+        est_q_e: v.real(est_q_e),
+        est_q_dc: v.real(est_q_dc),
+        f_grid_est: v.real(f_grid_est),
+        pll_bandwidth_sensorless: v.real(pll_bandwidth_sensorless),
+        speed_filter_bandwidth_sensorless: v.real(speed_filter_bandwidth_sensorless),
     })
 }
 
