@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="CsiFocController" guid="{4858843e-6a04-94ca-75de-416163f8bee3}" description="Sensorless field-oriented controller of a CSI-fed surface PMSM submersible pump: I-f startup, compensator and three-terminal smooth transition (perturb-and-observe on theta_comp) to back-EMF observer + PLL control, DC-link current regulation, protection." version="0.1.0" generationTool="csifoc 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="CsiFocController" guid="{7d13102e-13e4-a5f6-68d4-ff3d9fe18bb8}" description="Sensorless field-oriented controller of a CSI-fed surface PMSM submersible pump: I-f startup, compensator and three-terminal smooth transition (perturb-and-observe on theta_comp) to back-EMF observer + PLL control, DC-link current regulation, protection." version="0.1.0" generationTool="csifoc 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="CsiFocController" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="A">
@@ -130,31 +130,31 @@
     <ScalarVariable name="computation_delay" valueReference="19" description="When the command computed at sample k becomes an output: true at k+1 (Gauss-Seidel masters), false already at k (Jacobi masters, which pass it on one step later themselves)" causality="parameter" variability="fixed" initial="exact">
       <Boolean start="true"/>
     </ScalarVariable>
-    <ScalarVariable name="observer_bandwidth" valueReference="20" description="Back-EMF observer low-pass corner (&gt; 0)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="observer_bandwidth" valueReference="20" description="Back-EMF observer low-pass corner (&gt; 0)" causality="parameter" variability="tunable" initial="exact">
       <Real unit="rad/s" start="1000" min="0.001" max="1000000"/>
     </ScalarVariable>
-    <ScalarVariable name="pll_bandwidth" valueReference="21" description="PLL natural frequency (&gt; 0)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="pll_bandwidth" valueReference="21" description="PLL natural frequency (&gt; 0)" causality="parameter" variability="tunable" initial="exact">
       <Real unit="rad/s" start="100" min="0.001" max="1000000"/>
     </ScalarVariable>
-    <ScalarVariable name="pll_damping" valueReference="22" description="PLL damping ratio (&gt; 0)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="pll_damping" valueReference="22" description="PLL damping ratio (&gt; 0)" causality="parameter" variability="tunable" initial="exact">
       <Real start="1" min="0.01" max="100"/>
     </ScalarVariable>
     <ScalarVariable name="pll_e_floor" valueReference="23" description="EMF below which the PLL phase-detector gain is reduced in proportion" causality="parameter" variability="fixed" initial="exact">
       <Real unit="V" start="5" min="1e-6" max="100000"/>
     </ScalarVariable>
-    <ScalarVariable name="speed_filter_bandwidth" valueReference="24" description="Low-pass corner of speed_est (&gt; 0)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="speed_filter_bandwidth" valueReference="24" description="Low-pass corner of speed_est (&gt; 0)" causality="parameter" variability="tunable" initial="exact">
       <Real unit="rad/s" start="100" min="0.001" max="1000000"/>
     </ScalarVariable>
-    <ScalarVariable name="current_kp" valueReference="25" description="Current-loop proportional gain, control frame [A/A]" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="current_kp" valueReference="25" description="Current-loop proportional gain, control frame [A/A]" causality="parameter" variability="tunable" initial="exact">
       <Real start="0" min="0" max="100"/>
     </ScalarVariable>
-    <ScalarVariable name="current_ki" valueReference="26" description="Current-loop integral gain, control frame" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="current_ki" valueReference="26" description="Current-loop integral gain, control frame" causality="parameter" variability="tunable" initial="exact">
       <Real unit="1/s" start="100" min="0" max="1000000"/>
     </ScalarVariable>
-    <ScalarVariable name="dc_kp" valueReference="27" description="DC-link current PI proportional gain" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="dc_kp" valueReference="27" description="DC-link current PI proportional gain" causality="parameter" variability="tunable" initial="exact">
       <Real unit="V/A" start="20" min="0" max="10000"/>
     </ScalarVariable>
-    <ScalarVariable name="dc_ki" valueReference="28" description="DC-link current PI integral gain" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="dc_ki" valueReference="28" description="DC-link current PI integral gain" causality="parameter" variability="tunable" initial="exact">
       <Real unit="V/(A.s)" start="2000" min="0" max="100000000"/>
     </ScalarVariable>
     <ScalarVariable name="m_target" valueReference="29" description="Target modulation depth: i_dc_ref = |i_w*|/m_target, in (0, 1]" causality="parameter" variability="fixed" initial="exact">
@@ -169,25 +169,25 @@
     <ScalarVariable name="i_dc_off" valueReference="32" description="DC-link current below which a stopped drive sets duty_dc = 0" causality="parameter" variability="fixed" initial="exact">
       <Real unit="A" start="0.05" min="0" max="10000"/>
     </ScalarVariable>
-    <ScalarVariable name="speed_kp" valueReference="33" description="Speed PI proportional gain" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="speed_kp" valueReference="33" description="Speed PI proportional gain" causality="parameter" variability="tunable" initial="exact">
       <Real unit="A/rpm" start="0.08" min="0" max="1000"/>
     </ScalarVariable>
-    <ScalarVariable name="speed_ki" valueReference="34" description="Speed PI integral gain" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="speed_ki" valueReference="34" description="Speed PI integral gain" causality="parameter" variability="tunable" initial="exact">
       <Real unit="A/(rpm.s)" start="1" min="0" max="100000"/>
     </ScalarVariable>
-    <ScalarVariable name="iq_max" valueReference="35" description="Limit of the torque current and of iq_ref (&gt; 0)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="iq_max" valueReference="35" description="Limit of the torque current and of iq_ref (&gt; 0)" causality="parameter" variability="tunable" initial="exact">
       <Real unit="A" start="10" min="0.001" max="10000"/>
     </ScalarVariable>
     <ScalarVariable name="cos_min" valueReference="36" description="Floor of cos(theta_comp) in iq* = i_T*/cos(theta_comp)" causality="parameter" variability="fixed" initial="exact">
       <Real start="0.2" min="0.01" max="1"/>
     </ScalarVariable>
-    <ScalarVariable name="speed_ref_min" valueReference="37" description="Lowest accepted speed reference (sensorless needs EMF; stop with enable)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="speed_ref_min" valueReference="37" description="Lowest accepted speed reference (sensorless needs EMF; stop with enable)" causality="parameter" variability="tunable" initial="exact">
       <Real unit="rpm" start="100" min="0.001" max="100000"/>
     </ScalarVariable>
-    <ScalarVariable name="speed_ref_max" valueReference="38" description="Highest accepted speed reference" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="speed_ref_max" valueReference="38" description="Highest accepted speed reference" causality="parameter" variability="tunable" initial="exact">
       <Real unit="rpm" start="900" min="0.001" max="100000"/>
     </ScalarVariable>
-    <ScalarVariable name="speed_ref_rate" valueReference="39" description="Rate limit of the speed reference in closed loop (&gt; 0)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="speed_ref_rate" valueReference="39" description="Rate limit of the speed reference in closed loop (&gt; 0)" causality="parameter" variability="tunable" initial="exact">
       <Real unit="rpm/s" start="200" min="0.001" max="10000000"/>
     </ScalarVariable>
     <ScalarVariable name="comp_gain" valueReference="40" description="Compensator gain: d(theta_comp)/dt = k wrap(theta* - theta_est - theta_comp)" causality="parameter" variability="fixed" initial="exact">
@@ -199,13 +199,13 @@
     <ScalarVariable name="e_min_switch" valueReference="42" description="Terminal-switch guard: least estimated EMF magnitude" causality="parameter" variability="fixed" initial="exact">
       <Real unit="V" start="20" min="0" max="100000"/>
     </ScalarVariable>
-    <ScalarVariable name="po_step" valueReference="43" description="First perturb-and-observe step on theta_comp (&gt; 0)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="po_step" valueReference="43" description="First perturb-and-observe step on theta_comp (&gt; 0)" causality="parameter" variability="tunable" initial="exact">
       <Real unit="rad" displayUnit="deg" start="0.06981317007977318" min="1e-6" max="3.141592653589793"/>
     </ScalarVariable>
-    <ScalarVariable name="po_step_min" valueReference="44" description="Smallest P&amp;O step and probe half-width (&gt; 0)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="po_step_min" valueReference="44" description="Smallest P&amp;O step and probe half-width (&gt; 0)" causality="parameter" variability="tunable" initial="exact">
       <Real unit="rad" displayUnit="deg" start="0.017453292519943295" min="1e-6" max="3.141592653589793"/>
     </ScalarVariable>
-    <ScalarVariable name="po_step_max" valueReference="45" description="Largest P&amp;O step" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="po_step_max" valueReference="45" description="Largest P&amp;O step" causality="parameter" variability="tunable" initial="exact">
       <Real unit="rad" displayUnit="deg" start="0.4188790204786391" min="1e-6" max="3.141592653589793"/>
     </ScalarVariable>
     <ScalarVariable name="po_grow" valueReference="46" description="P&amp;O step growth while u_q' improves (&gt; 1)" causality="parameter" variability="fixed" initial="exact">
@@ -232,7 +232,7 @@
     <ScalarVariable name="po_timeout" valueReference="53" description="Time after t_terminal3 after which P&amp;O stops at its best point" causality="parameter" variability="fixed" initial="exact">
       <Real unit="s" start="1" min="0.001" max="1000000"/>
     </ScalarVariable>
-    <ScalarVariable name="i_max" valueReference="54" description="Over-current threshold on each measured phase current and on i_dc (&gt; 0)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="i_max" valueReference="54" description="Over-current threshold on each measured phase current and on i_dc (&gt; 0)" causality="parameter" variability="tunable" initial="exact">
       <Real unit="A" start="15" min="0.001" max="100000"/>
     </ScalarVariable>
     <ScalarVariable name="los_speed_error" valueReference="55" description="Loss of synchronism: largest |speed_est - commanded speed|" causality="parameter" variability="fixed" initial="exact">
@@ -355,10 +355,10 @@
     <ScalarVariable name="f_grid_est" valueReference="94" description="Estimator: grid frequency, for the rectifier ripple's 6th and 12th harmonics" causality="parameter" variability="fixed" initial="exact">
       <Real unit="Hz" start="60" min="1" max="10000"/>
     </ScalarVariable>
-    <ScalarVariable name="pll_bandwidth_sensorless" valueReference="95" description="PLL natural frequency once sensorless (pll_bandwidth before)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="pll_bandwidth_sensorless" valueReference="95" description="PLL natural frequency once sensorless (pll_bandwidth before)" causality="parameter" variability="tunable" initial="exact">
       <Real unit="rad/s" start="100" min="0.001" max="1000000"/>
     </ScalarVariable>
-    <ScalarVariable name="speed_filter_bandwidth_sensorless" valueReference="96" description="Speed-estimate filter corner once sensorless (speed_filter_bandwidth before)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="speed_filter_bandwidth_sensorless" valueReference="96" description="Speed-estimate filter corner once sensorless (speed_filter_bandwidth before)" causality="parameter" variability="tunable" initial="exact">
       <Real unit="rad/s" start="100" min="0.001" max="1000000"/>
     </ScalarVariable>
   </ModelVariables>

@@ -14,7 +14,7 @@
 //!   used by the master and the tests.
 //!
 //! Modules of this crate (the tool, never inside an FMU): [`sim`] and [`metrics`] (a direct
-//! non-FMI closed loop and the startup figures of DESIGN.md §5), [`master`] (the FMI
+//! non-FMI closed loop and the startup figures of docs/design.md §5), [`master`] (the FMI
 //! co-simulation master and scenarios), [`packager`] (FMU archives), [`study`] (the main
 //! job: runs, figures, tables) and [`bench`].
 

@@ -1,11 +1,18 @@
-//! The `csifoc` command line: build the FMUs, run a study, benchmark, regenerate the golden
-//! modelDescriptions.
+//! The `csifoc` command line: build the FMUs, list and run scenarios, benchmark, regenerate
+//! or check the golden modelDescriptions.
+//!
+//! Owns: the commands and options, what they print (the progress of a run on stderr, the
+//! diff of a golden file that differs) and the exit code (non-zero with `error: ...` on
+//! stderr). Must not hold scenario rules, FMI plumbing or study logic: a scenario is checked
+//! by `master::scenario` (before anything runs) and run by `study`.
 
+use std::io::{IsTerminal as _, Write as _};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+use csifoc::master::scenario::Scenario;
 use csifoc::packager;
 
 #[derive(Parser)]
@@ -30,10 +37,10 @@ enum Cmd {
         platforms: String,
     },
     /// Run a scenario (default scenarios/paper.toml) through the Rust FMI master: builds stale
-    /// FMUs, writes target/run/<scenario>/ (trace.csv, metrics.json, figures) and prints the
-    /// metrics table.
+    /// FMUs, checks the scenario against the FMUs' modelDescriptions, writes
+    /// target/run/<scenario>/ (trace.csv, metrics.json, figures) and prints the metrics table.
     Run {
-        /// Scenario file (TOML).
+        /// Scenario file (TOML), or the name of a shipped one (`csifoc scenarios` lists them).
         scenario: Option<PathBuf>,
         /// Output root (default target/run).
         #[arg(long)]
@@ -42,13 +49,22 @@ enum Cmd {
         /// rebuilt for this machine when older than the sources).
         #[arg(long)]
         fmu_dir: Option<PathBuf>,
+        /// Set a start value in every run, over the scenario's (repeatable), e.g.
+        /// `--set plant.R_c=15.3`; checked against the FMU like the file's.
+        #[arg(long = "set", value_name = "INSTANCE.VARIABLE=VALUE")]
+        set: Vec<String>,
+        /// Print no progress (only the table and the files written, on stdout).
+        #[arg(long, short)]
+        quiet: bool,
     },
+    /// List the shipped scenarios (scenarios/*.toml) with their descriptions.
+    Scenarios,
     /// Benchmark: controller ns per control cycle, plant and closed-loop real-time factors
     /// (Rust master, and fmpy when the test venv .venv exists).
     Bench,
     /// Regenerate the golden files modelDescription/<id>.xml (or --check them).
     ModelDescriptions {
-        /// Only check that the golden files match; exit non-zero if not.
+        /// Only check that the golden files match; print a diff and exit non-zero if not.
         #[arg(long)]
         check: bool,
     },
@@ -65,15 +81,10 @@ fn main() -> ExitCode {
                 }
             })
             .map_err(Into::into),
-        Cmd::Run { scenario, out, fmu_dir } => run(scenario, out, fmu_dir),
+        Cmd::Run { scenario, out, fmu_dir, set, quiet } => run(scenario, out, fmu_dir, &set, quiet),
+        Cmd::Scenarios => list_scenarios(),
         Cmd::Bench => csifoc::bench::run().map(|table| print!("{table}")).map_err(Into::into),
-        Cmd::ModelDescriptions { check } => packager::golden_model_descriptions(!check)
-            .map(|paths| {
-                for p in paths {
-                    println!("{} {}", if check { "matches" } else { "wrote" }, p.display());
-                }
-            })
-            .map_err(Into::into),
+        Cmd::ModelDescriptions { check } => model_descriptions(check),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -88,12 +99,15 @@ fn run(
     scenario: Option<PathBuf>,
     out: Option<PathBuf>,
     fmu_dir: Option<PathBuf>,
+    set: &[String],
+    quiet: bool,
 ) -> Result<(), Box<dyn std::error::Error>> {
-    use csifoc::master::scenario::Scenario;
     use csifoc::study;
-    use std::io::Write as _;
-    let path = scenario.unwrap_or_else(|| packager::repo_root().join("scenarios/paper.toml"));
-    let sc = Scenario::load(&path)?;
+    let path = scenario_path(scenario);
+    let mut sc = Scenario::load(&path)?;
+    for s in set {
+        sc.set_override(s)?;
+    }
     let fmu_dir = match fmu_dir {
         Some(d) => d,
         None => {
@@ -101,23 +115,247 @@ fn run(
             packager::fmu_dir()
         }
     };
+    // every name, where it is set and every value, before the first step
+    sc.check_fmus(&fmu_dir)?;
     let out = out.unwrap_or_else(|| packager::target_dir().join("run")).join(&sc.name);
-    eprintln!("scenario {} ({}): runs {}", sc.name, path.display(), sc.run_names().join(", "));
-    let span = sc.stop_time - sc.start_time;
-    let mut last = -1i64;
-    let results = study::run(&sc, &fmu_dir, &mut |name, t| {
-        let pct = ((t - sc.start_time) / span * 100.0) as i64;
-        if pct / 10 != last / 10 {
-            last = pct;
-            eprint!("\r  {name}: {pct:>3} % (t = {t:.2} s)   ");
-            let _ = std::io::stderr().flush();
+    let mut progress = Progress::new(
+        if quiet {
+            Mode::Quiet
+        } else if std::io::stderr().is_terminal() {
+            Mode::Terminal
+        } else {
+            Mode::Lines
+        },
+        sc.start_time,
+        sc.stop_time,
+    );
+    if !quiet {
+        eprintln!("scenario {} ({}): runs {}", sc.name, path.display(), sc.run_names().join(", "));
+    }
+    let results = study::run(&sc, &fmu_dir, &mut |name, t| progress.update(name, t));
+    let results = match results {
+        Ok(r) => {
+            progress.finish();
+            r
         }
-    })?;
-    eprintln!("\r  done.                              ");
-    let files = study::write_outputs(&sc, &results, &out)?;
-    println!("{}", study::table(&results, span));
-    for f in files {
-        println!("wrote {}", f.display());
+        Err(e) => {
+            progress.abort();
+            return Err(e.into());
+        }
+    };
+    let text = std::fs::read_to_string(&path).ok();
+    let source = text.as_deref().map(|t| (path.display().to_string(), t));
+    let files = study::write_outputs_with_source(&sc, source.as_ref().map(|(p, t)| (p.as_str(), *t)), &results, &out)?;
+    println!("{}", study::table(&results, sc.stop_time - sc.start_time));
+    println!("wrote {} files to {}", files.len(), out.display());
+    if let Some(report) = files.iter().find(|f| f.file_name().is_some_and(|n| n == "report.html")) {
+        println!("report: {}", report.display());
     }
     Ok(())
+}
+
+/// The scenario file of `run`: the one given, or a shipped one by its name
+/// (`run speed-steps` is `run scenarios/speed-steps.toml` when there is no file
+/// `speed-steps`), by default `scenarios/paper.toml`.
+fn scenario_path(given: Option<PathBuf>) -> PathBuf {
+    let shipped = |name: &str| packager::repo_root().join("scenarios").join(format!("{name}.toml"));
+    match given {
+        None => shipped("paper"),
+        Some(p) if !p.exists() && p.extension().is_none() && p.components().count() == 1 => {
+            let s = shipped(&p.to_string_lossy());
+            if s.is_file() { s } else { p }
+        }
+        Some(p) => p,
+    }
+}
+
+/// How the progress of a run is shown on stderr.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Mode {
+    /// A terminal: one line per run, rewritten in place with `\r` every 10 %.
+    Terminal,
+    /// A pipe or a CI log: plain lines, one when a run starts and one when it ends.
+    Lines,
+    /// Nothing (`--quiet`).
+    Quiet,
+}
+
+/// The progress display: which run is going, how far, and whether a line is open (so an
+/// error never gets glued onto it).
+struct Progress {
+    mode: Mode,
+    start: f64,
+    span: f64,
+    run: Option<String>,
+    decile: Option<i64>,
+    /// Width of the open terminal line (0: none open).
+    open: usize,
+}
+
+impl Progress {
+    fn new(mode: Mode, start: f64, stop: f64) -> Progress {
+        Progress { mode, start, span: stop - start, run: None, decile: None, open: 0 }
+    }
+
+    /// Run `name` reached simulated time `t`.
+    fn update(&mut self, name: &str, t: f64) {
+        if self.run.as_deref() != Some(name) {
+            self.end_run();
+            self.run = Some(name.to_string());
+            self.decile = None;
+        }
+        let pct = ((t - self.start) / self.span * 100.0).clamp(0.0, 100.0) as i64;
+        let first = self.decile.is_none();
+        if self.decile == Some(pct / 10) {
+            return;
+        }
+        self.decile = Some(pct / 10);
+        let text = format!("  {name}: {pct:>3} % (t = {t:.2} s)");
+        match self.mode {
+            Mode::Terminal => self.rewrite(&text),
+            Mode::Lines if first => eprintln!("{text}"),
+            Mode::Lines | Mode::Quiet => {}
+        }
+    }
+
+    /// Replace the open terminal line with `text` (padded over what it replaces).
+    fn rewrite(&mut self, text: &str) {
+        let width = text.chars().count();
+        eprint!("\r{text}{:pad$}", "", pad = self.open.saturating_sub(width));
+        let _ = std::io::stderr().flush();
+        self.open = width.max(1);
+    }
+
+    /// The current run ended.
+    fn end_run(&mut self) {
+        let Some(name) = self.run.take() else { return };
+        let text = format!("  {name}: done");
+        match self.mode {
+            Mode::Terminal => {
+                self.rewrite(&text);
+                eprintln!();
+                self.open = 0;
+            }
+            Mode::Lines => eprintln!("{text}"),
+            Mode::Quiet => {}
+        }
+    }
+
+    /// Every run ended.
+    fn finish(&mut self) {
+        self.end_run();
+    }
+
+    /// A run failed: end the open line (without "done") so the error starts a line.
+    fn abort(&mut self) {
+        if self.open > 0 {
+            eprintln!();
+            self.open = 0;
+        }
+        self.run = None;
+    }
+}
+
+/// `csifoc scenarios`: every scenarios/*.toml with its description and runs.
+fn list_scenarios() -> Result<(), Box<dyn std::error::Error>> {
+    let root = packager::repo_root();
+    let dir = root.join("scenarios");
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .map_err(|e| format!("{}: {e}", dir.display()))?
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    files.sort();
+    let shown: Vec<String> = files.iter().map(|p| p.strip_prefix(&root).unwrap_or(p).display().to_string()).collect();
+    let width = shown.iter().map(String::len).max().unwrap_or(0);
+    let mut bad = 0;
+    for (p, name) in files.iter().zip(&shown) {
+        match Scenario::load(p) {
+            Ok(s) => println!("{name:<width$}  {} (runs: {})", s.description, s.run_names().join(", ")),
+            Err(e) => {
+                bad += 1;
+                println!("{name:<width$}  cannot be used: {e}");
+            }
+        }
+    }
+    println!("run one with `cargo run --release -- run <file or name>`; the keys are in docs/scenarios.md");
+    if bad > 0 {
+        return Err(format!("{bad} of the scenarios in {} cannot be used (see above)", dir.display()).into());
+    }
+    Ok(())
+}
+
+/// `csifoc model-descriptions [--check]`; a check that fails prints the unified diff of
+/// each differing file on stderr before the error that names them.
+fn model_descriptions(check: bool) -> Result<(), Box<dyn std::error::Error>> {
+    match packager::golden_model_descriptions(!check) {
+        Ok(paths) => {
+            for p in paths {
+                println!("{} {}", if check { "matches" } else { "wrote" }, p.display());
+            }
+            Ok(())
+        }
+        Err(packager::PackError::GoldenDiffers(paths)) => {
+            let root = packager::repo_root();
+            for spec in packager::fmus() {
+                let path = packager::golden_path(&spec);
+                if !paths.contains(&path) {
+                    continue;
+                }
+                let generated = (spec.description)().map_err(packager::PackError::Description)?;
+                let golden = std::fs::read_to_string(&path).unwrap_or_default();
+                let shown = path.strip_prefix(&root).unwrap_or(&path).display().to_string();
+                eprint!("{}", unified_diff(&golden, &generated, &shown));
+            }
+            Err(packager::PackError::GoldenDiffers(paths).into())
+        }
+        Err(e) => Err(e.into()),
+    }
+}
+
+/// The unified diff from the checked-in text `golden` to the generated one, `name` in the
+/// headers.
+fn unified_diff(golden: &str, generated: &str, name: &str) -> String {
+    similar::TextDiff::from_lines(golden, generated)
+        .unified_diff()
+        .context_radius(3)
+        .header(&format!("{name} (checked in)"), &format!("{name} (generated)"))
+        .to_string()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_golden_diff_names_the_file_and_shows_the_changed_line() {
+        let d = unified_diff("a\nb\nc\n", "a\nB\nc\n", "modelDescription/X.xml");
+        assert!(
+            d.starts_with("--- modelDescription/X.xml (checked in)\n+++ modelDescription/X.xml (generated)\n"),
+            "{d}"
+        );
+        assert!(d.contains("\n-b\n+B\n"), "{d}");
+    }
+
+    #[test]
+    fn progress_on_a_terminal_shows_0_percent_and_an_abort_closes_the_open_line() {
+        let mut p = Progress::new(Mode::Terminal, 0.0, 1.0);
+        p.update("method", 0.0);
+        assert_eq!(p.decile, Some(0));
+        assert!(p.open > 0, "the 0 % line is shown and open");
+        p.abort();
+        assert_eq!(p.open, 0, "an error after it starts a line of its own");
+    }
+
+    #[test]
+    fn progress_in_lines_mode_prints_the_start_once_and_keeps_no_line_open() {
+        let mut p = Progress::new(Mode::Lines, 0.0, 1.0);
+        for k in 0..=10 {
+            p.update("method", f64::from(k) * 0.1);
+        }
+        assert_eq!((p.decile, p.open), (Some(10), 0));
+        p.finish();
+        assert!(p.run.is_none());
+    }
 }

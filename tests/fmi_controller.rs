@@ -176,3 +176,67 @@ fn controller_parameters_follow_the_generic_rules() {
     assert_ok(&s, st, "fmi2DoStep");
     assert_eq!(get_integer(&mut s, vr(&cf, "mode")), 0, "enable = false keeps the drive stopped");
 }
+
+/// A loop gain retuned during the run takes effect at the next sample and the run goes on
+/// from the same state: the speed PI's gain set at 4 s leaves the outputs of the last
+/// sample as they are, changes the torque current at the next one, and the drive stays at
+/// 300 rpm with the softer loop.
+#[test]
+fn a_speed_gain_retuned_mid_run_applies_from_the_next_sample() {
+    let (cf, pf) = (open(CONTROLLER_FMU), open_plant());
+    let (speed_kp, iq_ref) = (vr(&cf, "speed_kp"), vr(&cf, "iq_ref"));
+    let (mut a, mut b) = (Loop::new(&cf, &pf), Loop::new(&cf, &pf));
+    a.run(TS, 40_000); // 4 s: sensorless, the speed loop closed
+    b.run(TS, 40_000);
+    // the value in use again is accepted, then a softer one
+    set_reals(&mut b.ctrl, &[speed_kp], &[0.08]);
+    set_reals(&mut b.ctrl, &[speed_kp], &[0.02]);
+    assert_eq!(get_real(&mut b.ctrl, speed_kp), 0.02);
+    // not yet stepped: the outputs are those of the last sample
+    assert_eq!(watched(&mut a.ctrl, &cf), watched(&mut b.ctrl, &cf));
+    a.run(TS, 1);
+    b.run(TS, 1);
+    let (ia, ib) = (get_real(&mut a.ctrl, iq_ref), get_real(&mut b.ctrl, iq_ref));
+    assert_ne!(ia.to_bits(), ib.to_bits(), "the new speed_kp must act at the next sample");
+    // both stay sensorless at 300 rpm, the softer loop too
+    a.run(TS, 5_000);
+    b.run(TS, 5_000);
+    let speed = vr(&pf, "speed");
+    for l in [&mut a, &mut b] {
+        let n = get_real(&mut l.plant, speed);
+        assert!((n - 300.0).abs() < 5.0, "speed {n} rpm");
+    }
+}
+
+/// Retuning follows the generic rules and the controller's cross-checks: a tunable value
+/// that breaks one (i_max below i_start) is refused at the set with the reason and every
+/// value kept; a fixed parameter is refused after initialization; a serialized state with
+/// a retuned gain restores.
+#[test]
+fn a_retuning_that_breaks_a_cross_check_is_refused_and_changes_nothing() {
+    let (cf, pf) = (open(CONTROLLER_FMU), open_plant());
+    let mut l = Loop::new(&cf, &pf);
+    l.run(TS, 100);
+    let (i_max, dc_kp, ts) = (vr(&cf, "i_max"), vr(&cf, "dc_kp"), vr(&cf, "Ts"));
+    let st = l.ctrl.set_real(&[dc_kp, i_max], &[10.0, 5.0]);
+    expect_error(&l.ctrl, st, &["i_max", "i_start"], "fmi2SetReal(dc_kp = 10, i_max = 5)");
+    assert_eq!(get_real(&mut l.ctrl, i_max), 15.0);
+    assert_eq!(get_real(&mut l.ctrl, dc_kp), 20.0, "a refused set stores none of its values");
+    // a value reference given twice in a refused set gets back what it had before the set
+    let st = l.ctrl.set_real(&[i_max, dc_kp, i_max], &[12.0, 10.0, 5.0]);
+    expect_error(&l.ctrl, st, &["i_max", "i_start"], "fmi2SetReal(i_max = 12, dc_kp = 10, i_max = 5)");
+    assert_eq!(get_real(&mut l.ctrl, i_max), 15.0);
+    // dc_kp·Ts/L_dc_est must stay below 1 (100 V/A·1e-4 s/10 mH = 1)
+    let st = l.ctrl.set_real(&[dc_kp], &[100.0]);
+    expect_error(&l.ctrl, st, &["dc_kp", "must be < 1"], "fmi2SetReal(dc_kp = 100)");
+    // a fixed parameter
+    let st = l.ctrl.set_real(&[ts], &[2e-4]);
+    expect_error(&l.ctrl, st, &["Ts", "fixed parameter"], "fmi2SetReal(Ts) after initialization");
+    // a valid retuning, then a state round trip
+    set_reals(&mut l.ctrl, &[dc_kp, i_max], &[10.0, 12.0]);
+    let st = l.ctrl.get_state().unwrap();
+    let bytes = l.ctrl.serialize_state(&st).unwrap();
+    let restored = l.ctrl.deserialize_state(&bytes);
+    assert!(restored.is_ok(), "a state with retuned gains restores: {}", l.ctrl.log().text());
+    l.run(TS, 100);
+}

@@ -935,6 +935,29 @@ impl<'a> World<'a> {
                 }
             }
         }
+        // a tunable parameter set during the run: the model checks the whole set again
+        // (Model::retune) and refuses one that breaks a cross-check
+        let retune = !refused
+            && m.fsm == Fsm::StepComplete
+            && m.has_model
+            && vrs.iter().any(|&vr| {
+                def.table
+                    .get(vr as usize)
+                    .is_some_and(|d| d.causality == Causality::Parameter && d.variability == Variability::Tunable)
+            });
+        if retune && m.certain {
+            let mut v = csifoc::fmi2::Values::from_table(def.table);
+            for (i, x) in m.values.iter().enumerate() {
+                v.set(i, *x);
+            }
+            for (&vr, &x) in vrs.iter().zip(values) {
+                v.set(vr as usize, if ty == 2 && x != 0.0 { 1.0 } else { x });
+            }
+            refused = match w {
+                Which::Plant => csifoc::models::plant::check_parameters(&v).is_err(),
+                Which::Controller => csifoc::models::controller::check_parameters(&v).is_err(),
+            };
+        }
         let before = if refused { self.maybe_observe(k, 0.3) } else { None };
         let tag = self.tag(k);
         let names = ["fmi2SetReal", "fmi2SetInteger", "fmi2SetBoolean"];

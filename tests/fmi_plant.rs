@@ -1,5 +1,5 @@
 //! The built CsiPmsmPlant FMU, loaded with libloading as an importer would, against the
-//! FMI 2.0 Co-Simulation standard and DESIGN.md §6: version and platform, instantiation
+//! FMI 2.0 Co-Simulation standard and docs/design.md §6: version and platform, instantiation
 //! checks, the calling sequence, refused values, capabilities it does not offer, DoStep
 //! rules, FMU state (get/set and serialized), logging, NULL arguments, many instances on
 //! many threads, and a physics smoke run through FMI.

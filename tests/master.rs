@@ -239,3 +239,40 @@ fn identical_sources_give_byte_identical_fmu_archives() {
         );
     }
 }
+
+/// A controller gain retuned by a scenario event: the speed PI's gain set at 4 s (in
+/// sensorless) leaves the trace as it was before 4 s, changes the torque current after,
+/// and the drive stays sensorless without a fault.
+#[test]
+fn a_scenario_event_retunes_a_controller_gain_mid_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = |event: &str| {
+        format!(
+            "name = \"retune\"\nstop_time = 5.0\nstep = 1e-4\noutput_interval = 1e-3\n\n[fmus]\n\
+             controller = \"CsiFocController.fmu\"\nplant = \"CsiPmsmPlant.fmu\"\n{event}"
+        )
+    };
+    let load = |name: &str, event: &str| {
+        let p = dir.path().join(name);
+        std::fs::write(&p, text(event)).unwrap();
+        Scenario::load(&p).unwrap_or_else(|e| panic!("{e}"))
+    };
+    let plain = load("plain.toml", "");
+    let tuned = load("tuned.toml", "\n[[events]]\ntime = 4.0\nset = \"controller.speed_kp\"\nvalue = 0.02\n");
+    let a = study::run(&plain, &packager::fmu_dir(), &mut |_, _| {}).unwrap();
+    let b = study::run(&tuned, &packager::fmu_dir(), &mut |_, _| {}).unwrap();
+    let col = |r: &study::RunResult, n: &str| r.trace.column(n).unwrap_or_else(|| panic!("trace lacks {n}")).to_vec();
+    let (time, iq_a, iq_b) = (col(&a[0], "time"), col(&a[0], "controller.iq_ref"), col(&b[0], "controller.iq_ref"));
+    let mut parted = false;
+    for k in 0..time.len() {
+        if time[k] < 4.0 {
+            assert_eq!(iq_a[k].to_bits(), iq_b[k].to_bits(), "before the event, t = {} s", time[k]);
+        } else if iq_a[k] != iq_b[k] {
+            parted = true;
+        }
+    }
+    assert!(parted, "the retuned gain must change iq_ref after 4 s");
+    let (mode, fault) = (col(&b[0], "controller.mode"), col(&b[0], "controller.fault"));
+    assert_eq!(*mode.last().unwrap(), 6.0);
+    assert!(fault.iter().all(|&f| f == 0.0));
+}

@@ -4,7 +4,8 @@
 #   - the Rust standard libraries of the cross targets (rustup target add),
 #   - ziglang and cargo-zigbuild (pinned, into .venv, through tools/venv.sh),
 #   - Debian's wine (runs the win64 binaries), qemu-user (runs the aarch64 ones) and the
-#     aarch64 C library that qemu-aarch64 loads them with (apt-get; needs root).
+#     aarch64 C library that qemu-aarch64 loads them with, and chromium (the headless
+#     browser that tests/study_outputs.rs opens report.html in) (apt-get; needs root).
 # `cargo run --release -- run` needs none of this: it builds for the host with plain cargo.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -21,7 +22,7 @@ fi
 
 bash tools/venv.sh
 
-packages=(wine wine64 qemu-user libc6-arm64-cross libgcc-s1-arm64-cross)
+packages=(wine wine64 qemu-user libc6-arm64-cross libgcc-s1-arm64-cross chromium)
 need=()
 for p in "${packages[@]}"; do
     dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || need+=("$p")

@@ -32,5 +32,8 @@ bash tools/wine-prefix.sh target/wine-prefix
 step "Rust tests (unit, FMI conformance on the linux64 binaries, closed loop, master, platforms under wine and qemu)"
 cargo test --workspace --release
 
-step "Python tests (fmpy, libcosimpy, reference plant)"
+step "the Python package csifoc (python/, maturin develop into .venv)"
+(cd python && CARGO_TARGET_DIR="$PWD/../target" ../.venv/bin/maturin develop --release --quiet)
+
+step "Python tests (fmpy, libcosimpy, ecos, FMU Manipulation Toolbox, the csifoc package, reference plant)"
 .venv/bin/python -m pytest -q tests/python

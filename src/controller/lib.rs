@@ -1,4 +1,4 @@
-//! The sensorless field-oriented controller of DESIGN.md §4: I-f startup from standstill,
+//! The sensorless field-oriented controller of docs/design.md §4: I-f startup from standstill,
 //! then the paper's three-terminal transition to back-EMF observer + PLL control.
 //!
 //! This module owns the control law and its sample clock. It knows nothing of FMI (the
@@ -677,6 +677,21 @@ impl Controller {
     /// The parameters in use.
     pub fn params(&self) -> &ControllerParams {
         &self.params
+    }
+
+    /// Retunes the controller during a run: `new` differs from the parameters in use only
+    /// in [`params::TUNABLE`] ones ([`ControllerParams::check_retune`]) and applies from the
+    /// next sample. The states carry on: the integrators keep their values, so a new
+    /// proportional gain moves the output by its change times the present error. A refused
+    /// retuning changes nothing.
+    pub fn retune(&mut self, new: ControllerParams) -> Result<(), ControllerError> {
+        if new == self.params {
+            return Ok(());
+        }
+        self.params.check_retune(&new)?;
+        self.derived = Derived::new(&new)?;
+        self.params = new;
+        Ok(())
     }
 
     /// Present mode.

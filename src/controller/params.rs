@@ -422,7 +422,60 @@ fn bad(name: &'static str, message: String) -> Result<(), ControllerError> {
     Err(ControllerError { parameter: name, message })
 }
 
+/// The parameters a user may retune during a run (the FMU declares them
+/// `variability="tunable"`; [`crate::Controller::retune`] takes them from the next sample):
+/// the loop gains and bandwidths, the current and speed limits, and the P&O step limits.
+/// Everything else fixes the timeline, the models or the derived estimator, and stays.
+pub const TUNABLE: [&str; 20] = [
+    "observer_bandwidth",
+    "pll_bandwidth",
+    "pll_damping",
+    "pll_bandwidth_sensorless",
+    "speed_filter_bandwidth",
+    "speed_filter_bandwidth_sensorless",
+    "current_kp",
+    "current_ki",
+    "dc_kp",
+    "dc_ki",
+    "speed_kp",
+    "speed_ki",
+    "iq_max",
+    "i_max",
+    "speed_ref_min",
+    "speed_ref_max",
+    "speed_ref_rate",
+    "po_step",
+    "po_step_min",
+    "po_step_max",
+];
+
 impl ControllerParams {
+    /// Checks `new` as a retuning of `self` during a run: it must be valid as a whole
+    /// ([`ControllerParams::validate`]: ranges and cross-checks) and differ only in the
+    /// [`TUNABLE`] parameters.
+    pub fn check_retune(&self, new: &ControllerParams) -> Result<(), ControllerError> {
+        new.validate()?;
+        for ((name, a), (_, b)) in self.numeric().into_iter().zip(new.numeric()) {
+            if a.to_bits() != b.to_bits() && !TUNABLE.contains(&name) {
+                return bad(
+                    name,
+                    format!("is fixed during a run (it was {}, asked {}); set it before the start", num(a), num(b)),
+                );
+            }
+        }
+        for (name, differs) in [
+            ("transition", self.transition != new.transition),
+            ("computation_delay", self.computation_delay != new.computation_delay),
+            ("identify_r", self.identify_r != new.identify_r),
+            ("estimator", self.estimator != new.estimator),
+        ] {
+            if differs {
+                return bad(name, "is fixed during a run; set it before the start".into());
+            }
+        }
+        Ok(())
+    }
+
     /// Every numeric parameter with its FMU name, in the order of [`RANGES`].
     pub fn numeric(&self) -> [(&'static str, f64); NUMERIC_PARAMETERS] {
         [

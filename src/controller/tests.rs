@@ -324,3 +324,75 @@ fn a_restored_controller_is_validated_like_its_parameters() {
     bad.omega_f = f64::NAN;
     assert!(bad.validate().unwrap_err().message.contains("omega_f"));
 }
+
+#[test]
+fn retuning_takes_only_the_tunable_parameters_and_keeps_the_state() {
+    let mut a = Controller::new(ControllerParams::default(), 0.0).unwrap();
+    let (mut t, mut ev) = (0.0, Vec::new());
+    for k in 0..500 {
+        step(&mut a, &mut t, &rotating_inputs(k, 3.0, 200.0), &mut ev);
+    }
+    // the same parameters: nothing changes, bit for bit
+    let mut b = a.clone();
+    b.retune(ControllerParams::default()).unwrap();
+    assert_eq!(a, b);
+    // every tunable one may change (each alone, to a valid value), a fixed one may not
+    for name in params::TUNABLE {
+        let mut p = ControllerParams::default();
+        let field = p.numeric().iter().position(|(n, _)| *n == name).unwrap();
+        let r = params::RANGES[field];
+        let v = p.numeric()[field].1;
+        let new = if v == 0.0 {
+            (0.01 * r.max).min(1.0)
+        } else if v * 1.1 <= r.max {
+            v * 1.1
+        } else {
+            v * 0.9
+        };
+        assert_ne!(new, v, "{name}");
+        set_numeric(&mut p, name, new);
+        let mut c = a.clone();
+        c.retune(p.clone()).unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert_eq!(c.params(), &p, "{name}");
+        c.validate().unwrap_or_else(|e| panic!("{name}: {e}"));
+    }
+    let p = ControllerParams { t_align: 0.6, ..ControllerParams::default() };
+    let mut c = a.clone();
+    let e = c.retune(p).unwrap_err();
+    assert_eq!(e.parameter, "t_align");
+    assert!(e.message.contains("fixed during a run"), "{e}");
+    assert_eq!(c, a, "a refused retuning changes nothing");
+    let p = ControllerParams { estimator: true, ..ControllerParams::default() };
+    assert_eq!(a.clone().retune(p).unwrap_err().parameter, "estimator");
+    // a cross-check still holds: i_max above i_start
+    let p = ControllerParams { i_max: 5.0, ..ControllerParams::default() };
+    assert_eq!(a.clone().retune(p).unwrap_err().parameter, "i_start");
+}
+
+/// Sets the numeric parameter `name` (a test helper over the tunable fields).
+fn set_numeric(p: &mut ControllerParams, name: &str, v: f64) {
+    let field = match name {
+        "observer_bandwidth" => &mut p.observer_bandwidth,
+        "pll_bandwidth" => &mut p.pll_bandwidth,
+        "pll_damping" => &mut p.pll_damping,
+        "pll_bandwidth_sensorless" => &mut p.pll_bandwidth_sensorless,
+        "speed_filter_bandwidth" => &mut p.speed_filter_bandwidth,
+        "speed_filter_bandwidth_sensorless" => &mut p.speed_filter_bandwidth_sensorless,
+        "current_kp" => &mut p.current_kp,
+        "current_ki" => &mut p.current_ki,
+        "dc_kp" => &mut p.dc_kp,
+        "dc_ki" => &mut p.dc_ki,
+        "speed_kp" => &mut p.speed_kp,
+        "speed_ki" => &mut p.speed_ki,
+        "iq_max" => &mut p.iq_max,
+        "i_max" => &mut p.i_max,
+        "speed_ref_min" => &mut p.speed_ref_min,
+        "speed_ref_max" => &mut p.speed_ref_max,
+        "speed_ref_rate" => &mut p.speed_ref_rate,
+        "po_step" => &mut p.po_step,
+        "po_step_min" => &mut p.po_step_min,
+        "po_step_max" => &mut p.po_step_max,
+        other => panic!("not a tunable parameter: {other}"),
+    };
+    *field = v;
+}

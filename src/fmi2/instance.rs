@@ -188,6 +188,9 @@ struct SetRule {
     settable: bool,
     /// A parameter that is not tunable: refused after initialization.
     fixed: bool,
+    /// A tunable parameter: a value set after initialization goes to the model with the
+    /// others ([`Model::retune`]).
+    tunable: bool,
     /// `min`, or −∞.
     lo: f64,
     /// `max`, or +∞.
@@ -200,6 +203,7 @@ impl SetRule {
             ty: d.ty,
             settable: d.is_settable(),
             fixed: d.causality == Causality::Parameter && d.variability != Variability::Tunable,
+            tunable: d.causality == Causality::Parameter && d.variability == Variability::Tunable,
             lo: d.min.unwrap_or(f64::NEG_INFINITY),
             hi: d.max.unwrap_or(f64::INFINITY),
         }
@@ -220,6 +224,12 @@ impl SetRule {
 
 /// `Err(status)` short-circuits an instance function with that status.
 type Res<T = ()> = Result<T, Status>;
+
+/// The value stored for `value` set as type `ty` (a Boolean is 0 or 1).
+#[inline]
+fn stored(ty: VarType, value: f64) -> f64 {
+    if ty == VarType::Boolean && value != 0.0 { 1.0 } else { value }
+}
 
 /// Arrays the importer passes (value references, values, category names) may hold at
 /// most this many elements per variable of the model (at least per log category): a
@@ -716,13 +726,55 @@ impl<M: Model> Instance<M> {
                     }
                 }
             }
+            // a tunable parameter that changes during the run goes to the model (one that is
+            // set to the value it has, as importers do at every step, needs nothing)
+            let retune = after_init
+                && vrs.iter().enumerate().any(|(i, &vr)| {
+                    rules.get(vr as usize).is_some_and(|r| r.tunable)
+                        && self.core.values.get(vr as usize).to_bits() != stored(ty, value(i)).to_bits()
+                });
+            if retune {
+                return self.set_tunable(function, ty, vrs, &value);
+            }
             for (i, &vr) in vrs.iter().enumerate() {
-                let value = value(i);
-                let v = if ty == VarType::Boolean && value != 0.0 { 1.0 } else { value };
-                self.core.values.set(vr as usize, v);
+                self.core.values.set(vr as usize, stored(ty, value(i)));
             }
             Ok(Status::Ok)
         })())
+    }
+
+    /// The store of a set that retunes a parameter during the run: the model takes the new
+    /// values with all the others ([`Model::retune`]), or refuses them, and a refused set
+    /// restores every value it touched (nothing changes).
+    #[cold]
+    fn set_tunable(&mut self, function: &str, ty: VarType, vrs: &[u32], value: &impl Fn(usize) -> f64) -> Res<Status> {
+        // the old values, to restore on a refusal: on the stack for any usual set
+        let mut stack = [0.0f64; 32];
+        let mut heap = Vec::new();
+        let before: &mut [f64] = if vrs.len() <= stack.len() {
+            &mut stack[..vrs.len()]
+        } else {
+            heap.resize(vrs.len(), 0.0);
+            &mut heap
+        };
+        for (i, &vr) in vrs.iter().enumerate() {
+            before[i] = self.core.values.get(vr as usize);
+            self.core.values.set(vr as usize, stored(ty, value(i)));
+        }
+        let verdict = match self.core.model.as_mut() {
+            Some(model) => model.retune(&self.core.values),
+            None => Ok(()),
+        };
+        match verdict {
+            Ok(()) => Ok(Status::Ok),
+            Err(why) => {
+                // in reverse: a value reference given twice gets back what it had first
+                for (&vr, &old) in vrs.iter().zip(before.iter()).rev() {
+                    self.core.values.set(vr as usize, old);
+                }
+                self.fail(&format!("{function}: {why}; the values were refused and the parameters keep theirs"))
+            }
+        }
     }
 
     fn invalid_input(&mut self, name: &str, value: f64) {

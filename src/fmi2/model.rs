@@ -156,6 +156,16 @@ pub trait Model: Sized + Clone + Send + Serialize + DeserializeOwned + 'static {
         (h / Self::info().default_experiment.step_size).ceil()
     }
 
+    /// The importer set tunable parameters during the run (in step mode): `values` hold
+    /// the new values. The model takes them for its next step, or refuses them with an
+    /// `Err` that says what is wrong and what to do — the layer then refuses the set with
+    /// `fmi2Error` and restores the old values, and the model must be as before. The
+    /// default accepts them (a model that reads its tunable parameters from `values` at
+    /// every step needs nothing more).
+    fn retune(&mut self, _values: &Values) -> Result<(), String> {
+        Ok(())
+    }
+
     /// Check a model restored by `fmi2DeSerializeFMUstate` as strictly as
     /// [`Model::initialize`] checks parameters (the bytes come from outside: a payload
     /// whose checksum was recomputed may hold anything that decodes). An `Err` names what

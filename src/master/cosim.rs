@@ -3,11 +3,12 @@
 //! At each communication point t, instances are stepped in the configured order; before an
 //! instance steps, each of its connected inputs is set from the source's current output
 //! (so an instance later in the order sees the outputs its predecessors produced for t —
-//! the controller-first order of DESIGN.md §4). Timed input changes apply at the first
-//! communication point at or after their time. A trace row for t is read after the
-//! instance named `record_after` has stepped (default: before any steps), so that a
-//! sampled controller's outputs pair with the plant state at the same sample instant
-//! (then there is no row at the stop time itself, where nothing steps).
+//! the controller-first order of docs/design.md §4). Timed input changes apply at the first
+//! communication point at or after their time; their targets must be inputs or tunable
+//! parameters, which is checked with every name before the first step. A trace row for t
+//! is read after the instance named `record_after` has stepped (default: before any
+//! steps), so that a sampled controller's outputs pair with the plant state at the same
+//! sample instant (then there is no row at the stop time itself, where nothing steps).
 //!
 //! Speed: every name is resolved and every buffer (the per-call value arrays, the
 //! connection buffers, the trace, reserved for all its rows from the stop time and the
@@ -352,6 +353,23 @@ impl<'a> CoSim<'a> {
         Ok(Slot { inst, vr: v.vr, ty: v.ty })
     }
 
+    /// Refuse a timed set of a variable that FMI 2.0 lets no master set after
+    /// initialization (an output, a fixed parameter), before the run starts.
+    fn settable_while_stepping(&self, r: &VarRef) -> Result<(), FmuError> {
+        let slot = self.slot(r)?;
+        let fmu = self.members[slot.inst].fmu;
+        let v = fmu.variable(&r.variable)?;
+        if v.settable_while_stepping() {
+            return Ok(());
+        }
+        Err(FmuError::NotSettable {
+            variable: r.to_string(),
+            model: fmu.md.model_name.clone(),
+            causality: v.causality.clone(),
+            variability: v.variability.clone(),
+        })
+    }
+
     /// Write `buf[b.cols[j]]` to `b.vrs[j]` in one call.
     fn write(&mut self, b: &mut Batch, buf: &[f64], what: impl FnOnce() -> String) -> Result<(), FmuError> {
         let m = &mut self.members[b.inst];
@@ -460,6 +478,7 @@ impl<'a> CoSim<'a> {
             .events
             .iter()
             .map(|e| {
+                self.settable_while_stepping(&e.target)?;
                 Ok(Event {
                     time: e.time,
                     batch: Batch::one(self.slot(&e.target)?),

@@ -2,6 +2,9 @@
 //! modelDescription.xml, check it is FMI 2.0 Co-Simulation for this platform, load the
 //! binary, and look variables up by name.
 //!
+//! [`read_model_description`] reads only the modelDescription of an archive, without
+//! unpacking or loading anything, for checks before a run (a scenario's names).
+//!
 //! Owns: [`Fmu`], [`ModelDescription`] (the part of it an importer needs) and
 //! [`FmuError`]. Must not know our models: it opens any FMI 2.0 CS FMU.
 
@@ -17,6 +20,8 @@ use csifoc_fmi2_import::{Library, Slave};
 /// What went wrong opening or using an FMU, phrased for the person who has to fix it.
 #[derive(Debug)]
 pub enum FmuError {
+    /// There is no file at this path.
+    NotFound(PathBuf),
     /// The archive could not be read or unpacked.
     Archive(PathBuf, String),
     /// modelDescription.xml is missing or malformed.
@@ -27,6 +32,18 @@ pub enum FmuError {
     Binary(PathBuf, String),
     /// A variable name is not in the modelDescription.
     UnknownVariable(String, String),
+    /// A variable that may not be set while stepping (not an input nor a tunable
+    /// parameter) is the target of a timed set.
+    NotSettable {
+        /// `instance.variable`.
+        variable: String,
+        /// The model's name.
+        model: String,
+        /// Its causality.
+        causality: String,
+        /// Its variability.
+        variability: String,
+    },
     /// An FMI call returned an error; the FMU's log is attached.
     Call {
         /// Instance name.
@@ -43,6 +60,12 @@ pub enum FmuError {
 impl std::fmt::Display for FmuError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
+            FmuError::NotFound(p) => write!(
+                f,
+                "{}: no such FMU file; build the FMUs with `cargo run --release -- build` (they go to target/fmu/), \
+                 or point --fmu-dir at a folder that holds it",
+                p.display()
+            ),
             FmuError::Archive(p, m) => write!(f, "{}: cannot read the FMU archive: {m}", p.display()),
             FmuError::Description(p, m) => write!(f, "{}: modelDescription.xml: {m}", p.display()),
             FmuError::Unsupported(p, m) => write!(f, "{}: {m}", p.display()),
@@ -50,6 +73,11 @@ impl std::fmt::Display for FmuError {
             FmuError::UnknownVariable(model, v) => {
                 write!(f, "{model} has no variable named `{v}` (check the name against its modelDescription.xml)")
             }
+            FmuError::NotSettable { variable, model, causality, variability } => write!(
+                f,
+                "{variable} cannot be set during the run: in {model} it has causality \"{causality}\" and variability \
+                 \"{variability}\"; after initialization only inputs and tunable parameters may be set"
+            ),
             FmuError::Call { instance, call, status, log } => {
                 write!(f, "{instance}: {call} returned {status}")?;
                 if log.is_empty() {
@@ -90,10 +118,34 @@ pub struct Variable {
     pub causality: String,
     /// variability attribute (default "continuous").
     pub variability: String,
+    /// initial attribute, when given ("exact", "approx", "calculated").
+    pub initial: Option<String>,
     /// start value as written.
     pub start: Option<String>,
     /// unit attribute.
     pub unit: Option<String>,
+    /// min attribute, when given and a number.
+    pub min: Option<f64>,
+    /// max attribute, when given and a number.
+    pub max: Option<f64>,
+}
+
+impl Variable {
+    /// Whether a master may set this variable before initialization (a start value):
+    /// FMI 2.0 §2.2.7 allows it for non-constant variables that are inputs or have
+    /// `initial` "exact" or "approx" (a parameter's default).
+    pub fn settable_at_start(&self) -> bool {
+        self.variability != "constant"
+            && (self.causality == "input"
+                || matches!(self.initial.as_deref(), Some("exact" | "approx"))
+                || (self.initial.is_none() && self.causality == "parameter"))
+    }
+
+    /// Whether a master may set this variable while stepping (an event): only inputs and
+    /// tunable parameters (FMI 2.0 §4.2.4).
+    pub fn settable_while_stepping(&self) -> bool {
+        self.causality == "input" || (self.causality == "parameter" && self.variability == "tunable")
+    }
 }
 
 /// The part of a modelDescription.xml an importer needs.
@@ -173,6 +225,8 @@ struct XScalar {
     causality: Option<String>,
     #[serde(rename = "@variability")]
     variability: Option<String>,
+    #[serde(rename = "@initial")]
+    initial: Option<String>,
     #[serde(rename = "Real")]
     real: Option<XType>,
     #[serde(rename = "Integer")]
@@ -191,6 +245,10 @@ struct XType {
     start: Option<String>,
     #[serde(rename = "@unit")]
     unit: Option<String>,
+    #[serde(rename = "@min")]
+    min: Option<String>,
+    #[serde(rename = "@max")]
+    max: Option<String>,
 }
 
 fn truthy(s: &Option<String>) -> bool {
@@ -221,8 +279,11 @@ impl ModelDescription {
                 ty,
                 causality: v.causality.unwrap_or_else(|| "local".into()),
                 variability: v.variability.unwrap_or_else(|| "continuous".into()),
+                initial: v.initial,
                 start: t.start,
                 unit: t.unit,
+                min: t.min.and_then(|m| m.trim().parse().ok()),
+                max: t.max.and_then(|m| m.trim().parse().ok()),
             });
         }
         let de = x.default_experiment.map(|d| (d.start, d.stop, d.step)).unwrap_or((None, None, None));
@@ -258,22 +319,14 @@ impl Fmu {
     /// Unzip, parse and load an FMU archive.
     pub fn open(path: &Path) -> Result<Fmu, FmuError> {
         let arch = |m: String| FmuError::Archive(path.to_path_buf(), m);
-        let file = fs::File::open(path).map_err(|e| arch(e.to_string()))?;
+        let file = open_file(path)?;
         let mut zip = zip::ZipArchive::new(file).map_err(|e| arch(format!("not a zip archive ({e})")))?;
         let dir = tempfile::Builder::new().prefix("csifoc-fmu-").tempdir().map_err(|e| arch(e.to_string()))?;
         super::unpack::unpack(&mut zip, dir.path(), super::unpack::Limits::DEFAULT).map_err(arch)?;
         let md_path = dir.path().join("modelDescription.xml");
         let text = fs::read_to_string(&md_path)
             .map_err(|_| FmuError::Description(path.to_path_buf(), "the archive has no modelDescription.xml".into()))?;
-        super::unpack::check_xml_shape(&text, MAX_XML_DEPTH)
-            .map_err(|e| FmuError::Description(path.to_path_buf(), e))?;
-        let md = ModelDescription::parse(&text).map_err(|e| FmuError::Description(path.to_path_buf(), e))?;
-        if md.fmi_version != "2.0" {
-            return Err(FmuError::Unsupported(
-                path.to_path_buf(),
-                format!("fmiVersion is \"{}\"; this master runs FMI 2.0 FMUs", md.fmi_version),
-            ));
-        }
+        let md = checked_description(path, &text)?;
         let rel = format!("binaries/{}/{}{}", platform_dir(), md.model_identifier, std::env::consts::DLL_SUFFIX);
         let bin = dir.path().join(&rel);
         if !bin.is_file() {
@@ -316,6 +369,47 @@ impl Fmu {
             |log| FmuError::Call { instance: name.into(), call: "fmi2Instantiate".into(), status: "NULL".into(), log },
         )
     }
+}
+
+fn open_file(path: &Path) -> Result<fs::File, FmuError> {
+    fs::File::open(path).map_err(|e| match e.kind() {
+        std::io::ErrorKind::NotFound => FmuError::NotFound(path.to_path_buf()),
+        _ => FmuError::Archive(path.to_path_buf(), e.to_string()),
+    })
+}
+
+/// Parse modelDescription text of the archive at `path` and check it is FMI 2.0.
+fn checked_description(path: &Path, text: &str) -> Result<ModelDescription, FmuError> {
+    super::unpack::check_xml_shape(text, MAX_XML_DEPTH).map_err(|e| FmuError::Description(path.to_path_buf(), e))?;
+    let md = ModelDescription::parse(text).map_err(|e| FmuError::Description(path.to_path_buf(), e))?;
+    if md.fmi_version != "2.0" {
+        return Err(FmuError::Unsupported(
+            path.to_path_buf(),
+            format!("fmiVersion is \"{}\"; this master runs FMI 2.0 FMUs", md.fmi_version),
+        ));
+    }
+    Ok(md)
+}
+
+/// Read only the modelDescription.xml of an FMU archive (nothing is unpacked to disk nor
+/// loaded), with the size bound of [`super::unpack::Limits::DEFAULT`]; for checking names
+/// before a run.
+pub fn read_model_description(path: &Path) -> Result<ModelDescription, FmuError> {
+    use std::io::Read as _;
+    let arch = |m: String| FmuError::Archive(path.to_path_buf(), m);
+    let mut zip = zip::ZipArchive::new(open_file(path)?).map_err(|e| arch(format!("not a zip archive ({e})")))?;
+    let entry = zip
+        .by_name("modelDescription.xml")
+        .map_err(|_| FmuError::Description(path.to_path_buf(), "the archive has no modelDescription.xml".into()))?;
+    let limit = super::unpack::Limits::DEFAULT.description_bytes;
+    let mut bytes = Vec::new();
+    entry.take(limit + 1).read_to_end(&mut bytes).map_err(|e| arch(e.to_string()))?;
+    if bytes.len() as u64 > limit {
+        return Err(FmuError::Description(path.to_path_buf(), format!("modelDescription.xml is over {limit} bytes")));
+    }
+    let text = String::from_utf8(bytes)
+        .map_err(|_| FmuError::Description(path.to_path_buf(), "modelDescription.xml is not UTF-8".into()))?;
+    checked_description(path, &text)
 }
 
 const PATH_SET: &percent_encoding::AsciiSet =

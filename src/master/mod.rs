@@ -2,7 +2,8 @@
 //! connected FMUs at a fixed communication step.
 //!
 //! Owns: importer-side logic (archives, modelDescription reading, connections, stepping,
-//! recording). Must not know our models' equations; it drives FMUs only through FMI.
+//! recording) and the scenario format with its checks against the modelDescriptions
+//! ([`scenario`]). Must not know our models' equations; it drives FMUs only through FMI.
 
 pub mod cosim;
 pub mod fmu;

@@ -1,7 +1,7 @@
 //! Angle arithmetic and elementary functions shared by the plant, the controller and the
 //! figures.
 //!
-//! Owns: the one wrap to [−π, π) of DESIGN.md §2, and the transcendental functions the
+//! Owns: the one wrap to [−π, π) of docs/design.md §2, and the transcendental functions the
 //! models call (`sin`, `cos`, `sin_cos`, `atan2`, `exp`). Those come from `libm`, a pure-Rust
 //! port of musl's, not from the platform's C library: glibc, the Windows CRT and glibc on
 //! aarch64 (and glibc's FMA and non-FMA variants on different x86_64 processors) round

@@ -1,4 +1,4 @@
-//! The CSI-fed PMSM drive plant of DESIGN.md §2–3: diode rectifier (constant or 6-pulse) and
+//! The CSI-fed PMSM drive plant of docs/design.md §2–3: diode rectifier (constant or 6-pulse) and
 //! H-bridge, DC link, current-source inverter (averaged, or switched with space-vector
 //! modulation), output filter, long cable (series or one π section), surface PMSM and pump
 //! load with breakaway (a stick/slip regime), and the sensors of the measured outputs (noise,

@@ -1,4 +1,4 @@
-//! The averaged CSI-fed PMSM drive of DESIGN.md §3: inputs, outputs, the state equations of
+//! The averaged CSI-fed PMSM drive of docs/design.md §3: inputs, outputs, the state equations of
 //! both cable models, the stick/slip and diode regimes, and their integration.
 //!
 //! Integration: each communication step h is cut into n = ceil(h/h_int) equal internal steps,
@@ -92,7 +92,7 @@ pub struct PlantInputs {
     pub load_torque: f64,
 }
 
-/// Surface measurements, then true quantities for verification (DESIGN.md §3 outputs).
+/// Surface measurements, then true quantities for verification (docs/design.md §3 outputs).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct PlantOutputs {
     /// `i_a` (A): phase-a line current into the cable.

@@ -1,5 +1,5 @@
 //! The constant linear part of the plant — the output filter and cable network of one αβ
-//! axis (DESIGN.md §3) — and the coefficients of the exponential integrator built on it.
+//! axis (docs/design.md §3) — and the coefficients of the exponential integrator built on it.
 //!
 //! Per axis the network is `dz/dt = A z + forcing`, with
 //! - series cable, z = (v, i_s): `C_o dv/dt = −i_s`, `(L_c + L_s) di_s/dt = v − (R_c + R_s) i_s`;

@@ -1,4 +1,4 @@
-//! Plant parameters of DESIGN.md §3: the parameter table with its defaults and accepted
+//! Plant parameters of docs/design.md §3: the parameter table with its defaults and accepted
 //! ranges, the cable-model selector and the validation that refuses unphysical or
 //! unworkable values with an actionable message.
 //!
@@ -179,7 +179,7 @@ impl RectifierModel {
     }
 }
 
-/// Parameters of the CSI-fed PMSM drive (DESIGN.md §3 table; SI units, names in the doc
+/// Parameters of the CSI-fed PMSM drive (docs/design.md §3 table; SI units, names in the doc
 /// comments are the FMU parameter names).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PlantParams {
@@ -246,7 +246,7 @@ pub struct PlantParams {
 }
 
 impl Default for PlantParams {
-    /// The defaults of the DESIGN.md §3 table.
+    /// The defaults of the docs/design.md §3 table.
     fn default() -> Self {
         PlantParams {
             r_s: 2.16,
@@ -447,7 +447,7 @@ fn describe(name: &str) -> (&'static str, &'static str, &'static str) {
             "the ADC resolution",
             "set adc_bits to 0 for ideal measurements (the default) or to the ADC's bits (e.g. 12)",
         ),
-        _ => ("", "the parameter", "check the parameter table in DESIGN.md §3"),
+        _ => ("", "the parameter", "check the parameter table in docs/design.md §3"),
     }
 }
 
@@ -523,7 +523,7 @@ impl fmt::Display for PlantError {
             PlantError::InitialOutputsNotFinite { outputs, parameters } => write!(
                 f,
                 "{}: the initial outputs {} are not finite with these values; set them to values \
-                 within the parameter table's ranges (DESIGN.md §3)",
+                 within the parameter table's ranges (docs/design.md §3)",
                 parameters.join(", "),
                 outputs.join(", ")
             ),

@@ -1,4 +1,4 @@
-//! The plant's continuous state (DESIGN.md §3) and its packing into the fixed-size arrays the
+//! The plant's continuous state (docs/design.md §3) and its packing into the fixed-size arrays the
 //! RK4 integrator works on.
 //!
 //! Owns: `PlantState` (private to the plant) and the array layouts of the two cable models.

@@ -1,11 +1,15 @@
 //! The main job: build the FMUs when stale, run a scenario's variants through the Rust FMI
-//! master, compute the DESIGN.md §5 figures, write trace.csv, metrics.json and the figures,
-//! and print the table beside the paper's numbers.
+//! master, compute the startup and step figures, write trace.csv, metrics.json, the
+//! figures (SVG and PNG at one and two paper columns) and report.html, and print the table
+//! (beside the paper's numbers for the paper scenario).
 //!
 //! Owns: what a study produces and where (`target/run/<scenario>/`). Must not hold model
 //! equations nor FMI plumbing: it drives the FMUs only through `master`.
 
+pub mod figures;
+pub mod font;
 pub mod plots;
+pub mod report;
 
 use std::fs;
 use std::path::{Path, PathBuf};
@@ -16,7 +20,7 @@ use serde::Serialize;
 use crate::master::cosim::{CoSim, Trace, VarRef};
 use crate::master::scenario::Scenario;
 use crate::master::{Fmu, FmuError};
-use crate::metrics::{StartupMetrics, Timeline, startup_metrics, wrap};
+use crate::metrics::{StartupMetrics, Step, StepKind, StepMetrics, Timeline, startup_metrics, step_metrics};
 use crate::packager;
 
 /// Errors of a study, each saying what to fix.
@@ -54,7 +58,7 @@ fn io_err(p: &Path) -> impl Fn(std::io::Error) -> StudyError + '_ {
     move |e| StudyError::Io(p.to_path_buf(), e.to_string())
 }
 
-/// The paper's reported figures (DESIGN.md §1), for the table.
+/// The paper's reported figures (docs/design.md §1), for the table.
 pub const PAPER_DN_T23: f64 = 11.0;
 /// The paper's current oscillation [A].
 pub const PAPER_DI_OSC: f64 = 0.09;
@@ -106,12 +110,90 @@ pub struct RunResult {
     /// Every output of every instance at the scenario's output interval (`trace.csv`).
     pub trace: Trace,
     /// `time` and what needs the full rate (the metrics' signals, the mode for the figures'
-    /// mode-change marks, and what [`run_with`] was asked for) at every communication point.
+    /// mode bands, the controller's `speed_ref` input for n_ref, and what [`run_with`] was
+    /// asked for) at every communication point.
     pub every_step: Trace,
     /// Wall time of the co-simulation [s].
     pub wall: f64,
     /// The startup figures, when the scenario asks for them.
     pub metrics: Option<StartupMetrics>,
+    /// The timeline the startup figures were taken on.
+    pub timeline: Option<Timeline>,
+    /// Whether the controller ever entered terminal 3 (mode 5); `t_conv` applies only then.
+    pub entered_terminal3: bool,
+    /// The figures of each speed-reference and load-torque step after the startup.
+    pub steps: Vec<StepMetrics>,
+    /// The start values this run set (scenario parameters and the variant's overrides).
+    pub parameters: Vec<(String, f64)>,
+    /// Every parameter of every instance as in effect in this run: the value the run set,
+    /// else the modelDescription's start value.
+    pub parameters_in_effect: Vec<(String, f64)>,
+    /// The FMUs this run used, from the modelDescriptions the master loaded.
+    pub fmus: Vec<FmuInfo>,
+    /// Whether this is the paper's scenario (its reported figures apply).
+    pub paper_reference: bool,
+}
+
+/// Where an FMU came from: what its modelDescription says.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct FmuInfo {
+    /// Instance name in the scenario.
+    pub instance: String,
+    /// The archive.
+    pub file: String,
+    /// modelName.
+    pub model_name: String,
+    /// guid.
+    pub guid: String,
+    /// version (the model's version attribute; "unknown" if absent).
+    pub version: String,
+    /// generationTool ("unknown" if absent).
+    pub generation_tool: String,
+    /// fmiVersion.
+    pub fmi_version: String,
+}
+
+/// The `version` and `generationTool` attributes of the archive's modelDescription.xml.
+fn md_attributes(path: &Path) -> (Option<String>, Option<String>) {
+    use std::io::Read as _;
+    let text = (|| {
+        let mut zip = zip::ZipArchive::new(fs::File::open(path).ok()?).ok()?;
+        let mut s = String::new();
+        zip.by_name("modelDescription.xml").ok()?.take(16 << 20).read_to_string(&mut s).ok()?;
+        Some(s)
+    })();
+    let Some(text) = text else { return (None, None) };
+    let mut reader = quick_xml::Reader::from_str(&text);
+    loop {
+        match reader.read_event() {
+            Ok(quick_xml::events::Event::Start(e)) | Ok(quick_xml::events::Event::Empty(e))
+                if e.name().as_ref() == b"fmiModelDescription" =>
+            {
+                let get = |k: &[u8]| {
+                    e.attributes()
+                        .flatten()
+                        .find(|a| a.key.as_ref() == k)
+                        .and_then(|a| a.unescape_value().ok().map(|v| v.into_owned()))
+                };
+                return (get(b"version"), get(b"generationTool"));
+            }
+            Ok(quick_xml::events::Event::Eof) | Err(_) => return (None, None),
+            _ => {}
+        }
+    }
+}
+
+fn fmu_info(instance: &str, f: &Fmu) -> FmuInfo {
+    let (version, tool) = md_attributes(&f.path);
+    FmuInfo {
+        instance: instance.into(),
+        file: f.path.file_name().map_or_else(|| f.path.display().to_string(), |n| n.to_string_lossy().into_owned()),
+        model_name: f.md.model_name.clone(),
+        guid: f.md.guid.clone(),
+        version: version.unwrap_or_else(|| "unknown".into()),
+        generation_tool: tool.unwrap_or_else(|| "unknown".into()),
+        fmi_version: f.md.fmi_version.clone(),
+    }
 }
 
 /// Connect every output of one instance to the identically named input of another.
@@ -155,19 +237,61 @@ fn controller_and_plant<'a>(fmus: &'a [(String, &Fmu)]) -> Option<(&'a str, &'a 
 fn full_rate_vars(fmus: &[(String, &Fmu)]) -> Vec<VarRef> {
     let Some((ci, _, pi)) = controller_and_plant(fmus) else { return Vec::new() };
     let v = |i: &str, n: &str| VarRef { instance: i.into(), variable: n.into() };
-    vec![v(pi, "speed"), v(pi, "i_d"), v(pi, "i_q"), v(ci, "theta_ctrl"), v(pi, "theta_e"), v(ci, "mode")]
+    let mut out =
+        vec![v(pi, "speed"), v(pi, "i_d"), v(pi, "i_q"), v(ci, "theta_ctrl"), v(pi, "theta_e"), v(ci, "mode")];
+    // the speed reference the controller was given (an input, read back), for n_ref
+    if fmus.iter().any(|(n, f)| n == ci && f.variable("speed_ref").is_ok()) {
+        out.push(v(ci, "speed_ref"));
+    }
+    out
 }
 
-fn metrics_of(s: &Scenario, fmus: &[(String, &Fmu)], variant: Option<&str>, trace: &Trace) -> Option<StartupMetrics> {
+/// The speed-reference and load-torque steps after the startup: single sets (not ramps)
+/// of `<controller>.speed_ref` or `<plant>.load_torque` at or after the end of the startup
+/// window (`[metrics] until`, else t_terminal3).
+fn steps_of(s: &Scenario, fmus: &[(String, &Fmu)], variant: Option<&str>, startup_end: f64) -> Vec<Step> {
+    let Some((ci, cf, pi)) = controller_and_plant(fmus) else { return Vec::new() };
+    let pf = fmus.iter().find(|(n, _)| n == pi).map(|(_, f)| *f);
+    let (sr, lt) = (format!("{ci}.speed_ref"), format!("{pi}.load_torque"));
+    let mut n_ref = start_value(s, ci, cf, "speed_ref", variant).unwrap_or(f64::NAN);
+    let mut load = pf.and_then(|f| start_value(s, pi, f, "load_torque", variant)).unwrap_or(0.0);
+    let mut events: Vec<&crate::master::scenario::Event> =
+        s.events.iter().filter(|e| e.until.is_none() && (e.set == sr || e.set == lt)).collect();
+    events.sort_by(|a, b| a.time.total_cmp(&b.time));
+    let mut out: Vec<Step> = Vec::new();
+    for e in &events {
+        let v = e.value.as_f64();
+        let (kind, from) = if e.set == sr {
+            (StepKind::SpeedRef, std::mem::replace(&mut n_ref, v))
+        } else {
+            (StepKind::LoadTorque, std::mem::replace(&mut load, v))
+        };
+        if e.time + 1e-12 < startup_end {
+            continue;
+        }
+        if let Some(last) = out.last_mut() {
+            last.until = last.until.min(e.time);
+        }
+        out.push(Step { kind, time: e.time, from, to: v, n_ref, until: s.stop_time });
+    }
+    out
+}
+
+fn timeline_of(s: &Scenario, fmus: &[(String, &Fmu)], variant: Option<&str>) -> Option<Timeline> {
     let spec = s.metrics.as_ref()?;
-    let (ci, cf, pi) = controller_and_plant(fmus)?;
-    let tl = Timeline {
+    let (ci, cf, _) = controller_and_plant(fmus)?;
+    Some(Timeline {
         t_terminal2: start_value(s, ci, cf, "t_terminal2", variant)?,
         t_terminal3: start_value(s, ci, cf, "t_terminal3", variant)?,
         stop: spec.until.unwrap_or(s.stop_time).min(s.stop_time),
         n_ref: spec.n_ref,
         window: 0.5,
-    };
+    })
+}
+
+fn metrics_of(s: &Scenario, fmus: &[(String, &Fmu)], variant: Option<&str>, trace: &Trace) -> Option<StartupMetrics> {
+    let tl = timeline_of(s, fmus, variant)?;
+    let (ci, _, pi) = controller_and_plant(fmus)?;
     let col = |n: &str| trace.column(n);
     Some(startup_metrics(
         &col("time")?,
@@ -201,6 +325,8 @@ pub fn run_with(
     let opened: Vec<(String, Fmu)> =
         files.iter().map(|(n, p)| Ok((n.clone(), Fmu::open(p)?))).collect::<Result<_, FmuError>>()?;
     let refs: Vec<(String, &Fmu)> = opened.iter().map(|(n, f)| (n.clone(), f)).collect();
+    // every name, where it is set and every value, before the first step (master::scenario)
+    scenario.check(&refs).map_err(|e| StudyError::Scenario(e.to_string()))?;
     let connections = connect_by_name(&refs);
     let record: Vec<VarRef> = refs
         .iter()
@@ -229,17 +355,172 @@ pub fn run_with(
             CoSim::new(&order, cfg)?.record_every_step(dense.clone()).run_recording(&mut |t| progress(&name, t))?;
         let wall = t0.elapsed().as_secs_f64();
         let metrics = metrics_of(scenario, &refs, variant, &rec.every_step);
-        results.push(RunResult { name, trace: rec.trace, every_step: rec.every_step, wall, metrics });
+        let timeline = timeline_of(scenario, &refs, variant);
+        let ci = controller_and_plant(&refs).map(|(c, _, p)| (c.to_string(), p.to_string()));
+        let entered_terminal3 = ci
+            .as_ref()
+            .and_then(|(c, _)| rec.every_step.column(&format!("{c}.mode")))
+            .is_some_and(|m| m.contains(&5.0));
+        let startup_end = timeline
+            .map_or(scenario.stop_time, |t| scenario.metrics.as_ref().and_then(|m| m.until).unwrap_or(t.t_terminal3));
+        let steps = match ci
+            .as_ref()
+            .and_then(|(_, p)| Some((rec.every_step.column("time")?, rec.every_step.column(&format!("{p}.speed"))?)))
+        {
+            Some((t, n)) => {
+                steps_of(scenario, &refs, variant, startup_end).iter().map(|st| step_metrics(&t, &n, st)).collect()
+            }
+            None => Vec::new(),
+        };
+        let overrides: Vec<(String, f64)> = scenario
+            .config(variant, Vec::new(), Vec::new())
+            .start_values
+            .iter()
+            .map(|(r, v)| (r.to_string(), v.as_f64()))
+            .collect();
+        // every parameter in effect: the scenario's value, else the modelDescription's start
+        let parameters_in_effect = refs
+            .iter()
+            .flat_map(|(inst, f)| {
+                f.md.variables.iter().filter(|v| v.causality == "parameter").filter_map(move |v| {
+                    Some((format!("{inst}.{}", v.name), start_value(scenario, inst, f, &v.name, variant)?))
+                })
+            })
+            .collect();
+        let parameters = overrides;
+        results.push(RunResult {
+            name,
+            trace: rec.trace,
+            every_step: rec.every_step,
+            wall,
+            metrics,
+            timeline,
+            entered_terminal3,
+            steps,
+            parameters,
+            parameters_in_effect,
+            fmus: refs.iter().map(|(n, f)| fmu_info(n, f)).collect(),
+            paper_reference: scenario.name == "paper",
+        });
     }
     Ok(results)
+}
+
+/// What does not depend on the run: the tool, the commit, the FMUs.
+#[derive(Clone, Debug, Serialize)]
+pub struct Provenance {
+    /// `csifoc <version>`.
+    pub tool: String,
+    /// `git rev-parse HEAD` of the repository, "unknown" where there is none; with
+    /// " (modified)" when the work tree has uncommitted changes.
+    pub commit: String,
+    /// The FMUs of the first run (every run uses the same archives).
+    pub fmus: Vec<FmuInfo>,
+}
+
+/// The commit of the repository the tool runs from, best effort (never fails).
+pub fn git_commit() -> String {
+    let root = packager::repo_root();
+    let git = |args: &[&str]| {
+        std::process::Command::new("git")
+            .args(args)
+            .current_dir(&root)
+            .stderr(std::process::Stdio::null())
+            .output()
+            .ok()
+            .filter(|o| o.status.success())
+            .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+    };
+    match git(&["rev-parse", "HEAD"]) {
+        Some(h) if !h.is_empty() => {
+            let dirty = git(&["status", "--porcelain", "--untracked-files=no"]).is_some_and(|s| !s.is_empty());
+            if dirty { format!("{h} (modified)") } else { h }
+        }
+        _ => "unknown".into(),
+    }
+}
+
+/// The provenance of a set of runs.
+pub fn provenance(results: &[RunResult]) -> Provenance {
+    Provenance {
+        tool: format!("csifoc {}", env!("CARGO_PKG_VERSION")),
+        commit: git_commit(),
+        fmus: results.first().map(|r| r.fmus.clone()).unwrap_or_default(),
+    }
+}
+
+/// One figure with its unit, or why there is none.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Figure {
+    /// The value (null when not applicable or never reached).
+    pub value: Option<f64>,
+    /// Unit.
+    pub unit: &'static str,
+    /// `value`, `never` (a time that is not reached) or `n/a` (does not apply to this run).
+    pub status: &'static str,
+}
+
+fn figure(key: &str, value: Option<f64>, applies: bool) -> Figure {
+    let unit = crate::metrics::definition(key).map_or("", |d| d.unit);
+    match (applies, value) {
+        (false, _) => Figure { value: None, unit, status: "n/a" },
+        (true, Some(v)) if v.is_finite() => Figure { value: Some(v), unit, status: "value" },
+        (true, _) => Figure { value: None, unit, status: "never" },
+    }
+}
+
+/// The startup figures of a run by key, with `n/a` where one does not apply.
+pub fn startup_figures(r: &RunResult) -> Vec<(&'static str, Figure)> {
+    let Some(m) = &r.metrics else { return Vec::new() };
+    vec![
+        ("dn_t12", figure("dn_t12", Some(m.dn_t12), true)),
+        ("dn_t23", figure("dn_t23", Some(m.dn_t23), true)),
+        ("dn_switch", figure("dn_switch", Some(m.dn_switch), true)),
+        ("di_osc", figure("di_osc", Some(m.di_osc), true)),
+        ("t_conv", figure("t_conv", m.t_conv, r.entered_terminal3)),
+        ("angle_err_deg", figure("angle_err_deg", Some(m.angle_err_deg), true)),
+    ]
+}
+
+/// The figures of one step by key, with `n/a` where one does not apply.
+pub fn step_figures(m: &StepMetrics) -> Vec<(&'static str, Figure)> {
+    let sp = m.step.kind == StepKind::SpeedRef;
+    vec![
+        ("rise_time", figure("rise_time", m.rise_time, sp)),
+        ("overshoot_pct", figure("overshoot_pct", m.overshoot_pct, sp)),
+        ("settling_time", figure("settling_time", m.settling_time, true)),
+        ("dip_rpm", figure("dip_rpm", m.dip_rpm, !sp)),
+        ("recovery_time", figure("recovery_time", m.recovery_time, !sp)),
+    ]
 }
 
 #[derive(Serialize)]
 struct MetricsFile<'a> {
     scenario: &'a str,
     description: &'a str,
+    provenance: Provenance,
+    definitions: &'static [crate::metrics::MetricDef],
+    parameters: MetricParameters,
     runs: Vec<RunMetrics<'a>>,
-    paper: PaperFigures,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    paper: Option<PaperFigures>,
+}
+
+#[derive(Serialize)]
+struct MetricParameters {
+    /// Tolerance of t_conv [deg].
+    t_conv_tol_deg: f64,
+    /// Settling band after a speed-reference step [fraction of the step].
+    settle_band_step: f64,
+    /// Settling band after a load step [fraction of n_ref].
+    settle_band_load: f64,
+}
+
+#[derive(Serialize)]
+struct StepEntry {
+    #[serde(flatten)]
+    step: Step,
+    figures: std::collections::BTreeMap<&'static str, Figure>,
 }
 
 #[derive(Serialize)]
@@ -247,7 +528,17 @@ struct RunMetrics<'a> {
     name: &'a str,
     wall_time_s: f64,
     real_time_factor: f64,
+    /// The raw startup figures (null t_conv: never below the tolerance).
     metrics: Option<StartupMetrics>,
+    /// The same with units, and `n/a` where a figure does not apply to the run.
+    startup: std::collections::BTreeMap<&'static str, Figure>,
+    timeline: Option<Timeline>,
+    entered_terminal3: bool,
+    steps: Vec<StepEntry>,
+    /// The start values this run set.
+    parameters: std::collections::BTreeMap<String, f64>,
+    /// Every parameter as in effect (set by the run, else the modelDescription's start).
+    parameters_in_effect: std::collections::BTreeMap<String, f64>,
 }
 
 #[derive(Serialize)]
@@ -257,8 +548,50 @@ struct PaperFigures {
     t_conv: f64,
 }
 
-/// Write the trace CSVs (recorded at the output interval), metrics.json and the figures.
+/// Write the trace CSVs (recorded at the output interval), metrics.json, the figures and
+/// report.html. The report quotes the scenario file found in `scenarios/` whose content
+/// equals `scenario` ([`write_outputs_with_source`] takes the text directly).
 pub fn write_outputs(scenario: &Scenario, results: &[RunResult], out: &Path) -> Result<Vec<PathBuf>, StudyError> {
+    let source = find_source(scenario);
+    write_outputs_with_source(scenario, source.as_ref().map(|(p, t)| (p.as_str(), t.as_str())), results, out)
+}
+
+/// The file in `scenarios/` that parses to `scenario`: (name, text).
+fn find_source(scenario: &Scenario) -> Option<(String, String)> {
+    let dir = packager::repo_root().join("scenarios");
+    let mut files: Vec<PathBuf> = fs::read_dir(&dir).ok()?.flatten().map(|e| e.path()).collect();
+    files.sort();
+    files.into_iter().filter(|p| p.extension().is_some_and(|e| e == "toml")).find_map(|p| {
+        let text = fs::read_to_string(&p).ok()?;
+        let s = Scenario::parse(&text, &p.display().to_string()).ok()?;
+        let name = format!("scenarios/{}", p.file_name()?.to_string_lossy());
+        same_content(&s, scenario).then_some((name, text))
+    })
+}
+
+/// Whether two scenarios say the same (every key of the file; not where they were read).
+fn same_content(a: &Scenario, b: &Scenario) -> bool {
+    a.name == b.name
+        && a.description == b.description
+        && a.start_time == b.start_time
+        && a.stop_time == b.stop_time
+        && a.step == b.step
+        && a.output_interval == b.output_interval
+        && a.fmus == b.fmus
+        && a.record_after == b.record_after
+        && a.parameters == b.parameters
+        && a.events == b.events
+        && a.variants == b.variants
+        && a.metrics == b.metrics
+}
+
+/// [`write_outputs`] with the scenario file's name and text for the report.
+pub fn write_outputs_with_source(
+    scenario: &Scenario,
+    source: Option<(&str, &str)>,
+    results: &[RunResult],
+    out: &Path,
+) -> Result<Vec<PathBuf>, StudyError> {
     fs::create_dir_all(out).map_err(io_err(out))?;
     let mut written = Vec::new();
     for r in results {
@@ -269,9 +602,17 @@ pub fn write_outputs(scenario: &Scenario, results: &[RunResult], out: &Path) -> 
         written.push(path);
     }
     let span = scenario.stop_time - scenario.start_time;
+    let prov = provenance(results);
     let mf = MetricsFile {
         scenario: &scenario.name,
         description: &scenario.description,
+        provenance: prov.clone(),
+        definitions: &crate::metrics::DEFINITIONS,
+        parameters: MetricParameters {
+            t_conv_tol_deg: crate::metrics::T_CONV_TOL_DEG,
+            settle_band_step: crate::metrics::SETTLE_BAND_STEP,
+            settle_band_load: crate::metrics::SETTLE_BAND_LOAD,
+        },
         runs: results
             .iter()
             .map(|r| RunMetrics {
@@ -279,211 +620,144 @@ pub fn write_outputs(scenario: &Scenario, results: &[RunResult], out: &Path) -> 
                 wall_time_s: r.wall,
                 real_time_factor: span / r.wall,
                 metrics: r.metrics,
+                startup: startup_figures(r).into_iter().collect(),
+                timeline: r.timeline,
+                entered_terminal3: r.entered_terminal3,
+                steps: r
+                    .steps
+                    .iter()
+                    .map(|m| StepEntry { step: m.step, figures: step_figures(m).into_iter().collect() })
+                    .collect(),
+                parameters: r.parameters.iter().cloned().collect(),
+                parameters_in_effect: r.parameters_in_effect.iter().cloned().collect(),
             })
             .collect(),
-        paper: PaperFigures { dn_t23: PAPER_DN_T23, di_osc: PAPER_DI_OSC, t_conv: PAPER_T_CONV },
+        paper: results.iter().any(|r| r.paper_reference).then_some(PaperFigures {
+            dn_t23: PAPER_DN_T23,
+            di_osc: PAPER_DI_OSC,
+            t_conv: PAPER_T_CONV,
+        }),
     };
     let path = out.join("metrics.json");
     let json = serde_json::to_string_pretty(&mf).map_err(|e| StudyError::Io(path.clone(), e.to_string()))?;
     fs::write(&path, json + "\n").map_err(io_err(&path))?;
     written.push(path);
-    written.extend(figures(results, out)?);
+    let figs = figures_of(scenario, results, out)?;
+    let report = out.join("report.html");
+    let html = report::html(scenario, source, results, &prov, &figs, &table(results, span));
+    fs::write(&report, html).map_err(io_err(&report))?;
+    written.extend(figs);
+    written.push(report);
     Ok(written)
 }
 
-fn col(t: &Trace, name: &str) -> Vec<f64> {
-    t.column(name).unwrap_or_else(|| vec![f64::NAN; t.len()])
-}
-
-/// The figures like the paper's Figs. 6–10, runs side by side.
-fn figures(results: &[RunResult], out: &Path) -> Result<Vec<PathBuf>, StudyError> {
-    struct Cols {
-        t: Vec<f64>,
-        c: std::collections::HashMap<&'static str, Vec<f64>>,
-        marks: Vec<f64>,
-    }
-    const NAMES: [(&str, &str); 19] = [
-        ("n", "plant.speed"),
-        ("n_est", "controller.speed_est"),
-        ("iq_ref", "controller.iq_ref"),
-        ("th_e", "plant.theta_e"),
-        ("th_est", "controller.theta_est"),
-        ("th_v", "controller.theta_virtual"),
-        ("th_c", "controller.theta_ctrl"),
-        ("th_comp", "controller.theta_comp"),
-        ("i_a", "plant.i_a"),
-        ("i_b", "plant.i_b"),
-        ("i_c", "plant.i_c"),
-        ("i_d", "plant.i_d"),
-        ("i_q", "plant.i_q"),
-        ("id_c", "controller.id_ctrl"),
-        ("iq_c", "controller.iq_ctrl"),
-        ("i_dc", "plant.i_dc"),
-        ("i_dc_ref", "controller.i_dc_ref"),
-        ("mode", "controller.mode"),
-        ("torque", "plant.torque"),
-    ];
-    let data: Vec<Cols> = results
+fn figures_of(scenario: &Scenario, results: &[RunResult], out: &Path) -> Result<Vec<PathBuf>, StudyError> {
+    let speed_ref = results
         .iter()
         .map(|r| {
-            let c: std::collections::HashMap<_, _> = NAMES.iter().map(|(k, n)| (*k, col(&r.trace, n))).collect();
-            let t = col(&r.trace, "time");
-            // mode changes at the communication point where they happened (full rate)
-            let (mode_t, mode) = match r.every_step.column("controller.mode") {
-                Some(m) => (col(&r.every_step, "time"), m),
-                None => (t.clone(), c["mode"].clone()),
-            };
-            let marks = mode.windows(2).zip(&mode_t[1..]).filter(|(w, _)| w[0] != w[1]).map(|(_, &t)| t).collect();
-            Cols { t, c, marks }
+            let name = r.every_step.names.iter().find(|n| n.ends_with(".speed_ref"))?.clone();
+            Some((r.every_step.column("time")?, r.every_step.column(&name)?))
         })
         .collect();
-    let deg = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| wrap(x - y).to_degrees()).collect::<Vec<f64>>();
-    let errs: Vec<(Vec<f64>, Vec<f64>, Vec<f64>)> = data
-        .iter()
-        .map(|d| (deg(&d.c["th_c"], &d.c["th_e"]), deg(&d.c["th_est"], &d.c["th_e"]), deg(&d.c["th_v"], &d.c["th_e"])))
-        .collect();
-    let comp_deg: Vec<Vec<f64>> =
-        data.iter().map(|d| d.c["th_comp"].iter().map(|x| x.to_degrees()).collect()).collect();
-    let cols = results.len();
-    let mut written = Vec::new();
-    // one figure: `rows(i)` gives run i's panels; the grid puts runs side by side
-    let mut fig = |file: &str, title: &str, per_run: Vec<Vec<plots::Panel<'_>>>| -> Result<(), StudyError> {
-        let n_rows = per_run.iter().map(Vec::len).max().unwrap_or(0);
-        let mut per_run: Vec<std::collections::VecDeque<plots::Panel<'_>>> =
-            per_run.into_iter().map(Into::into).collect();
-        let mut panels = Vec::new();
-        for _ in 0..n_rows {
-            for run in per_run.iter_mut() {
-                panels.extend(run.pop_front());
+    let ctx = figures::Context {
+        span: (scenario.start_time, scenario.stop_time),
+        t_terminal2: results.first().and_then(|r| r.timeline).map(|t| t.t_terminal2),
+        speed_ref,
+    };
+    figures::write_all(results, &ctx, out).map_err(|e| StudyError::Io(out.to_path_buf(), e))
+}
+
+/// A value for the table: scientific notation below 0.01 (and above 1e5), else `digits`
+/// decimals.
+pub fn fmt_value(v: f64, digits: usize) -> String {
+    if v == 0.0 {
+        return format!("{:.digits$}", 0.0);
+    }
+    if v.abs() < 0.01 || v.abs() >= 1e5 { format!("{v:.2e}") } else { format!("{v:.digits$}") }
+}
+
+fn fmt_figure(f: &Figure, digits: usize) -> String {
+    match f.status {
+        "value" => fmt_value(f.value.unwrap_or(f64::NAN), digits),
+        other => other.to_string(),
+    }
+}
+
+/// The metrics table: one row per run (startup figures, `n/a` where one does not apply),
+/// the paper's figures for the paper scenario only, then the step figures per run.
+pub fn table(results: &[RunResult], span: f64) -> String {
+    let any = results.iter().any(|r| r.metrics.is_some());
+    let keys: &[&str] = if any { &["dn_t12", "dn_t23", "dn_switch", "di_osc", "t_conv", "angle_err_deg"] } else { &[] };
+    let heads: &[&str] = if any { &["dn_t12", "dn_t23", "dn_switch", "di_osc", "t_conv", "angle_err"] } else { &[] };
+    let unit = |k: &str| crate::metrics::definition(k).map_or("", |d| d.unit);
+    let nw = results.iter().map(|r| r.name.len() + 1).max().unwrap_or(0).max(12);
+    let mut s = format!("{:<nw$}", "run");
+    for h in heads.iter() {
+        s.push_str(&format!(" {h:>10}"));
+    }
+    s.push_str(&format!(" {:>8} {:>7}\n{:<nw$}", "wall", "RTF", ""));
+    for k in keys.iter() {
+        s.push_str(&format!(" {:>10}", format!("[{}]", unit(k))));
+    }
+    s.push_str(&format!(" {:>8} {:>7}\n", "[s]", "[x]"));
+    for r in results {
+        s.push_str(&format!("{:<nw$}", r.name));
+        let figs = startup_figures(r);
+        if figs.is_empty() {
+            for _ in keys.iter() {
+                s.push_str(&format!(" {:>10}", "-"));
             }
         }
-        let path = out.join(file);
-        plots::draw(&path, title, &panels, cols).map_err(|e| StudyError::Io(path.clone(), e))?;
-        written.push(path);
-        Ok(())
-    };
-    let series = |d: &'_ Cols, list: &[(&'static str, &'static str)]| -> Vec<(&'static str, Vec<f64>)> {
-        list.iter().map(|(label, key)| (*label, d.c[key].clone())).collect()
-    };
-    let panel = |i: usize, what: &str, y_label: &'static str, lines: Vec<(&'static str, Vec<f64>)>| {
-        (format!("{}: {what}", results[i].name), y_label, lines)
-    };
-    // (title, y label, lines) of one panel; the outer Vec is indexed by run
-    type Spec = (String, &'static str, Vec<(&'static str, Vec<f64>)>);
-    let specs_speed: Vec<Vec<Spec>> = (0..cols)
-        .map(|i| vec![panel(i, "speed", "rpm", series(&data[i], &[("n (true)", "n"), ("n_est", "n_est")]))])
-        .collect();
-    let specs_pos: Vec<Vec<Spec>> = (0..cols)
-        .map(|i| {
-            vec![
-                panel(
-                    i,
-                    "electrical angles",
-                    "rad",
-                    series(&data[i], &[("theta_e (true)", "th_e"), ("theta_est", "th_est"), ("theta_virtual", "th_v")]),
-                ),
-                panel(
-                    i,
-                    "angle errors against theta_e, and theta_comp",
-                    "deg",
-                    vec![
-                        ("theta_ctrl - theta_e", errs[i].0.clone()),
-                        ("theta_est - theta_e", errs[i].1.clone()),
-                        ("theta_virtual - theta_e", errs[i].2.clone()),
-                        ("theta_comp", comp_deg[i].clone()),
-                    ],
-                ),
-            ]
-        })
-        .collect();
-    let specs_cur: Vec<Vec<Spec>> = (0..cols)
-        .map(|i| {
-            vec![panel(i, "i_a, i_b, i_c", "A", series(&data[i], &[("i_a", "i_a"), ("i_b", "i_b"), ("i_c", "i_c")]))]
-        })
-        .collect();
-    let specs_dq: Vec<Vec<Spec>> = (0..cols)
-        .map(|i| {
-            vec![
-                panel(i, "true motor i_d, i_q", "A", series(&data[i], &[("i_d", "i_d"), ("i_q", "i_q")])),
-                panel(
-                    i,
-                    "control frame id_ctrl, iq_ctrl, iq_ref",
-                    "A",
-                    series(&data[i], &[("id_ctrl", "id_c"), ("iq_ctrl", "iq_c"), ("iq_ref", "iq_ref")]),
-                ),
-                panel(i, "DC link", "A", series(&data[i], &[("i_dc", "i_dc"), ("i_dc_ref", "i_dc_ref")])),
-            ]
-        })
-        .collect();
-    fn to_panels<'a>(specs: &'a [Vec<Spec>], data: &'a [Cols]) -> Vec<Vec<plots::Panel<'a>>> {
-        specs
-            .iter()
-            .zip(data)
-            .map(|(run, d)| {
-                run.iter()
-                    .map(|(title, y_label, lines)| plots::Panel {
-                        title: title.clone(),
-                        y_label,
-                        t: &d.t,
-                        series: lines.iter().map(|(label, y)| plots::Series { label, y }).collect(),
-                        marks: d.marks.clone(),
-                    })
-                    .collect()
-            })
-            .collect()
+        for (k, f) in &figs {
+            let digits = if *k == "di_osc" {
+                4
+            } else if *k == "t_conv" {
+                3
+            } else {
+                2
+            };
+            s.push_str(&format!(" {:>10}", fmt_figure(f, digits)));
+        }
+        s.push_str(&format!(" {:>8.2} {:>7.1}\n", r.wall, span / r.wall));
     }
-    fig("speed.svg", "Speed (cf. the paper's Fig. 6)", to_panels(&specs_speed, &data))?;
-    fig("positions.svg", "Positions and angle errors (cf. Figs. 7-8)", to_panels(&specs_pos, &data))?;
-    fig("currents.svg", "Three-phase currents into the cable (cf. Fig. 9)", to_panels(&specs_cur, &data))?;
-    fig("dq.svg", "True dq and control-frame currents, DC link (cf. Fig. 10)", to_panels(&specs_dq, &data))?;
-    Ok(written)
-}
-
-fn fmt_opt(x: Option<f64>, digits: usize) -> String {
-    x.map_or("never".into(), |v| format!("{v:.digits$}"))
-}
-
-/// The metrics table: one row per run, then the paper.
-pub fn table(results: &[RunResult], span: f64) -> String {
-    let mut s = format!(
-        "{:<12} {:>9} {:>9} {:>11} {:>9} {:>8} {:>11} {:>8} {:>7}\n",
-        "run", "dn_t12", "dn_t23", "dn_switch", "di_osc", "t_conv", "angle_err", "wall", "RTF"
-    );
-    s.push_str(&format!(
-        "{:<12} {:>9} {:>9} {:>11} {:>9} {:>8} {:>11} {:>8} {:>7}\n",
-        "", "[rpm]", "[rpm]", "[rpm]", "[A]", "[s]", "[deg]", "[s]", "[x]"
-    ));
-    for r in results {
-        match &r.metrics {
-            Some(m) => s.push_str(&format!(
-                "{:<12} {:>9.2} {:>9.2} {:>11.2} {:>9.4} {:>8} {:>11.2} {:>8.2} {:>7.1}\n",
-                r.name,
-                m.dn_t12,
-                m.dn_t23,
-                m.dn_switch,
-                m.di_osc,
-                fmt_opt(m.t_conv, 3),
-                m.angle_err_deg,
-                r.wall,
-                span / r.wall
-            )),
-            None => s.push_str(&format!(
-                "{:<12} {:>9} {:>9} {:>11} {:>9} {:>8} {:>11} {:>8.2} {:>7.1}\n",
-                r.name,
-                "-",
-                "-",
-                "-",
-                "-",
-                "-",
-                "-",
-                r.wall,
-                span / r.wall
-            )),
+    if results.iter().any(|r| r.paper_reference) {
+        s.push_str(&format!(
+            "{:<nw$} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10} {:>8} {:>7}\n",
+            "paper",
+            "~0",
+            format!("{PAPER_DN_T23:.2}"),
+            "-",
+            format!("{PAPER_DI_OSC:.4}"),
+            format!("{PAPER_T_CONV:.3}"),
+            "-",
+            "-",
+            "-"
+        ));
+    }
+    if results.iter().any(|r| !r.steps.is_empty()) {
+        s.push_str(&format!(
+            "\n{:<nw$} {:<11} {:>7} {:>16} {:>10} {:>10} {:>10} {:>10} {:>10}\n",
+            "run", "step", "t [s]", "from -> to", "rise [s]", "over [%]", "settle [s]", "dip [rpm]", "recov [s]"
+        ));
+        for r in results {
+            for m in &r.steps {
+                let (kind, u) = match m.step.kind {
+                    StepKind::SpeedRef => ("speed_ref", "rpm"),
+                    StepKind::LoadTorque => ("load_torque", "N.m"),
+                };
+                s.push_str(&format!(
+                    "{:<nw$} {:<11} {:>7.2} {:>16}",
+                    r.name,
+                    kind,
+                    m.step.time,
+                    format!("{} -> {} {u}", m.step.from, m.step.to)
+                ));
+                for (k, f) in step_figures(m) {
+                    s.push_str(&format!(" {:>10}", fmt_figure(&f, if k == "overshoot_pct" { 2 } else { 3 })));
+                }
+                s.push('\n');
+            }
         }
     }
-    s.push_str(&format!(
-        "{:<12} {:>9} {:>9.2} {:>11} {:>9.4} {:>8.3} {:>11} {:>8} {:>7}\n",
-        "paper", "~0", PAPER_DN_T23, "-", PAPER_DI_OSC, PAPER_T_CONV, "-", "-", "-"
-    ));
     s
 }

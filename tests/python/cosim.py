@@ -1,4 +1,4 @@
-"""Closed-loop co-simulation drivers of the two csifoc FMUs (DESIGN.md §4).
+"""Closed-loop co-simulation drivers of the two csifoc FMUs (docs/design.md §4).
 
 Every driver implements the same rule: communication step ``h`` (default 1e-4 s = the
 controller's ``Ts``) from 0 to ``stop``; at each communication point ``t = k*h``
@@ -20,6 +20,8 @@ output of either FMU; names are unique across the two FMUs):
 * :func:`run_with_reference_plant` — controller FMU in fmpy + the Python
   :class:`reference_plant.ReferencePlant` (independent of the plant FMU);
 * :func:`run_two_fmus_fmpy` — both FMUs through fmpy's low-level API (``FMU2Slave``);
+* :func:`run_two_fmus_fmpy_jacobi` — the same, stepped as a Jacobi master steps
+  (every output read, every input set, then every FMU stepped);
 * :func:`run_two_fmus_libcosim` — both FMUs in OSP libcosim (libcosimpy). libcosim's
   fixed-step algorithm is Jacobi: every slave steps, then values are transferred, so the
   plant sees the controller's outputs one step later than in the Gauss–Seidel order. The
@@ -294,6 +296,78 @@ def run_two_fmus_fmpy(controller_fmu, plant_fmu, plant_params: Mapping | None = 
                 rec.n += 1
             get_cmd()
             set_cmd()
+            p_step(pc, t, h, fmi2True)
+        wall = _time.perf_counter() - t0
+    finally:
+        ctrl.close()
+        plant.close()
+    res = _finish(rec.result(), c_int, p_bool)
+    res["wall_s"] = wall
+    return res
+
+
+def run_two_fmus_fmpy_jacobi(controller_fmu, plant_fmu, plant_params: Mapping | None = None,
+                             controller_params: Mapping | None = None, stop: float = STOP,
+                             h: float = H) -> Dict[str, np.ndarray]:
+    """Both FMUs in fmpy, stepped as a Jacobi master does (libcosim's fixed-step
+    algorithm, ecos, an FMU container without ``-sequential``): at each communication
+    point ``t`` every output is read first, then every input set from them, then both
+    FMUs step over ``[t, t+h)`` — so the plant gets the controller output of the point
+    before. Give the controller ``computation_delay = False`` (its documentation).
+
+    A row for ``t`` is read at the point, before the exchange: the plant outputs at ``t``
+    and the controller outputs as they are handed on there (its sample of ``t - h``).
+    """
+    ctrl = Slave(controller_fmu, "controller", controller_params)
+    plant = Slave(plant_fmu, "plant", plant_params)
+    try:
+        for s in (ctrl, plant):
+            s.initialize(0.0, stop)
+        for s in (ctrl, plant):
+            s.exit_initialization()
+        c_real = ctrl.outputs(("Real",))
+        c_int = ctrl.outputs(("Integer",))
+        p_real = plant.outputs(("Real",))
+        p_bool = plant.outputs(("Boolean",))
+        get_meas, meas = plant.real_reader(CONTROLLER_INPUTS)
+        set_meas = ctrl.real_writer(CONTROLLER_INPUTS, meas)
+        get_cmd, cmd = ctrl.real_reader(PLANT_INPUTS)
+        set_cmd = plant.real_writer(PLANT_INPUTS, cmd)
+        get_cr, cr = ctrl.real_reader(c_real)
+        get_ci, ci = ctrl.int_reader(c_int)
+        get_pr, pr = plant.real_reader(p_real)
+        get_pb, pb = plant.bool_reader(p_bool) if p_bool else (None, None)
+        n = _n_steps(stop, h)
+        names = ["time"] + c_real + c_int + p_real + p_bool
+        rec = Recorder(names, n)
+        row = np.empty(len(names))
+        a, b, c2 = 1 + len(c_real), 1 + len(c_real) + len(c_int), 1 + len(c_real) + len(c_int) + len(p_real)
+        cr_v, ci_v, pr_v = (np.ctypeslib.as_array(x) for x in (cr, ci, pr))
+        pb_v = np.ctypeslib.as_array(pb) if pb is not None else None
+        c_step, p_step = ctrl.fmu.fmi2DoStep, plant.fmu.fmi2DoStep
+        cc, pc = ctrl.c, plant.c
+        t0 = _time.perf_counter()
+        for k in range(n):
+            t = k * h
+            # every output first (from the step that ended at t) ...
+            get_meas()
+            get_cmd()
+            get_cr()
+            get_ci()
+            get_pr()
+            row[0] = t
+            row[1:a] = cr_v
+            row[a:b] = ci_v
+            row[b:c2] = pr_v
+            if pb_v is not None:
+                get_pb()
+                row[c2:] = pb_v
+            rec.data[rec.n] = row
+            rec.n += 1
+            # ... then every input, then every FMU steps
+            set_meas()
+            set_cmd()
+            c_step(cc, t, h, fmi2True)
             p_step(pc, t, h, fmi2True)
         wall = _time.perf_counter() - t0
     finally:

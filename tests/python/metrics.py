@@ -1,4 +1,4 @@
-"""The startup figures of DESIGN.md §5, written from the text of the design.
+"""The startup figures of docs/design.md §5, written from the text of the design.
 
 All from the plant's true quantities and the controller's ``theta_ctrl``, sampled at
 the rows of a closed-loop run (``time`` increasing; a row pairs the controller's sample
@@ -30,9 +30,9 @@ import numpy as np
 TWO_PI = 2.0 * math.pi
 EPS_T = 1e-9
 
-#: what the paper reached (DESIGN.md §1/§5): the figures must be at least as good
+#: what the paper reached (docs/design.md §1/§5): the figures must be at least as good
 PAPER = {"dn_t23": 11.0, "di_osc": 0.09, "t_conv": 0.7}
-#: what DESIGN.md §5 aims for
+#: what docs/design.md §5 aims for
 AIM = {"dn_t23": 5.0, "di_osc": 0.05, "t_conv": 0.5, "angle_err": 1.0}
 
 FIGURES = ("dn_t12", "dn_t23", "dn_switch", "di_osc", "t_conv", "angle_err")
@@ -84,7 +84,7 @@ def convergence_time(t, err_deg, t_from: float, tol_deg: float = 2.0) -> Optiona
 def startup_metrics(t, speed, i_d, i_q, theta_ctrl, theta_e, *, n_ref: float = 300.0,
                     t_terminal2: float = 3.0, t_terminal3: float = 3.5, stop: float = 5.0,
                     window: float = 0.5, conv_tol_deg: float = 2.0) -> Dict[str, Optional[float]]:
-    """The six figures of DESIGN.md §5 (module docstring) as a dict."""
+    """The six figures of docs/design.md §5 (module docstring) as a dict."""
     t = np.asarray(t, dtype=float)
     speed = np.asarray(speed, dtype=float)
     err = angle_error_deg(theta_ctrl, theta_e)

@@ -1,6 +1,6 @@
 """Independent Python reference of the CSI-fed PMSM drive plant (FMU ``CsiPmsmPlant``).
 
-Written from the equations of ``DESIGN.md`` sections 2 and 3 (and the physics decisions
+Written from the equations of ``docs/design.md`` sections 2 and 3 (and the physics decisions
 fixed for the plant FMU), *not* from the Rust implementation.  It serves as the arbiter
 in the FMU agreement tests (``test_plant_fmu.py``) and is itself checked against
 physics alone in ``test_reference_plant.py``.
@@ -84,7 +84,7 @@ from scipy.optimize import brentq
 SQRT3 = math.sqrt(3.0)
 TWO_PI = 2.0 * math.pi
 
-#: Parameter defaults of DESIGN.md §3 (names as in the FMU).
+#: Parameter defaults of docs/design.md §3 (names as in the FMU).
 DEFAULT_PARAMS: Dict[str, float] = {
     "R_s": 2.16,
     "L_s": 4.56e-3,
@@ -108,7 +108,7 @@ DEFAULT_PARAMS: Dict[str, float] = {
 }
 
 #: Parameters of the switched CSI and the rectifier ripple (issue 10).  Kept apart from
-#: ``DEFAULT_PARAMS`` (the DESIGN.md §3 table checked against the FMU's interface); the
+#: ``DEFAULT_PARAMS`` (the docs/design.md §3 table checked against the FMU's interface); the
 #: constructor accepts both.  The defaults give the averaged model above exactly.
 SWITCHING_DEFAULTS: Dict[str, float] = {
     "inverter_model": 0,   # 0 averaged CSI, 1 switched (space-vector modulation)
@@ -119,7 +119,7 @@ SWITCHING_DEFAULTS: Dict[str, float] = {
 #: FMU input names and their start values.
 INPUT_NAMES = ("m_a", "m_b", "m_c", "duty_dc", "load_torque")
 
-#: FMU output names, in DESIGN.md §3 order.
+#: FMU output names, in docs/design.md §3 order.
 OUTPUT_NAMES = (
     "i_a", "i_b", "i_c", "v_a", "v_b", "v_c", "i_dc", "theta_e", "speed",
     "torque", "i_d", "i_q", "v_dc",
@@ -321,7 +321,7 @@ class _EtdSystem:
 class ReferencePlant:
     """Reference model of the CSI-fed PMSM drive, stepped like a co-simulation slave.
 
-    ``ReferencePlant(**params)`` takes the FMU parameter names of DESIGN.md §3 and of
+    ``ReferencePlant(**params)`` takes the FMU parameter names of docs/design.md §3 and of
     ``SWITCHING_DEFAULTS`` (unknown names raise ``TypeError``).  ``step(inputs, h)``
     integrates over ``[t, t+h]`` with the inputs held (missing inputs keep their previous
     value; start values are 0); ``outputs()`` returns the FMU outputs at the current time.
@@ -1031,7 +1031,7 @@ class ReferencePlant:
         return float(self._v_dc_now(self.y, min_duration))
 
     def outputs(self) -> Dict[str, float]:
-        """FMU outputs at the current time (names of DESIGN.md §3)."""
+        """FMU outputs at the current time (names of docs/design.md §3)."""
         p = self.params
         y = self.y
         isa, isb = y[3], y[4]

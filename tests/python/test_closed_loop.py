@@ -1,4 +1,4 @@
-"""The controller FMU verified in closed loop (DESIGN.md §4, §5).
+"""The controller FMU verified in closed loop (docs/design.md §4, §5).
 
 * fmpy validation of ``CsiFocController.fmu``;
 * scenario "paper" (both FMUs' defaults, h = 100 µs, 0 → 5 s) with the controller FMU
@@ -28,7 +28,7 @@ H = cosim.H
 STOP = cosim.STOP
 BASELINE = {"transition": 1}
 
-# controller defaults of the timeline (DESIGN.md §4), seconds from enable
+# controller defaults of the timeline (docs/design.md §4), seconds from enable
 T_ALIGN, T_COMPENSATE, T_TERMINAL2, T_TERMINAL3 = 0.5, 2.5, 3.0, 3.5
 #: "within one or two samples of its nominal time"
 SWITCH_TOL = 2 * H + 1e-9
@@ -219,8 +219,10 @@ def test_paper_two_fmus_in_fmpy_agree_with_the_reference_plant(fmpy_runs, refere
 # libcosim's fixed-step algorithm is Jacobi: the plant over [t, t+h) gets the controller
 # output of the sample at t − h. With computation_delay = false that is the same one-cycle
 # loop delay as Gauss–Seidel with the delay on, and the controller computes the same
-# command in both (controller module doc). The tolerances below predate that change and
-# were measured when the two computations still differed; the measurements were: the trajectory stays
+# command in both (controller module doc): test_jacobi.py holds libcosim to the fmpy
+# Gauss–Seidel pair within 1e-9 of range (rounding of libcosim's time steps). Here it is
+# compared with the reference plant, a different plant: the tolerances below were
+# measured when the two computations still differed; the measurements were: the trajectory stays
 # close — ≤ 0.16 rpm (at the terminal-3 transient), ≤ 0.025 A in i_d/i_q, ≤ 0.1 A in
 # i_dc (first ms), ≤ 0.006 rad in theta_e; in the baseline's direct switch at 3.0 s (a
 # 76-rpm transient, i_q swinging by amperes) ≤ 0.15 rpm and ≤ 0.1 A in i_q. Figures

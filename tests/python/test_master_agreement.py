@@ -4,7 +4,7 @@
 method) and ``trace-baseline.csv`` (``controller.transition = 1``): columns ``time``,
 ``controller.<output>``…, ``plant.<output>``…, every 10th communication point (1 ms),
 values with full round-trip precision. ``cosim.run_two_fmus_fmpy`` runs the same FMUs
-with the same Gauss–Seidel rule (DESIGN.md §4); both are deterministic, so every common
+with the same Gauss–Seidel rule (docs/design.md §4); both are deterministic, so every common
 column must agree at the Rust trace's rows to |a − b| ≤ 1e-9·max(1, |a|) (in practice
 they are bit-identical).
 
@@ -157,7 +157,7 @@ def test_rust_master_trace_agrees_with_fmpy_to_1e_9(rust_run, variant):
 
 @pytest.mark.parametrize("variant", ["method", "baseline"])
 def test_rust_figures_equal_metrics_py_on_the_same_run(rust_run, variant):
-    """Cross-check of the two implementations of DESIGN.md §5 (src/metrics.rs and
+    """Cross-check of the two implementations of docs/design.md §5 (src/metrics.rs and
     metrics.py, written independently from the text): the Rust figures in metrics.json
     (full-rate trace) equal metrics.py's on the full-rate fmpy run of the same FMUs."""
     out, fmus, _ = rust_run

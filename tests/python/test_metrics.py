@@ -1,4 +1,4 @@
-"""Unit tests of ``metrics.py`` (DESIGN.md §5 figures) on synthetic signals with known
+"""Unit tests of ``metrics.py`` (docs/design.md §5 figures) on synthetic signals with known
 answers, sampled like a closed-loop run: rows at t = k*h, h = 1e-4 s, 0 <= t < 5 s."""
 
 import math

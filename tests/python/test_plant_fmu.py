@@ -1,7 +1,7 @@
 """Tests of the plant FMU ``CsiPmsmPlant.fmu`` with third-party importers.
 
 * fmpy: validation, a run of the default experiment, the modelDescription interface of
-  DESIGN.md §3 (names, causalities, units, parameter defaults).
+  docs/design.md §3 (names, causalities, units, parameter defaults).
 * OSP libcosim (libcosimpy): the FMU loads, runs and its outputs are observed.
 * Agreement with the independent Python reference plant (``reference_plant.py``) for
   open-loop inputs, for both cable models, within 1e-5 of each signal's range.

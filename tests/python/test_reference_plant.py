@@ -1,6 +1,6 @@
 """Self-checks of the Python reference plant from physics alone (no FMU involved).
 
-Each test pins one property that follows from the equations of DESIGN.md §3:
+Each test pins one property that follows from the equations of docs/design.md §3:
 analytic steady states, the stiction law, the diode clamp of the DC link, the energy
 balance, and synchronous drag-up of the rotor by a rotating modulation vector.
 """

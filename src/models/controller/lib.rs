@@ -1,4 +1,4 @@
-//! The `CsiFocController` FMU: the variable table of DESIGN.md §4 and its mapping onto
+//! The `CsiFocController` FMU: the variable table of docs/design.md §4 and its mapping onto
 //! [`csifoc_controller::Controller`].
 //!
 //! Owns: names, units, defaults and bounds of the controller FMU's variables, and how
@@ -42,32 +42,32 @@ variables! {
         t_terminal3 = real_parameter(3.5, "s").min(0.0).max(1e6).describe("Switch to terminal 3, from enable"),
         transition = integer_parameter(0).min(0.0).max(1.0).describe("0: the three-terminal smooth transition; 1: baseline, direct switch at t_terminal2"),
         computation_delay = boolean_parameter(true).describe("When the command computed at sample k becomes an output: true at k+1 (Gauss-Seidel masters), false already at k (Jacobi masters, which pass it on one step later themselves)"),
-        observer_bandwidth = real_parameter(1000.0, "rad/s").min(1e-3).max(1e6).describe("Back-EMF observer low-pass corner (> 0)"),
-        pll_bandwidth = real_parameter(100.0, "rad/s").min(1e-3).max(1e6).describe("PLL natural frequency (> 0)"),
-        pll_damping = real_parameter(1.0, "").min(0.01).max(100.0).describe("PLL damping ratio (> 0)"),
+        observer_bandwidth = real_parameter(1000.0, "rad/s").min(1e-3).max(1e6).tunable().describe("Back-EMF observer low-pass corner (> 0)"),
+        pll_bandwidth = real_parameter(100.0, "rad/s").min(1e-3).max(1e6).tunable().describe("PLL natural frequency (> 0)"),
+        pll_damping = real_parameter(1.0, "").min(0.01).max(100.0).tunable().describe("PLL damping ratio (> 0)"),
         pll_e_floor = real_parameter(5.0, "V").min(1e-6).max(1e5).describe("EMF below which the PLL phase-detector gain is reduced in proportion"),
-        speed_filter_bandwidth = real_parameter(100.0, "rad/s").min(1e-3).max(1e6).describe("Low-pass corner of speed_est (> 0)"),
-        current_kp = real_parameter(0.0, "").min(0.0).max(100.0).describe("Current-loop proportional gain, control frame [A/A]"),
-        current_ki = real_parameter(100.0, "1/s").min(0.0).max(1e6).describe("Current-loop integral gain, control frame"),
-        dc_kp = real_parameter(20.0, "V/A").min(0.0).max(1e4).describe("DC-link current PI proportional gain"),
-        dc_ki = real_parameter(2000.0, "V/(A.s)").min(0.0).max(1e8).describe("DC-link current PI integral gain"),
+        speed_filter_bandwidth = real_parameter(100.0, "rad/s").min(1e-3).max(1e6).tunable().describe("Low-pass corner of speed_est (> 0)"),
+        current_kp = real_parameter(0.0, "").min(0.0).max(100.0).tunable().describe("Current-loop proportional gain, control frame [A/A]"),
+        current_ki = real_parameter(100.0, "1/s").min(0.0).max(1e6).tunable().describe("Current-loop integral gain, control frame"),
+        dc_kp = real_parameter(20.0, "V/A").min(0.0).max(1e4).tunable().describe("DC-link current PI proportional gain"),
+        dc_ki = real_parameter(2000.0, "V/(A.s)").min(0.0).max(1e8).tunable().describe("DC-link current PI integral gain"),
         m_target = real_parameter(0.85, "").min(0.01).max(1.0).describe("Target modulation depth: i_dc_ref = |i_w*|/m_target, in (0, 1]"),
         i_dc_min = real_parameter(1.0, "A").min(1e-3).max(1e4).describe("Floor of the DC-link current reference"),
         i_dc_ramp_down = real_parameter(100.0, "A/s").min(1e-3).max(1e7).describe("Ramp-down rate of the DC-link current on stop and fault (> 0)"),
         i_dc_off = real_parameter(0.05, "A").min(0.0).max(1e4).describe("DC-link current below which a stopped drive sets duty_dc = 0"),
-        speed_kp = real_parameter(0.08, "A/rpm").min(0.0).max(1e3).describe("Speed PI proportional gain"),
-        speed_ki = real_parameter(1.0, "A/(rpm.s)").min(0.0).max(1e5).describe("Speed PI integral gain"),
-        iq_max = real_parameter(10.0, "A").min(1e-3).max(1e4).describe("Limit of the torque current and of iq_ref (> 0)"),
+        speed_kp = real_parameter(0.08, "A/rpm").min(0.0).max(1e3).tunable().describe("Speed PI proportional gain"),
+        speed_ki = real_parameter(1.0, "A/(rpm.s)").min(0.0).max(1e5).tunable().describe("Speed PI integral gain"),
+        iq_max = real_parameter(10.0, "A").min(1e-3).max(1e4).tunable().describe("Limit of the torque current and of iq_ref (> 0)"),
         cos_min = real_parameter(0.2, "").min(0.01).max(1.0).describe("Floor of cos(theta_comp) in iq* = i_T*/cos(theta_comp)"),
-        speed_ref_min = real_parameter(100.0, "rpm").min(1e-3).max(1e5).describe("Lowest accepted speed reference (sensorless needs EMF; stop with enable)"),
-        speed_ref_max = real_parameter(900.0, "rpm").min(1e-3).max(1e5).describe("Highest accepted speed reference"),
-        speed_ref_rate = real_parameter(200.0, "rpm/s").min(1e-3).max(1e7).describe("Rate limit of the speed reference in closed loop (> 0)"),
+        speed_ref_min = real_parameter(100.0, "rpm").min(1e-3).max(1e5).tunable().describe("Lowest accepted speed reference (sensorless needs EMF; stop with enable)"),
+        speed_ref_max = real_parameter(900.0, "rpm").min(1e-3).max(1e5).tunable().describe("Highest accepted speed reference"),
+        speed_ref_rate = real_parameter(200.0, "rpm/s").min(1e-3).max(1e7).tunable().describe("Rate limit of the speed reference in closed loop (> 0)"),
         comp_gain = real_parameter(20.0, "1/s").min(1e-3).max(1e6).describe("Compensator gain: d(theta_comp)/dt = k wrap(theta* - theta_est - theta_comp)"),
         comp_tol = real_parameter(1f64.to_radians(), "rad").min(1e-12).max(PI).display("deg").describe("Terminal-2 guard: compensator error below this"),
         e_min_switch = real_parameter(20.0, "V").min(0.0).max(1e5).describe("Terminal-switch guard: least estimated EMF magnitude"),
-        po_step = real_parameter(4f64.to_radians(), "rad").min(1e-6).max(PI).display("deg").describe("First perturb-and-observe step on theta_comp (> 0)"),
-        po_step_min = real_parameter(1f64.to_radians(), "rad").min(1e-6).max(PI).display("deg").describe("Smallest P&O step and probe half-width (> 0)"),
-        po_step_max = real_parameter(24f64.to_radians(), "rad").min(1e-6).max(PI).display("deg").describe("Largest P&O step"),
+        po_step = real_parameter(4f64.to_radians(), "rad").min(1e-6).max(PI).display("deg").tunable().describe("First perturb-and-observe step on theta_comp (> 0)"),
+        po_step_min = real_parameter(1f64.to_radians(), "rad").min(1e-6).max(PI).display("deg").tunable().describe("Smallest P&O step and probe half-width (> 0)"),
+        po_step_max = real_parameter(24f64.to_radians(), "rad").min(1e-6).max(PI).display("deg").tunable().describe("Largest P&O step"),
         po_grow = real_parameter(2.0, "").min(1.0).max(10.0).describe("P&O step growth while u_q' improves (> 1)"),
         po_shrink = real_parameter(0.5, "").min(0.01).max(0.99).describe("P&O step factor on a reversal, in (0, 1)"),
         po_cycles = integer_parameter(50).min(1.0).max(1e6).describe("Samples averaged per P&O observation of u_q'"),
@@ -76,7 +76,7 @@ variables! {
         po_tol = real_parameter(0.2f64.to_radians(), "rad").min(0.0).max(PI).display("deg").describe("P&O converged when the probed optimum moves less than this"),
         po_probe_rounds = integer_parameter(8).min(1.0).max(1000.0).describe("Largest number of symmetric probe rounds"),
         po_timeout = real_parameter(1.0, "s").min(1e-3).max(1e6).describe("Time after t_terminal3 after which P&O stops at its best point"),
-        i_max = real_parameter(15.0, "A").min(1e-3).max(1e5).describe("Over-current threshold on each measured phase current and on i_dc (> 0)"),
+        i_max = real_parameter(15.0, "A").min(1e-3).max(1e5).tunable().describe("Over-current threshold on each measured phase current and on i_dc (> 0)"),
         los_speed_error = real_parameter(150.0, "rpm").min(1e-3).max(1e5).describe("Loss of synchronism: largest |speed_est - commanded speed|"),
         los_emf_ratio_min = real_parameter(0.5, "").min(0.0).max(100.0).describe("Loss of synchronism: least |e_est|/(psi_f_est |w_e_est|)"),
         los_emf_ratio_max = real_parameter(2.0, "").min(1e-3).max(1e3).describe("Loss of synchronism: largest |e_est|/(psi_f_est |w_e_est|)"),
@@ -117,8 +117,8 @@ variables! {
         est_q_e = real_parameter(0.002, "V").min(1e-9).max(1e4).describe("Estimator: change of the back-EMF per sample beyond its rotation"),
         est_q_dc = real_parameter(0.003, "V").min(1e-9).max(1e4).describe("Estimator: change of the DC-link voltage disturbance per sample"),
         f_grid_est = real_parameter(60.0, "Hz").min(1.0).max(1e4).describe("Estimator: grid frequency, for the rectifier ripple's 6th and 12th harmonics"),
-        pll_bandwidth_sensorless = real_parameter(100.0, "rad/s").min(1e-3).max(1e6).describe("PLL natural frequency once sensorless (pll_bandwidth before)"),
-        speed_filter_bandwidth_sensorless = real_parameter(100.0, "rad/s").min(1e-3).max(1e6).describe("Speed-estimate filter corner once sensorless (speed_filter_bandwidth before)"),
+        pll_bandwidth_sensorless = real_parameter(100.0, "rad/s").min(1e-3).max(1e6).tunable().describe("PLL natural frequency once sensorless (pll_bandwidth before)"),
+        speed_filter_bandwidth_sensorless = real_parameter(100.0, "rad/s").min(1e-3).max(1e6).tunable().describe("Speed-estimate filter corner once sensorless (speed_filter_bandwidth before)"),
     }
 }
 
@@ -199,6 +199,17 @@ steady running a quiet one. With 0.5&nbsp;% noise on 50&nbsp;A / 1000&nbsp;V sen
 there take the motor-current ripple over [4.5, 5] s from 0.63&nbsp;A to about 0.07&nbsp;A peak to peak
 (<code>scenarios/switched.toml</code>). Off by default: on exact measurements it gains nothing and its model lag
 costs a little in the transition.</p>
+<h2>Retuning during a run (tunable parameters)</h2>
+<p>The loop gains and limits a user retunes live are <code>variability="tunable"</code>: the observer, PLL and
+speed-filter bandwidths and the PLL damping (also their <code>_sensorless</code> values), the current-loop, DC-link
+and speed PI gains, <code>iq_max</code>, <code>i_max</code>, the speed-reference limits and rate, and the perturb and
+observe steps <code>po_step</code>, <code>po_step_min</code>, <code>po_step_max</code>. Set between two
+<code>fmi2DoStep</code> calls, a new value takes effect at the next sample; the regulators' states carry on (an
+integrator keeps its value, so a new proportional gain moves its output by the change times the present error).
+The whole parameter set is checked again at the set (ranges and the cross-checks below): a value that breaks one,
+e.g. an <code>i_max</code> below <code>i_start</code>, is refused with <code>fmi2Error</code> and a log line that says
+why, and every parameter keeps its value. All other parameters fix the timeline, the models or the estimator and
+are refused after <code>fmi2ExitInitializationMode</code>.</p>
 <h2>Faults (output <code>fault</code>)</h2>
 {{FAULTS}}
 <p>In fault the outputs go to a safe state: zero modulation, the DC-link current ramped down. The fault stays
@@ -331,6 +342,13 @@ fn params(v: &Values) -> Result<ControllerParams, String> {
     })
 }
 
+/// Whether the parameter values in `v` make a valid controller (ranges and cross-checks,
+/// [`ControllerParams::validate`]): what a retuning during the run must pass
+/// ([`Model::retune`]); `Err` says what is wrong.
+pub fn check_parameters(v: &Values) -> Result<(), String> {
+    params(v)?.validate().map_err(|e| e.to_string())
+}
+
 fn inputs(v: &Values, poisoned: Option<&str>) -> ControllerInputs {
     use ControllerVar::*;
     let read = |var: ControllerVar, name: &str| if poisoned == Some(name) { f64::NAN } else { v.real(var) };
@@ -437,6 +455,13 @@ impl Model for ControllerModel {
         Ok(())
     }
 
+    /// A gain or limit retuned during the run (the table's tunable parameters, the
+    /// controller's `TUNABLE`): checked as a whole and taken from the next sample.
+    fn retune(&mut self, values: &Values) -> Result<(), String> {
+        let new = params(values)?;
+        self.controller.retune(new).map_err(|e| e.to_string())
+    }
+
     fn on_invalid_input(&mut self, name: &str, value: f64) -> Option<String> {
         if !POISONABLE.contains(&name) {
             return None;
@@ -509,6 +534,20 @@ mod tests {
         let mut bad = m.clone();
         bad.poisoned = Some("enable".into());
         assert!(bad.validate(&values).is_err());
+    }
+
+    #[test]
+    fn the_tunable_parameters_are_the_controllers_retunable_ones() {
+        let table: Vec<&str> = ControllerVar::TABLE
+            .iter()
+            .filter(|d| d.variability == csifoc_fmi2::vars::Variability::Tunable)
+            .map(|d| d.name)
+            .collect();
+        let mut expected = csifoc_controller::params::TUNABLE.to_vec();
+        let mut got = table.clone();
+        expected.sort_unstable();
+        got.sort_unstable();
+        assert_eq!(got, expected);
     }
 
     #[test]

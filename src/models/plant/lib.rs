@@ -1,4 +1,4 @@
-//! The `CsiPmsmPlant` FMU: the variable table of DESIGN.md §3 and its mapping onto
+//! The `CsiPmsmPlant` FMU: the variable table of docs/design.md §3 and its mapping onto
 //! [`csifoc_plant::Plant`].
 //!
 //! Owns: names, units, defaults and bounds of the plant FMU's variables. Must not hold
@@ -173,6 +173,13 @@ pub struct PlantModel {
     plant: Plant,
 }
 
+/// Whether the parameter values in `v` make a valid plant (the checks of the plant's
+/// construction, cross-checks included): what a retuning of `R_c` during the run must pass
+/// ([`Model::retune`]); `Err` says what is wrong.
+pub fn check_parameters(v: &Values) -> Result<(), String> {
+    params(v)?.validate().map_err(|e| e.to_string())
+}
+
 /// The internal steps a communication step `h` takes with the parameters in `v`
 /// ([`PlantParams::internal_steps`]; `None` when they are not a workable set): what
 /// `fmi2DoStep` counts against its work bound.
@@ -301,6 +308,13 @@ impl Model for PlantModel {
             v.set_real(var, x);
         }
         v.set_boolean(m_limited, o.m_limited);
+    }
+
+    /// A new `R_c` set during the run: refused at once when the parameter set with it
+    /// would be invalid (it applies from the next step, below).
+    fn retune(&mut self, values: &Values) -> Result<(), String> {
+        let r_c = values.real(PlantVar::R_c);
+        PlantParams { r_c, ..self.plant.params().clone() }.validate().map_err(|e| e.to_string())
     }
 
     fn do_step(&mut self, t: f64, h: f64, values: &Values, log: &mut StepLog) -> Result<(), String> {
