@@ -22,17 +22,4 @@ fi
 
 bash tools/venv.sh
 
-packages=(wine wine64 qemu-user libc6-arm64-cross libgcc-s1-arm64-cross chromium)
-need=()
-for p in "${packages[@]}"; do
-    dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || need+=("$p")
-done
-if [ ${#need[@]} -gt 0 ]; then
-    if [ "$(id -u)" != 0 ]; then
-        echo "install-toolchains: these Debian packages are missing and installing them needs root: ${need[*]}" >&2
-        echo "  run: sudo apt-get update && sudo apt-get install -y ${need[*]}" >&2
-        exit 1
-    fi
-    apt-get update -q
-    DEBIAN_FRONTEND=noninteractive apt-get install -y -q "${need[@]}"
-fi
+bash tools/apt-install.sh wine wine64 qemu-user libc6-arm64-cross libgcc-s1-arm64-cross chromium

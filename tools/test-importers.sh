@@ -16,20 +16,7 @@ cd "$(dirname "$0")/.."
 FMI_SIM_VERSION=0.7.0
 LLVM=/usr/lib/llvm-14
 
-packages=(libclang1-14 libclang-common-14-dev)
-need=()
-for p in "${packages[@]}"; do
-    dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || need+=("$p")
-done
-if [ ${#need[@]} -gt 0 ]; then
-    if [ "$(id -u)" != 0 ]; then
-        echo "test-importers: these Debian packages are missing and installing them needs root: ${need[*]}" >&2
-        echo "  run: sudo apt-get update && sudo apt-get install -y ${need[*]}" >&2
-        exit 1
-    fi
-    apt-get update -q
-    DEBIAN_FRONTEND=noninteractive apt-get install -y -q "${need[@]}"
-fi
+bash tools/apt-install.sh libclang1-14 libclang-common-14-dev
 
 bash tools/venv.sh
 

@@ -168,13 +168,12 @@ pub fn write_all(results: &[RunResult], ctx: &Context, out: &Path) -> Result<Vec
     let base = |title: &str| Figure { title: title.into(), strip: strip.clone(), strip_x: full, panels: Vec::new() };
 
     // speed
-    let mut speed = Panel {
-        title: "True rotor speed n (solid), estimate n_est (dashed), reference n_ref (black)".into(),
-        y_label: "n [rpm]".into(),
-        x: full,
-        shade: shade.clone(),
-        ..Default::default()
-    };
+    let mut speed = Panel::new(
+        "True rotor speed n (solid), estimate n_est (dashed), reference n_ref (black)",
+        "n [rpm]",
+        full,
+        &shade,
+    );
     let err_x = ctx.t_terminal2.map_or(full, |t2| ((t2 - 0.2).max(full.0), full.1));
     let mut err = Panel {
         title: if ctx.t_terminal2.is_some() {
@@ -224,25 +223,18 @@ pub fn write_all(results: &[RunResult], ctx: &Context, out: &Path) -> Result<Vec
     figs.push(("speed", f));
 
     // angle errors
-    let mut ctrl_err = Panel {
-        title: "Control-frame angle error theta_ctrl - theta_e (unwrapped)".into(),
-        y_label: "[deg]".into(),
-        x: full,
-        shade: shade.clone(),
-        ..Default::default()
-    };
+    let mut ctrl_err = Panel::new("Control-frame angle error theta_ctrl - theta_e (unwrapped)", "[deg]", full, &shade);
     let mut per_run: Vec<Panel> = Vec::new();
     for r in runs.iter().rev() {
         let (Some(te), Some(tc)) = (r.p("theta_e"), r.c("theta_ctrl")) else { continue };
         let ec = angle_error_deg(&tc, &te);
         ctrl_err.lines.push(Line { width: 1.1, ..r.line(&label(r, "theta_ctrl - theta_e"), ec.clone(), false) });
-        let mut p = Panel {
-            title: format!("{}: estimated and virtual angle errors, theta_comp; theta_ctrl - theta_e on top", r.name()),
-            y_label: "[deg]".into(),
-            x: full,
-            shade: r.bands.clone(),
-            ..Default::default()
-        };
+        let mut p = Panel::new(
+            format!("{}: estimated and virtual angle errors, theta_comp; theta_ctrl - theta_e on top", r.name()),
+            "[deg]",
+            full,
+            &r.bands,
+        );
         let gray = |c: RGBColor, label: &str, y: Vec<f64>| Line {
             label: label.into(),
             t: r.t.clone(),
@@ -295,27 +287,9 @@ pub fn write_all(results: &[RunResult], ctx: &Context, out: &Path) -> Result<Vec
             if first.sensorless_at.is_some() { "sensorless" } else { "the end" }
         ));
         f.strip_x = win;
-        let mut sp = Panel {
-            title: "True speed n and reference n_ref".into(),
-            y_label: "n [rpm]".into(),
-            x: win,
-            shade: shade.clone(),
-            ..Default::default()
-        };
-        let mut ae = Panel {
-            title: "theta_ctrl - theta_e (unwrapped)".into(),
-            y_label: "[deg]".into(),
-            x: win,
-            shade: shade.clone(),
-            ..Default::default()
-        };
-        let mut iq = Panel {
-            title: "True motor current i_q".into(),
-            y_label: "i_q [A]".into(),
-            x: win,
-            shade: shade.clone(),
-            ..Default::default()
-        };
+        let mut sp = Panel::new("True speed n and reference n_ref", "n [rpm]", win, &shade);
+        let mut ae = Panel::new("theta_ctrl - theta_e (unwrapped)", "[deg]", win, &shade);
+        let mut iq = Panel::new("True motor current i_q", "i_q [A]", win, &shade);
         for r in runs.iter().rev() {
             if let Some(n) = r.p("speed") {
                 sp.lines.push(r.line(&label(r, "n"), n, false));
@@ -366,13 +340,12 @@ pub fn write_all(results: &[RunResult], ctx: &Context, out: &Path) -> Result<Vec
                 crate::metrics::StepKind::SpeedRef => format!("speed_ref {} -> {} rpm", st.from, st.to),
                 crate::metrics::StepKind::LoadTorque => format!("load_torque {} -> {} N.m", st.from, st.to),
             };
-            let mut p = Panel {
-                title: format!("{what} at {} s ({}): {}", st.time, first.name(), figs.join(", ")),
-                y_label: "n [rpm]".into(),
-                x: win,
-                shade: shade.clone(),
-                ..Default::default()
-            };
+            let mut p = Panel::new(
+                format!("{what} at {} s ({}): {}", st.time, first.name(), figs.join(", ")),
+                "n [rpm]",
+                win,
+                &shade,
+            );
             for r in runs.iter().rev() {
                 if let Some(n) = r.p("speed") {
                     p.lines.push(r.line(&label(r, "n"), n, false));
@@ -394,13 +367,8 @@ pub fn write_all(results: &[RunResult], ctx: &Context, out: &Path) -> Result<Vec
     }
 
     // currents: envelope over the run, zoomed cycles at the end
-    let mut env = Panel {
-        title: "Phase currents into the cable: envelope of i_a, i_b, i_c (min/max per pixel)".into(),
-        y_label: "[A]".into(),
-        x: full,
-        shade: shade.clone(),
-        ..Default::default()
-    };
+    let mut env =
+        Panel::new("Phase currents into the cable: envelope of i_a, i_b, i_c (min/max per pixel)", "[A]", full, &shade);
     let mut zooms = Vec::new();
     for r in runs.iter() {
         let (Some(a), Some(b), Some(c)) = (r.p("i_a"), r.p("i_b"), r.p("i_c")) else { continue };
@@ -437,41 +405,11 @@ pub fn write_all(results: &[RunResult], ctx: &Context, out: &Path) -> Result<Vec
     figs.push(("currents", f));
 
     // tracking errors and the DC link
-    let mut tq = Panel {
-        title: "q-current tracking error iq_ctrl - iq_ref (control frame)".into(),
-        y_label: "[A]".into(),
-        x: full,
-        shade: shade.clone(),
-        ..Default::default()
-    };
-    let mut tdc = Panel {
-        title: "DC-link current tracking error i_dc - i_dc_ref".into(),
-        y_label: "[A]".into(),
-        x: full,
-        shade: shade.clone(),
-        ..Default::default()
-    };
-    let mut idc = Panel {
-        title: "DC-link current i_dc".into(),
-        y_label: "i_dc [A]".into(),
-        x: full,
-        shade: shade.clone(),
-        ..Default::default()
-    };
-    let mut vdc = Panel {
-        title: "DC-link voltage v_dc".into(),
-        y_label: "v_dc [V]".into(),
-        x: full,
-        shade: shade.clone(),
-        ..Default::default()
-    };
-    let mut dq = Panel {
-        title: "True motor currents i_d (dashed) and i_q (solid)".into(),
-        y_label: "[A]".into(),
-        x: full,
-        shade: shade.clone(),
-        ..Default::default()
-    };
+    let mut tq = Panel::new("q-current tracking error iq_ctrl - iq_ref (control frame)", "[A]", full, &shade);
+    let mut tdc = Panel::new("DC-link current tracking error i_dc - i_dc_ref", "[A]", full, &shade);
+    let mut idc = Panel::new("DC-link current i_dc", "i_dc [A]", full, &shade);
+    let mut vdc = Panel::new("DC-link voltage v_dc", "v_dc [V]", full, &shade);
+    let mut dq = Panel::new("True motor currents i_d (dashed) and i_q (solid)", "[A]", full, &shade);
     for r in runs.iter().rev() {
         if let (Some(q), Some(qr)) = (r.c("iq_ctrl"), r.c("iq_ref")) {
             tq.lines.push(r.line(&label(r, "iq_ctrl - iq_ref"), diff(&q, &qr), false));

@@ -116,6 +116,14 @@ pub struct Panel {
     pub shade: Vec<Band>,
 }
 
+impl Panel {
+    /// A panel titled `title` with the y-axis label `y_label` over the window `x`, shaded
+    /// with `shade`, no data yet.
+    pub fn new(title: impl Into<String>, y_label: &str, x: (f64, f64), shade: &[Band]) -> Panel {
+        Panel { title: title.into(), y_label: y_label.into(), x, shade: shade.to_vec(), ..Default::default() }
+    }
+}
+
 /// One figure.
 #[derive(Clone, Debug, Default)]
 pub struct Figure {

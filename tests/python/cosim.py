@@ -225,6 +225,41 @@ def _finish(res: Dict[str, np.ndarray], int_names=(), bool_names=()) -> Dict[str
 
 
 # ------------------------------------------------------------ fmpy + fmpy driver
+def _open_pair(controller_fmu, plant_fmu, controller_params, plant_params, stop):
+    """Both FMUs instantiated, initialized for [0, stop] and out of initialization mode."""
+    ctrl = Slave(controller_fmu, "controller", controller_params)
+    plant = Slave(plant_fmu, "plant", plant_params)
+    try:
+        for s in (ctrl, plant):
+            s.initialize(0.0, stop)
+        for s in (ctrl, plant):
+            s.exit_initialization()
+    except BaseException:
+        ctrl.close()
+        plant.close()
+        raise
+    return ctrl, plant
+
+
+def _pair_transfers(ctrl, plant):
+    """The output names of both FMUs and the readers/writers of the two drivers below:
+    transfers share their buffers (get into buf, set from the same buf)."""
+    c_real = ctrl.outputs(("Real",))
+    c_int = ctrl.outputs(("Integer",))
+    p_real = plant.outputs(("Real",))
+    p_bool = plant.outputs(("Boolean",))
+    get_meas, meas = plant.real_reader(CONTROLLER_INPUTS)
+    set_meas = ctrl.real_writer(CONTROLLER_INPUTS, meas)
+    get_cmd, cmd = ctrl.real_reader(PLANT_INPUTS)
+    set_cmd = plant.real_writer(PLANT_INPUTS, cmd)
+    get_cr, cr = ctrl.real_reader(c_real)
+    get_ci, ci = ctrl.int_reader(c_int)
+    get_pr, pr = plant.real_reader(p_real)
+    get_pb, pb = plant.bool_reader(p_bool) if p_bool else (None, None)
+    return (c_real, c_int, p_real, p_bool, get_meas, set_meas, get_cmd, set_cmd,
+            get_cr, cr, get_ci, ci, get_pr, pr, get_pb, pb)
+
+
 def run_two_fmus_fmpy(controller_fmu, plant_fmu, plant_params: Mapping | None = None,
                       controller_params: Mapping | None = None, stop: float = STOP,
                       record_every: int = 1, h: float = H,
@@ -238,27 +273,10 @@ def run_two_fmus_fmpy(controller_fmu, plant_fmu, plant_params: Mapping | None = 
     step (to change inputs mid-run); it sees the :class:`Slave` objects.
     ``res["wall_s"]`` is the wall time of the stepping loop (a float).
     """
-    ctrl = Slave(controller_fmu, "controller", controller_params)
-    plant = Slave(plant_fmu, "plant", plant_params)
+    ctrl, plant = _open_pair(controller_fmu, plant_fmu, controller_params, plant_params, stop)
     try:
-        for s in (ctrl, plant):
-            s.initialize(0.0, stop)
-        for s in (ctrl, plant):
-            s.exit_initialization()
-
-        c_real = ctrl.outputs(("Real",))
-        c_int = ctrl.outputs(("Integer",))
-        p_real = plant.outputs(("Real",))
-        p_bool = plant.outputs(("Boolean",))
-        # transfers share their buffers: get into buf, set from the same buf
-        get_meas, meas = plant.real_reader(CONTROLLER_INPUTS)
-        set_meas = ctrl.real_writer(CONTROLLER_INPUTS, meas)
-        get_cmd, cmd = ctrl.real_reader(PLANT_INPUTS)
-        set_cmd = plant.real_writer(PLANT_INPUTS, cmd)
-        get_cr, cr = ctrl.real_reader(c_real)
-        get_ci, ci = ctrl.int_reader(c_int)
-        get_pr, pr = plant.real_reader(p_real)
-        get_pb, pb = plant.bool_reader(p_bool) if p_bool else (None, None)
+        (c_real, c_int, p_real, p_bool, get_meas, set_meas, get_cmd, set_cmd,
+         get_cr, cr, get_ci, ci, get_pr, pr, get_pb, pb) = _pair_transfers(ctrl, plant)
 
         n = _n_steps(stop, h)
         every = max(1, int(record_every))
@@ -318,25 +336,11 @@ def run_two_fmus_fmpy_jacobi(controller_fmu, plant_fmu, plant_params: Mapping | 
     A row for ``t`` is read at the point, before the exchange: the plant outputs at ``t``
     and the controller outputs as they are handed on there (its sample of ``t - h``).
     """
-    ctrl = Slave(controller_fmu, "controller", controller_params)
-    plant = Slave(plant_fmu, "plant", plant_params)
+    ctrl, plant = _open_pair(controller_fmu, plant_fmu, controller_params, plant_params, stop)
     try:
-        for s in (ctrl, plant):
-            s.initialize(0.0, stop)
-        for s in (ctrl, plant):
-            s.exit_initialization()
-        c_real = ctrl.outputs(("Real",))
-        c_int = ctrl.outputs(("Integer",))
-        p_real = plant.outputs(("Real",))
-        p_bool = plant.outputs(("Boolean",))
-        get_meas, meas = plant.real_reader(CONTROLLER_INPUTS)
-        set_meas = ctrl.real_writer(CONTROLLER_INPUTS, meas)
-        get_cmd, cmd = ctrl.real_reader(PLANT_INPUTS)
-        set_cmd = plant.real_writer(PLANT_INPUTS, cmd)
-        get_cr, cr = ctrl.real_reader(c_real)
-        get_ci, ci = ctrl.int_reader(c_int)
-        get_pr, pr = plant.real_reader(p_real)
-        get_pb, pb = plant.bool_reader(p_bool) if p_bool else (None, None)
+        (c_real, c_int, p_real, p_bool, get_meas, set_meas, get_cmd, set_cmd,
+         get_cr, cr, get_ci, ci, get_pr, pr, get_pb, pb) = _pair_transfers(ctrl, plant)
+
         n = _n_steps(stop, h)
         names = ["time"] + c_real + c_int + p_real + p_bool
         rec = Recorder(names, n)
