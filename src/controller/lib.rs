@@ -456,8 +456,9 @@ struct Derived {
     omega_if: f64,
     /// I-f electrical acceleration (rad/s²).
     accel_if: f64,
-    /// Models and gains of the measurement estimator, when it is on.
-    est: Option<EstimatorGains>,
+    /// Models and gains of the measurement estimator, when it is on (behind a pointer:
+    /// they are read only with the estimator on, and keep the controller's state small).
+    est: Option<Box<EstimatorGains>>,
 }
 
 impl Derived {
@@ -481,13 +482,13 @@ impl Derived {
                 q_dc: p.est_q_dc,
                 lead: ESTIMATOR_LEAD,
             };
-            Some(EstimatorGains::new(&model).map_err(|e| ControllerError {
+            Some(Box::new(EstimatorGains::new(&model).map_err(|e| ControllerError {
                 parameter: "estimator",
                 message: format!(
                     "{e}: the estimator's gains do not settle for these noise figures; make est_q_iw, est_q_e and \
                      est_q_dc larger against est_sigma_i and est_sigma_v, or set estimator = false"
                 ),
-            })?)
+            })?))
         } else {
             None
         };
@@ -734,7 +735,9 @@ impl Controller {
     /// non-finite output is a fault ([`FaultCode::NonFinite`]) with the safe outputs,
     /// never a result.
     fn sample(&mut self, tk: f64, inp: &ControllerInputs, ev: &mut Vec<ControllerEvent>) {
-        self.est.next_sample();
+        if self.derived.est.is_some() {
+            self.est.next_sample();
+        }
         self.cycle(tk, inp, ev);
         if let Some((name, value)) = self.out.first_non_finite() {
             if self.mode != Mode::Fault {
@@ -932,7 +935,9 @@ impl Controller {
 
         // DC-link PI with v_inv feed-forward and delay compensation (DESIGN §7).
         let duty = self.dc.duty_rot(self.i_dc_ref, i_hat, m_ab, v, lead, d_ff, &model);
-        self.est.set_command(Applied { m: m_ab, duty });
+        if self.derived.est.is_some() {
+            self.est.set_command(Applied { m: m_ab, duty });
+        }
 
         let (m_out, duty_out) = if p.computation_delay {
             let prev = (self.pending_m, self.pending_duty);
@@ -1249,6 +1254,14 @@ impl Controller {
         self.change_mode(tk, Mode::Align, why.into(), ev);
     }
 
+    /// The commands of this sample, for the measurement estimator (when it is on).
+    #[inline]
+    fn record_command(&mut self, a: Applied) {
+        if self.derived.est.is_some() {
+            self.est.set_command(a);
+        }
+    }
+
     /// The lumped resistance the observer and `u_q'` use: identified, else `R_est`.
     fn r_used(&self) -> f64 {
         self.r_identified.unwrap_or(self.params.r_est)
@@ -1294,7 +1307,7 @@ impl Controller {
             // (no rotation at ω = 0: e^{j0} = 1 exactly)
             self.dc.duty_rot(self.i_dc_ref, i_dc, Cplx::ZERO, Cplx::ZERO, Cplx::new(1.0, 0.0), 0.0, &model)
         };
-        self.est.set_command(Applied { m: Cplx::ZERO, duty });
+        self.record_command(Applied { m: Cplx::ZERO, duty });
         self.pending_m = Cplx::ZERO;
         self.pending_duty = 0.0;
         self.out.m_a = 0.0;
@@ -1311,7 +1324,7 @@ impl Controller {
     fn safe_step_outputs_only(&mut self) {
         self.pending_m = Cplx::ZERO;
         self.pending_duty = 0.0;
-        self.est.set_command(Applied::default());
+        self.record_command(Applied::default());
         self.dc.rest();
         self.out.m_a = 0.0;
         self.out.m_b = 0.0;
