@@ -381,7 +381,14 @@ impl MeasurementEstimator {
     /// estimate and the commands applied in between (the instant a new modulation takes
     /// effect, DESIGN §7).
     pub fn predict_i_dc(&self, v_mid: Cplx, g: &EstimatorGains, v_rect: f64) -> f64 {
-        let u = self.now.duty * v_rect - POWER_FACTOR * self.now.m.dot(v_mid);
+        self.dc_prediction(self.now, v_mid, g, v_rect)
+    }
+
+    /// The DC filter's model over one sample from this instant's estimate, with the
+    /// commands `applied` over it and the capacitor voltage `v_mid` in its middle:
+    /// `i_dc⁺ = a i_dc + g (duty v_rect − 1.5 Re(m conj v) + d)`, d at mid-sample.
+    fn dc_prediction(&self, applied: Applied, v_mid: Cplx, g: &EstimatorGains, v_rect: f64) -> f64 {
+        let u = applied.duty * v_rect - POWER_FACTOR * applied.m.dot(v_mid);
         let mut d = self.d0;
         for (j, r) in self.ripple.iter().enumerate() {
             d += (*r * g.ripple_half[j]).re;
@@ -400,14 +407,11 @@ impl MeasurementEstimator {
             return Estimates { i, v, i_dc };
         }
         // DC prediction over the interval that ended (DC filter model, module doc).
-        let u = self.last.duty * v_rect - POWER_FACTOR * self.last.m.dot(self.v * half);
-        let mut d = self.d0;
+        let i_dc_prev = self.i_dc;
+        let i_dc_pred = self.dc_prediction(self.last, self.v * half, g, v_rect);
         for (j, r) in self.ripple.iter_mut().enumerate() {
-            d += (*r * g.ripple_half[j]).re;
             *r = *r * g.ripple_rot[j];
         }
-        let i_dc_prev = self.i_dc;
-        let i_dc_pred = (g.dc_a * i_dc_prev + g.dc_g * (u + d)).max(0.0);
         // AC prediction (AC filter model): i_w over the interval from the mean i_dc, the
         // EMF at mid-interval for the coupling, rotated a whole sample.
         let i_w = self.last.m.scale(0.5 * (i_dc_prev + i_dc_pred));

@@ -123,6 +123,21 @@ pub struct Context {
     pub speed_ref: Vec<Option<(Vec<f64>, Vec<f64>)>>,
 }
 
+impl Context {
+    /// The method's speed reference n_ref as a black dashed line, resampled at the times `t`.
+    fn n_ref_line(&self, t: &[f64]) -> Option<Line> {
+        let Some(Some((rt, rv))) = self.speed_ref.first() else { return None };
+        Some(Line {
+            label: "n_ref".into(),
+            t: t.to_vec(),
+            y: resample(rt, rv, t),
+            color: RGBColor(0, 0, 0),
+            width: 0.7,
+            dashed: true,
+        })
+    }
+}
+
 /// The transition window: t_terminal2 − 0.2 s to the method's first sensorless instant
 /// + 0.5 s.
 pub fn transition_window(t_terminal2: f64, sensorless_at: Option<f64>, stop: f64) -> (f64, f64) {
@@ -198,19 +213,8 @@ pub fn write_all(results: &[RunResult], ctx: &Context, out: &Path) -> Result<Vec
             speed.lines.push(r.line(&label(r, "n_est"), e, true));
         }
     }
-    if let Some(Some((rt, rv))) = ctx.speed_ref.first() {
-        let mut l = Line {
-            label: "n_ref".into(),
-            t: rt.clone(),
-            y: rv.clone(),
-            color: RGBColor(0, 0, 0),
-            width: 0.7,
-            dashed: true,
-        };
-        // one point per output row is enough for a step function
-        let t = runs.first().map(|r| r.t.clone()).unwrap_or_default();
-        l.y = resample(rt, rv, &t);
-        l.t = t;
+    // one point per output row is enough for a step function
+    if let Some(l) = ctx.n_ref_line(runs.first().map_or(&[][..], |r| &r.t)) {
         speed.lines.push(l);
     }
     let mut f = base(&match runs.len() {
@@ -301,15 +305,8 @@ pub fn write_all(results: &[RunResult], ctx: &Context, out: &Path) -> Result<Vec
                 iq.lines.push(r.line(&label(r, "i_q"), q, false));
             }
         }
-        if let Some(Some((rt, rv))) = ctx.speed_ref.first() {
-            sp.lines.push(Line {
-                label: "n_ref".into(),
-                t: first.t.clone(),
-                y: resample(rt, rv, &first.t),
-                color: RGBColor(0, 0, 0),
-                width: 0.7,
-                dashed: true,
-            });
+        if let Some(l) = ctx.n_ref_line(&first.t) {
+            sp.lines.push(l);
         }
         for p in [sp, ae, iq] {
             push_nonempty(&mut f, p);
@@ -351,15 +348,8 @@ pub fn write_all(results: &[RunResult], ctx: &Context, out: &Path) -> Result<Vec
                     p.lines.push(r.line(&label(r, "n"), n, false));
                 }
             }
-            if let Some(Some((rt, rv))) = ctx.speed_ref.first() {
-                p.lines.push(Line {
-                    label: "n_ref".into(),
-                    t: first.t.clone(),
-                    y: resample(rt, rv, &first.t),
-                    color: RGBColor(0, 0, 0),
-                    width: 0.7,
-                    dashed: true,
-                });
+            if let Some(l) = ctx.n_ref_line(&first.t) {
+                p.lines.push(l);
             }
             push_nonempty(&mut f, p);
         }
