@@ -61,7 +61,13 @@ enum Cmd {
     Scenarios,
     /// Benchmark: controller ns per control cycle, plant and closed-loop real-time factors
     /// (Rust master, and fmpy when the test venv .venv exists).
-    Bench,
+    Bench {
+        /// Instead: the Monte Carlo study scenarios/monte-carlo.toml on the local Dask
+        /// cluster, and one run's cost through the Rust master and fmpy
+        /// (tools/bench_study.py; needs the test venv .venv with the csifoc package).
+        #[arg(long)]
+        study: bool,
+    },
     /// Regenerate the golden files modelDescription/<id>.xml (or --check them).
     ModelDescriptions {
         /// Only check that the golden files match; print a diff and exit non-zero if not.
@@ -83,7 +89,8 @@ fn main() -> ExitCode {
             .map_err(Into::into),
         Cmd::Run { scenario, out, fmu_dir, set, quiet } => run(scenario, out, fmu_dir, &set, quiet),
         Cmd::Scenarios => list_scenarios(),
-        Cmd::Bench => csifoc::bench::run().map(|table| print!("{table}")).map_err(Into::into),
+        Cmd::Bench { study: false } => csifoc::bench::run().map(|table| print!("{table}")).map_err(Into::into),
+        Cmd::Bench { study: true } => bench_study(),
         Cmd::ModelDescriptions { check } => model_descriptions(check),
     };
     match result {
@@ -131,6 +138,14 @@ fn run(
     );
     if !quiet {
         eprintln!("scenario {} ({}): runs {}", sc.name, path.display(), sc.run_names().join(", "));
+        if let Some(t) = &sc.study {
+            eprintln!(
+                "(its [study] table of {} runs is run by `python -m csifoc.study {}` (docs/studies.md); this is the \
+                 nominal run)",
+                t.runs,
+                path.display()
+            );
+        }
     }
     let results = study::run(&sc, &fmu_dir, &mut |name, t| progress.update(name, t));
     let results = match results {
@@ -150,6 +165,28 @@ fn run(
     println!("wrote {} files to {}", files.len(), out.display());
     if let Some(report) = files.iter().find(|f| f.file_name().is_some_and(|n| n == "report.html")) {
         println!("report: {}", report.display());
+    }
+    Ok(())
+}
+
+/// `bench --study`: tools/bench_study.py in the test venv, on the FMUs built for this machine.
+fn bench_study() -> Result<(), Box<dyn std::error::Error>> {
+    let root = packager::repo_root();
+    let python = root.join(".venv/bin/python");
+    if !python.is_file() {
+        return Err(
+            "bench --study needs the test venv .venv with the csifoc package: run `bash tools/test.sh` once".into()
+        );
+    }
+    csifoc::study::ensure_fmus()?;
+    let status = std::process::Command::new(&python)
+        .arg(root.join("tools/bench_study.py"))
+        .arg("--fmu-dir")
+        .arg(packager::fmu_dir())
+        .status()
+        .map_err(|e| format!("{}: {e}", python.display()))?;
+    if !status.success() {
+        return Err(format!("tools/bench_study.py failed ({status})").into());
     }
     Ok(())
 }
@@ -272,14 +309,22 @@ fn list_scenarios() -> Result<(), Box<dyn std::error::Error>> {
     let mut bad = 0;
     for (p, name) in files.iter().zip(&shown) {
         match Scenario::load(p) {
-            Ok(s) => println!("{name:<width$}  {} (runs: {})", s.description, s.run_names().join(", ")),
+            Ok(s) => match &s.study {
+                Some(t) => {
+                    println!("{name:<width$}  {} (a study of {} runs: python -m csifoc.study)", s.description, t.runs)
+                }
+                None => println!("{name:<width$}  {} (runs: {})", s.description, s.run_names().join(", ")),
+            },
             Err(e) => {
                 bad += 1;
                 println!("{name:<width$}  cannot be used: {e}");
             }
         }
     }
-    println!("run one with `cargo run --release -- run <file or name>`; the keys are in docs/scenarios.md");
+    println!(
+        "run one with `cargo run --release -- run <file or name>`, a study with `python -m csifoc.study <file>`; the keys \
+         are in docs/scenarios.md and docs/studies.md"
+    );
     if bad > 0 {
         return Err(format!("{bad} of the scenarios in {} cannot be used (see above)", dir.display()).into());
     }

@@ -289,6 +289,7 @@ fn every_scenario_key_is_documented_with_its_default() {
         "[variants.<name>]",
         "[metrics]",
         "n_ref",
+        "[study]",
     ];
     for key in keys {
         let cell = format!("| `{key}` |");

@@ -8,6 +8,7 @@
 pub mod cosim;
 pub mod fmu;
 pub mod scenario;
+pub mod study_table;
 pub mod unpack;
 
 pub use fmu::{Fmu, FmuError, ModelDescription};

@@ -35,6 +35,7 @@
 //! | `[[events]]` | array of tables | none | timed sets of inputs and tunable parameters, see below |
 //! | `[variants.<name>]` | table | none | an extra run beside the main one (`method`): `"instance.variable" = value` start values over `[parameters]`; `<name>` is a plain folder name (it names `trace-<name>.csv`), not `method` |
 //! | `[metrics]` | table | none | the docs/design.md §5 startup figures: `n_ref` (float, rpm, **required**), `until` (float, s, default `stop_time`: the end of the startup window) |
+//! | `[study]` | table | none | a Monte Carlo study of the main run: runs, seed, distributions, pass criteria ([`super::study_table`], docs/studies.md); `csifoc run` ignores it |
 //!
 //! An event is `time` (float, s, **required**, within the run), `set` (`"instance.variable"`,
 //! **required**) and `value` (number or boolean, **required**), applied at the first
@@ -85,13 +86,13 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 use super::cosim::{CoSimConfig, TimedSet, Value, VarRef};
 use super::fmu::{self, Fmu, FmuError, ModelDescription, ScalarType, Variable};
 
 /// A TOML scalar.
-#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(untagged)]
 pub enum ScalarValue {
     /// true/false
@@ -139,7 +140,7 @@ impl std::fmt::Display for ScalarValue {
 }
 
 /// One timed input change, or a ramp of them.
-#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Event {
     /// When [s] (a ramp: when it starts).
@@ -149,13 +150,13 @@ pub struct Event {
     /// New value (a ramp: the value at `until`).
     pub value: ScalarValue,
     /// A ramp: when it ends [s].
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub until: Option<f64>,
     /// A ramp: the value at `time`.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub from: Option<f64>,
     /// A ramp: the interval between its sets [s].
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub every: Option<f64>,
 }
 
@@ -188,8 +189,8 @@ fn default_output() -> f64 {
     1e-3
 }
 
-/// A scenario file.
-#[derive(Clone, Debug, PartialEq, Deserialize)]
+/// A scenario file ([`Scenario::to_toml`] writes one).
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Scenario {
     /// Short name (output folder name).
@@ -211,33 +212,36 @@ pub struct Scenario {
     /// Instance name → FMU file, in stepping order (Gauss–Seidel).
     pub fmus: toml::Table,
     /// Read trace rows after this instance stepped (default: the first instance).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub record_after: Option<String>,
     /// Instance name → parameter/start-value overrides.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub parameters: BTreeMap<String, BTreeMap<String, ScalarValue>>,
     /// Timed input changes.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub events: Vec<Event>,
     /// Extra variants: name → `instance.variable` = value overrides.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub variants: BTreeMap<String, BTreeMap<String, ScalarValue>>,
     /// The startup figures (docs/design.md §5) to compute, if any.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub metrics: Option<MetricsSpec>,
+    /// A Monte Carlo study of the main run ([`super::study_table`]), if any.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub study: Option<super::study_table::StudyTable>,
     /// Where each key was written, for messages.
     #[serde(skip)]
     source: Source,
 }
 
 /// Which startup figures a scenario reports.
-#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct MetricsSpec {
     /// Speed reference of the startup [rpm].
     pub n_ref: f64,
     /// End of the startup window [s] (default: stop_time); later speed steps are outside it.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub until: Option<f64>,
 }
 
@@ -477,8 +481,12 @@ fn edit_distance(a: &[char], b: &[char]) -> usize {
 
 /// The TOML parser's message, with the closest key for an unknown one
 /// ("unknown field `stop_tme`, expected one of `name`, ...").
-fn with_suggestion(message: &str) -> String {
-    let Some((field, rest)) = message.strip_prefix("unknown field `").and_then(|r| r.split_once('`')) else {
+pub(super) fn with_suggestion(message: &str) -> String {
+    let Some((field, rest)) = ["unknown field `", "unknown variant `"]
+        .iter()
+        .find_map(|p| message.strip_prefix(p))
+        .and_then(|r| r.split_once('`'))
+    else {
         return message.to_string();
     };
     let expected = rest.split('`').skip(1).step_by(2);
@@ -536,10 +544,17 @@ impl Scenario {
 
     /// Where the key at `path` was written (the file without a line when unknown, e.g.
     /// for a scenario changed in code).
-    fn at(&self, path: &str) -> Box<Location> {
+    pub(super) fn at(&self, path: &str) -> Box<Location> {
         Box::new(
             self.source.at.get(path).cloned().unwrap_or_else(|| Location::File { file: self.origin(), line: None }),
         )
+    }
+
+    /// The scenario as a TOML file that [`Scenario::parse`] reads back to the same
+    /// scenario (every value exactly: floats are written in their shortest form that
+    /// reads back to the same number). Comments and key order within tables are not kept.
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).expect("a scenario is plain TOML data")
     }
 
     /// The file the scenario came from, as given to [`Scenario::parse`].
@@ -547,11 +562,11 @@ impl Scenario {
         self.source.origin.clone()
     }
 
-    fn invalid(&self, path: &str, key: &str, message: String) -> ScenarioError {
+    pub(super) fn invalid(&self, path: &str, key: &str, message: String) -> ScenarioError {
         ScenarioError::Invalid { at: self.at(path), key: key.into(), message }
     }
 
-    fn unknown_instance(&self, path: &str, key: &str, instance: &str) -> ScenarioError {
+    pub(super) fn unknown_instance(&self, path: &str, key: &str, instance: &str) -> ScenarioError {
         ScenarioError::UnknownInstance {
             at: self.at(path),
             key: key.into(),
@@ -674,6 +689,7 @@ impl Scenario {
                 check_ref(&format!("{path}.{k}"), k)?;
             }
         }
+        self.study()?;
         Ok(())
     }
 
@@ -753,38 +769,10 @@ impl Scenario {
                 ));
             }
         }
-        let lookup =
-            |path: &str, r: &VarRef, in_event: bool| -> Result<(&ModelDescription, &Variable), ScenarioError> {
-                let md =
-                    model_of(&r.instance).ok_or_else(|| self.unknown_instance(path, &r.to_string(), &r.instance))?;
-                match md.variables.iter().find(|v| v.name == r.variable) {
-                    Some(v) => Ok((md, v)),
-                    None => {
-                        let fits =
-                            |v: &&Variable| if in_event { v.settable_while_stepping() } else { v.settable_at_start() };
-                        let names = |pred: &dyn Fn(&&Variable) -> bool| {
-                            closest_name(&r.variable, md.variables.iter().filter(pred).map(|v| v.name.as_str()))
-                        };
-                        let suggestion = names(&fits).or_else(|| names(&|_| true));
-                        Err(ScenarioError::UnknownVariable {
-                            at: self.at(path),
-                            key: r.to_string(),
-                            model: md.model_name.clone(),
-                            variable: r.variable.clone(),
-                            suggestion: suggestion.map(Into::into),
-                        })
-                    }
-                }
-            };
-        let not_settable =
-            |path: &str, r: &VarRef, md: &ModelDescription, v: &Variable, in_event: bool| ScenarioError::NotSettable {
-                at: self.at(path),
-                key: r.to_string(),
-                model: md.model_name.clone(),
-                causality: v.causality.clone(),
-                variability: v.variability.clone(),
-                in_event,
-            };
+        let lookup = |path: &str, r: &VarRef, in_event: bool| self.lookup(path, r, model_of(&r.instance), in_event);
+        let not_settable = |path: &str, r: &VarRef, md: &ModelDescription, v: &Variable, in_event: bool| {
+            self.not_settable(path, r, md, v, in_event)
+        };
         let start = |path: &str, r: &VarRef, value: &ScalarValue| -> Result<(), ScenarioError> {
             let (md, v) = lookup(path, r, false)?;
             if !v.settable_at_start() {
@@ -830,11 +818,65 @@ impl Scenario {
             }
             self.check_value(&format!("events[{i}].value"), &r, v, &e.value)?;
         }
-        Ok(())
+        self.check_study(models)
+    }
+
+    /// The variable `r` of the instance's modelDescription `md`, or the error naming the
+    /// closest name (among those settable where it is set, `in_event` or at the start).
+    pub(super) fn lookup<'m>(
+        &self,
+        path: &str,
+        r: &VarRef,
+        md: Option<&'m ModelDescription>,
+        in_event: bool,
+    ) -> Result<(&'m ModelDescription, &'m Variable), ScenarioError> {
+        let md = md.ok_or_else(|| self.unknown_instance(path, &r.to_string(), &r.instance))?;
+        match md.variables.iter().find(|v| v.name == r.variable) {
+            Some(v) => Ok((md, v)),
+            None => {
+                let fits = |v: &&Variable| if in_event { v.settable_while_stepping() } else { v.settable_at_start() };
+                let names = |pred: &dyn Fn(&&Variable) -> bool| {
+                    closest_name(&r.variable, md.variables.iter().filter(pred).map(|v| v.name.as_str()))
+                };
+                let suggestion = names(&fits).or_else(|| names(&|_| true));
+                Err(ScenarioError::UnknownVariable {
+                    at: self.at(path),
+                    key: r.to_string(),
+                    model: md.model_name.clone(),
+                    variable: r.variable.clone(),
+                    suggestion: suggestion.map(Into::into),
+                })
+            }
+        }
+    }
+
+    /// `r` may not be set where it is set.
+    pub(super) fn not_settable(
+        &self,
+        path: &str,
+        r: &VarRef,
+        md: &ModelDescription,
+        v: &Variable,
+        in_event: bool,
+    ) -> ScenarioError {
+        ScenarioError::NotSettable {
+            at: self.at(path),
+            key: r.to_string(),
+            model: md.model_name.clone(),
+            causality: v.causality.clone(),
+            variability: v.variability.clone(),
+            in_event,
+        }
     }
 
     /// The value has the variable's type and lies within its range.
-    fn check_value(&self, path: &str, r: &VarRef, v: &Variable, value: &ScalarValue) -> Result<(), ScenarioError> {
+    pub(super) fn check_value(
+        &self,
+        path: &str,
+        r: &VarRef,
+        v: &Variable,
+        value: &ScalarValue,
+    ) -> Result<(), ScenarioError> {
         let bad = |message: String| ScenarioError::BadValue { at: self.at(path), key: r.to_string(), message };
         let name = &r.variable;
         match (v.ty, value) {

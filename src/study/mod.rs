@@ -8,6 +8,7 @@
 
 pub mod figures;
 pub mod font;
+pub mod monte_carlo;
 pub mod plots;
 pub mod report;
 
@@ -321,13 +322,30 @@ pub fn run_with(
     every_step: &[VarRef],
     progress: &mut dyn FnMut(&str, f64),
 ) -> Result<Vec<RunResult>, StudyError> {
-    let files = scenario.fmu_files(fmu_dir);
-    let opened: Vec<(String, Fmu)> =
-        files.iter().map(|(n, p)| Ok((n.clone(), Fmu::open(p)?))).collect::<Result<_, FmuError>>()?;
+    let opened = open_fmus(scenario, fmu_dir)?;
     let refs: Vec<(String, &Fmu)> = opened.iter().map(|(n, f)| (n.clone(), f)).collect();
+    run_opened(scenario, &refs, every_step, progress)
+}
+
+/// Open the FMU of every instance of `[fmus]` (in `fmu_dir` when relative).
+pub fn open_fmus(scenario: &Scenario, fmu_dir: &Path) -> Result<Vec<(String, Fmu)>, StudyError> {
+    Ok(scenario
+        .fmu_files(fmu_dir)
+        .iter()
+        .map(|(n, p)| Ok((n.clone(), Fmu::open(p)?)))
+        .collect::<Result<_, FmuError>>()?)
+}
+
+/// [`run_with`] on FMUs already open: `refs` gives each instance of `[fmus]` its FMU.
+pub fn run_opened(
+    scenario: &Scenario,
+    refs: &[(String, &Fmu)],
+    every_step: &[VarRef],
+    progress: &mut dyn FnMut(&str, f64),
+) -> Result<Vec<RunResult>, StudyError> {
     // every name, where it is set and every value, before the first step (master::scenario)
-    scenario.check(&refs).map_err(|e| StudyError::Scenario(e.to_string()))?;
-    let connections = connect_by_name(&refs);
+    scenario.check(refs).map_err(|e| StudyError::Scenario(e.to_string()))?;
+    let connections = connect_by_name(refs);
     let record: Vec<VarRef> = refs
         .iter()
         .flat_map(|(n, f)| {
@@ -338,7 +356,7 @@ pub fn run_with(
         })
         .collect();
     let order: Vec<(&str, &Fmu)> = refs.iter().map(|(n, f)| (n.as_str(), *f)).collect();
-    let mut dense = full_rate_vars(&refs);
+    let mut dense = full_rate_vars(refs);
     for v in every_step {
         if !dense.contains(v) {
             dense.push(v.clone());
@@ -354,9 +372,9 @@ pub fn run_with(
         let rec =
             CoSim::new(&order, cfg)?.record_every_step(dense.clone()).run_recording(&mut |t| progress(&name, t))?;
         let wall = t0.elapsed().as_secs_f64();
-        let metrics = metrics_of(scenario, &refs, variant, &rec.every_step);
-        let timeline = timeline_of(scenario, &refs, variant);
-        let ci = controller_and_plant(&refs).map(|(c, _, p)| (c.to_string(), p.to_string()));
+        let metrics = metrics_of(scenario, refs, variant, &rec.every_step);
+        let timeline = timeline_of(scenario, refs, variant);
+        let ci = controller_and_plant(refs).map(|(c, _, p)| (c.to_string(), p.to_string()));
         let entered_terminal3 = ci
             .as_ref()
             .and_then(|(c, _)| rec.every_step.column(&format!("{c}.mode")))
@@ -368,7 +386,7 @@ pub fn run_with(
             .and_then(|(_, p)| Some((rec.every_step.column("time")?, rec.every_step.column(&format!("{p}.speed"))?)))
         {
             Some((t, n)) => {
-                steps_of(scenario, &refs, variant, startup_end).iter().map(|st| step_metrics(&t, &n, st)).collect()
+                steps_of(scenario, refs, variant, startup_end).iter().map(|st| step_metrics(&t, &n, st)).collect()
             }
             None => Vec::new(),
         };
@@ -583,6 +601,7 @@ fn same_content(a: &Scenario, b: &Scenario) -> bool {
         && a.events == b.events
         && a.variants == b.variants
         && a.metrics == b.metrics
+        && a.study == b.study
 }
 
 /// [`write_outputs`] with the scenario file's name and text for the report.
