@@ -4,10 +4,11 @@
 //! figures, worst/) do not depend on the order of the records; and a worst-case scenario
 //! file reproduces its run's figures exactly through `csifoc run`.
 //!
-//! Owns: these tests only. Must not touch the FMUs in target/fmu/ (found with
-//! `csifoc::packager::fmu_dir()`, or `CSIFOC_FMU_DIR`) nor anything outside its temporary
-//! folders. Needs the FMUs from `cargo run --release -- build`. The Dask runner over these
+//! Owns: these tests only. Must not touch the FMUs in target/fmu/ (or `CSIFOC_FMU_DIR`)
+//! nor anything outside its temporary folders. Needs the FMUs from `cargo run --release -- build`. The Dask runner over these
 //! steps is tested in tests/python/test_study.py.
+
+mod common;
 
 use std::path::PathBuf;
 use std::process::Command;
@@ -17,14 +18,9 @@ use csifoc::master::{Fmu, ModelDescription, fmu};
 use csifoc::packager;
 use csifoc::study::monte_carlo::{self, Execution, Record};
 
+/// The folder of the built FMUs (`CSIFOC_FMU_DIR`, else target/fmu/).
 fn fmu_dir() -> PathBuf {
-    let dir = std::env::var_os("CSIFOC_FMU_DIR").map(PathBuf::from).unwrap_or_else(packager::fmu_dir);
-    assert!(
-        dir.join("CsiPmsmPlant.fmu").is_file(),
-        "no FMUs in {}: run `cargo run --release -- build` first",
-        dir.display()
-    );
-    dir
+    common::fmu_path(common::PLANT_FMU).parent().expect("a folder").to_path_buf()
 }
 
 fn golden(id: &str) -> ModelDescription {
@@ -203,15 +199,16 @@ fn results_do_not_depend_on_the_order_of_the_records_and_the_worst_run_reproduce
     }
     let owned = models(&s);
     let md: Vec<(&str, &ModelDescription)> = owned.iter().map(|(n, m)| (n.as_str(), m)).collect();
+    let archives = s.fmu_files(&fmu_dir());
     let tmp = tempfile::tempdir().unwrap();
     let (a, b) = (tmp.path().join("a"), tmp.path().join("b"));
     let exec = Execution { scheduler: "test".into(), workers: 1, wall_s: 1.0 };
-    monte_carlo::write_results(&s, &st, &d, &md, &records, &exec, &a).unwrap();
+    monte_carlo::write_results(&s, &st, &d, &md, &archives, &records, &exec, &a).unwrap();
     let mut shuffled = records.clone();
     shuffled.reverse();
     shuffled.swap(0, 3);
     let exec2 = Execution { scheduler: "other".into(), workers: 7, wall_s: 3.0 };
-    let w = monte_carlo::write_results(&s, &st, &d, &md, &shuffled, &exec2, &b).unwrap();
+    let w = monte_carlo::write_results(&s, &st, &d, &md, &archives, &shuffled, &exec2, &b).unwrap();
     let read = |p: &PathBuf, f: &str| std::fs::read(p.join(f)).unwrap();
     assert_eq!(read(&a, "runs.csv"), read(&b, "runs.csv"));
     let json = |p: &PathBuf| {
@@ -229,6 +226,14 @@ fn results_do_not_depend_on_the_order_of_the_records_and_the_worst_run_reproduce
         csv.starts_with("run,plant.R_c,plant.L_c,plant.psi_f,plant.J,plant.k_pump,plant.theta0,plant.load_torque,")
     );
     assert!(w.table.contains("passed") && w.table.contains("Wilson 95 %"), "{}", w.table);
+    let fmus = &w.summary.provenance.fmus;
+    assert_eq!(fmus.len(), 2);
+    for f in fmus {
+        use sha2::Digest as _;
+        let bytes = std::fs::read(fmu_dir().join(&f.file)).unwrap();
+        let sha: String = sha2::Sha256::digest(&bytes).iter().map(|b| format!("{b:02x}")).collect();
+        assert_eq!(f.sha256, sha, "summary.json names the archives that ran");
+    }
 
     // the worst run, through the CLI, from its scenario file alone
     let worst = &w.summary.worst[0];

@@ -7,6 +7,9 @@ arrays by column name (``instance.variable``, and ``time``), the startup metrics
 times the controller's mode changed, and the wall time. A scenario the master refuses
 (syntax, an unknown variable, a value out of range, an FMU that refuses a call) raises
 :class:`SimulationError` with the master's message.
+
+Monte Carlo studies of a scenario's ``[study]`` table run on Dask with
+``python -m csifoc.study SCENARIO`` or :func:`csifoc.study.run_study` (docs/studies.md).
 """
 
 from __future__ import annotations

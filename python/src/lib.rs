@@ -254,9 +254,11 @@ fn write_study(
     let fail = |e: String| SimulationError::new_err(e);
     let sc = Scenario::parse(text, origin).map_err(|e| fail(e.to_string()))?;
     let mut models = Vec::new();
+    let mut archives = Vec::new();
     for inst in sc.fmus.keys() {
         let path = fmus.get(inst).ok_or_else(|| fail(format!("no FMU archive given for instance `{inst}`")))?;
         models.push((inst.clone(), fmu::read_model_description(path).map_err(|e| fail(e.to_string()))?));
+        archives.push((inst.clone(), path.clone()));
     }
     let (study, draws) = sc.study_draws(&refs(&models), Some(runs)).map_err(|e| fail(e.to_string()))?;
     let records: Vec<Record> = records
@@ -272,8 +274,9 @@ fn write_study(
         .collect::<PyResult<_>>()?;
     let execution: Execution = serde_json::from_str(info).map_err(|e| fail(format!("info is not valid: {e}")))?;
     let out = out_dir.unwrap_or_else(|| monte_carlo::default_out(&sc));
-    let written =
-        py.detach(|| monte_carlo::write_results(&sc, &study, &draws, &refs(&models), &records, &execution, &out));
+    let written = py.detach(|| {
+        monte_carlo::write_results(&sc, &study, &draws, &refs(&models), &archives, &records, &execution, &out)
+    });
     let written = written.map_err(|e| fail(e.to_string()))?;
     let d = PyDict::new(py);
     d.set_item("table", &written.table)?;

@@ -387,13 +387,13 @@ pub fn height_pt(fig: &Figure, width: Width) -> f64 {
 
 type DrawResult<DB> = Result<(), DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>>;
 
-fn text_style(pt: f64, s: f64, color: RGBColor) -> TextStyle<'static> {
+pub(crate) fn text_style(pt: f64, s: f64, color: RGBColor) -> TextStyle<'static> {
     let mut t = TextStyle::from((FAMILY, pt * SIZE_PER_EM * s));
     t.color = color.to_backend_color();
     t
 }
 
-fn px(v: f64, s: f64) -> i32 {
+pub(crate) fn px(v: f64, s: f64) -> i32 {
     (v * s).round() as i32
 }
 
@@ -601,7 +601,7 @@ pub fn write(dir: &Path, stem: &str, fig: &Figure, width: Width) -> Result<Vec<s
 }
 
 /// RGB8 pixels as a PNG with its physical size (300 dpi) recorded.
-fn encode_png(rgb: &[u8], w: u32, h: u32) -> Result<Vec<u8>, png::EncodingError> {
+pub(crate) fn encode_png(rgb: &[u8], w: u32, h: u32) -> Result<Vec<u8>, png::EncodingError> {
     let mut out = Vec::new();
     {
         let mut enc = png::Encoder::new(&mut out, w, h);

@@ -378,6 +378,30 @@ def test_runs_that_raise_are_recorded_as_errors_not_lost(tmp_path, monkeypatch):
     assert len(rows) == 8 and "fmi2DoStep" in " ".join(rows[3].values()), rows[3]
 
 
+def test_a_run_the_plant_fmu_refuses_is_a_failed_run_with_the_fmus_message(tmp_path):
+    # L_s = 0 is within the modelDescription's range [0, 10] (so the plan accepts it), but
+    # the plant FMU refuses it (>= 1e-6 H): those runs raise in the master, on the worker
+    text = MONTE_CARLO.read_text()
+    vary_at = text.index("[study.vary]")
+    pass_at = text.index("[study.pass]")
+    text = (text[:vary_at] + '[study.vary]\n"plant.L_s" = { distribution = "choice", values = [0.0, 0.00456] }\n\n'
+            + text[pass_at:])
+    scenario = tmp_path / "refused.toml"
+    scenario.write_text(text)
+    r = run_study(scenario, workers=2, runs=6, out=tmp_path / "out", fmu_dir=fmu_dir(), progress=False)
+    plan = r["plan"]
+    refused = [i for i, (l_s,) in enumerate(plan["draws"]) if l_s == 0.0]
+    assert refused and len(refused) < 6, f"the draws of this seed give both values: {plan['draws']}"
+    for rec in r["records"]:
+        if rec["index"] in refused:
+            assert "error" in rec and "L_s" in rec["error"], rec
+        else:
+            assert "error" not in rec and rec["pass"], rec
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summary["raised"] == len(refused) and summary["failed"] == len(refused), summary
+    assert [w["run"] for w in summary["worst"][:len(refused)]] == refused, "the runs that raised are the worst"
+
+
 def test_the_fmu_cache_is_content_addressed_and_written_once(tmp_path, monkeypatch):
     monkeypatch.setattr(study_module.tempfile, "tempdir", str(tmp_path))
     monkeypatch.setattr(study_module, "_CHECKED", {})

@@ -21,8 +21,8 @@ use plotters::style::FontTransform;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use plotters_bitmap::BitMapBackend;
 
-use crate::study::font::{self, FAMILY, Fonted, SIZE_PER_EM};
-use crate::study::plots::{PX_PER_PT, Width, dash, pad_range, tick_label, wrap_lines};
+use crate::study::font::{self, Fonted, SIZE_PER_EM};
+use crate::study::plots::{PX_PER_PT, Width, dash, encode_png, pad_range, px, text_style, tick_label, wrap_lines};
 
 /// A pass limit drawn on a figure (a vertical line on a histogram, a horizontal one on a
 /// scatter).
@@ -128,6 +128,9 @@ struct Bins {
     discrete: bool,
     /// Per bin: (passed, failed).
     counts: Vec<(usize, usize)>,
+    /// The values beyond the bins' end — a far tail (see [`bins`]) — as (passed, failed),
+    /// drawn as one bar right of the bins.
+    overflow: (usize, usize),
 }
 
 impl Bins {
@@ -165,7 +168,11 @@ fn bin_count(sorted: &[f64], lo: f64, hi: f64) -> usize {
 /// Bins covering the finite `values` and the `limits` with a round width (1, 2, 2.5 or 5
 /// times a power of ten) and edges on its multiples, 10 to 60 of them; all values equal:
 /// 11 bins centred on the value; whole numbers only (a mode), spanning at most
-/// [`MAX_DISCRETE`]: one bin per whole number, centred on it. `None` without a finite value.
+/// [`MAX_DISCRETE`]: one bin per whole number, centred on it. A far tail — the largest
+/// value more than [`TAIL_FACTOR`] times as far from the smallest as the 98th percentile
+/// (or the largest limit) is — is left out of the bins and counted as the overflow, so a
+/// few stalled runs at 300 rpm do not squeeze the other 990 into one bar. `None` without a
+/// finite value.
 fn bins(values: &[f64], failed: &[bool], limits: &[f64]) -> Option<Bins> {
     let mut sorted: Vec<f64> = values.iter().copied().filter(|v| v.is_finite()).collect();
     if sorted.is_empty() {
@@ -175,6 +182,9 @@ fn bins(values: &[f64], failed: &[bool], limits: &[f64]) -> Option<Bins> {
     let lo = limits.iter().copied().fold(sorted[0], f64::min);
     let hi = limits.iter().copied().fold(sorted[sorted.len() - 1], f64::max);
     let discrete = sorted.iter().chain(limits).all(|v| v.fract() == 0.0) && hi - lo <= MAX_DISCRETE;
+    let core = limits.iter().copied().fold(quantile(&sorted, 0.98), f64::max);
+    let tail = !discrete && core > lo && hi - lo > TAIL_FACTOR * (core - lo);
+    let hi = if tail { core } else { hi };
     let (start, width, count) = if discrete {
         (lo - 0.5, 1.0, (hi - lo) as usize + 1)
     } else if hi - lo <= 1e-12 * lo.abs().max(hi.abs()).max(1e-300) {
@@ -209,14 +219,16 @@ fn bins(values: &[f64], failed: &[bool], limits: &[f64]) -> Option<Bins> {
             None => (lo, raw, k),
         }
     };
-    let mut b = Bins { start, width, discrete, counts: vec![(0, 0); count] };
+    let mut b = Bins { start, width, discrete, counts: vec![(0, 0); count], overflow: (0, 0) };
+    let end = b.end();
     for (&v, &f) in values.iter().zip(failed) {
         if v.is_finite() {
             let i = b.index(v);
+            let c = if tail && v >= end { &mut b.overflow } else { &mut b.counts[i] };
             if f {
-                b.counts[i].1 += 1;
+                c.1 += 1;
             } else {
-                b.counts[i].0 += 1;
+                c.0 += 1;
             }
         }
     }
@@ -225,6 +237,10 @@ fn bins(values: &[f64], failed: &[bool], limits: &[f64]) -> Option<Bins> {
 
 /// The widest span of whole-number values drawn one bin per number.
 const MAX_DISCRETE: f64 = 40.0;
+
+/// How much farther than the bulk (98th percentile) the largest value must be for the tail
+/// to go into one overflow bar.
+const TAIL_FACTOR: f64 = 4.0;
 
 /// The smallest of 1, 2, 2.5, 5 times a power of ten not below `w`.
 fn round_width(w: f64) -> f64 {
@@ -494,7 +510,11 @@ fn histogram_figure(h: &Histogram) -> Result<Fig, String> {
     let bins = bins(h.values, h.failed, &limit_values);
     let missing = h.values.iter().filter(|v| !v.is_finite()).count();
     let n_failed = h.failed.iter().filter(|f| **f).count();
-    let caption = counts_caption(h.values.len(), n_failed, missing, true);
+    let mut caption = counts_caption(h.values.len(), n_failed, missing, true);
+    if let Some(b) = bins.as_ref().filter(|b| b.overflow != (0, 0)) {
+        let n = b.overflow.0 + b.overflow.1;
+        caption += &format!("; {n} over {}: last bar", tick_label(b.end(), b.end() - b.start));
+    }
     let legend = legend_rows(
         vec![("passed".to_string(), Mark::Fill(PASSED_BAR)), ("failed".to_string(), Mark::Fill(FAILED))],
         Fig::width() - 8.0,
@@ -505,7 +525,9 @@ fn histogram_figure(h: &Histogram) -> Result<Fig, String> {
         Some(b) if b.discrete => (b.start - 0.5, b.end() + 0.5),
         Some(b) => {
             let pad = 0.03 * (b.end() - b.start);
-            (b.start - pad, b.end() + pad)
+            // room for the overflow bar: a gap of one bin, then the bar
+            let extra = if b.overflow != (0, 0) { 2.0 * b.width } else { 0.0 };
+            (b.start - pad, b.end() + extra + pad)
         }
         None => pad_range(
             limit_values.iter().copied().fold(f64::INFINITY, f64::min),
@@ -522,7 +544,10 @@ fn histogram_figure(h: &Histogram) -> Result<Fig, String> {
     let plot_left = MARGIN_LEFT_PT + ya;
     let plot_w = Fig::width() - plot_left - MARGIN_RIGHT_PT;
     let whole = bins.as_ref().is_some_and(|b| b.discrete);
-    let x_ticks = linear_ticks(x_lo, x_hi, plot_w, true, if whole { 1.0 } else { 0.0 });
+    // ticks only under the bins: the overflow bar has its own label
+    let tick_hi = bins.as_ref().filter(|b| b.overflow != (0, 0)).map_or(x_hi, Bins::end);
+    let tick_len = plot_w * (tick_hi - x_lo) / (x_hi - x_lo);
+    let x_ticks = linear_ticks(x_lo, tick_hi, tick_len, true, if whole { 1.0 } else { 0.0 });
     // the limits' labels above the plot, centred on their lines where they fit, in as
     // many rows as keep them apart
     let mut order: Vec<usize> = (0..h.limits.len()).collect();
@@ -666,17 +691,6 @@ fn ticked(a: &Axis) -> Ticked {
 
 type DrawResult<DB> = Result<(), DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>>;
 
-// `text_style` and `px` are the private helpers of the same name in `plots.rs`.
-fn text_style(pt: f64, s: f64, color: RGBColor) -> TextStyle<'static> {
-    let mut t = TextStyle::from((FAMILY, pt * SIZE_PER_EM * s));
-    t.color = color.to_backend_color();
-    t
-}
-
-fn px(v: f64, s: f64) -> i32 {
-    (v * s).round() as i32
-}
-
 fn stroke(color: RGBColor, pt: f64, s: f64) -> ShapeStyle {
     color.stroke_width(px(pt, s).max(1) as u32)
 }
@@ -802,7 +816,10 @@ fn draw_chart<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, f: &Fig, s: f64
             if let Some(b) = bins {
                 let min_h = MIN_BAR_PT * s / scale.1;
                 let sep = WHITE.stroke_width(px(0.25, s).max(1) as u32);
-                for (i, &(p, fl)) in b.counts.iter().enumerate() {
+                let n = b.counts.len();
+                let bars =
+                    b.counts.iter().copied().enumerate().chain((b.overflow != (0, 0)).then_some((n + 1, b.overflow)));
+                for (i, (p, fl)) in bars {
                     let (a, c) = (b.start + b.width * i as f64, b.start + b.width * (i + 1) as f64);
                     let hp = if p > 0 { (p as f64).max(min_h) } else { 0.0 };
                     let hf = if fl > 0 { (fl as f64).max(min_h) } else { 0.0 };
@@ -812,6 +829,17 @@ fn draw_chart<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, f: &Fig, s: f64
                             chart.draw_series([Rectangle::new(r, color.filled()), Rectangle::new(r, sep)])?;
                         }
                     }
+                }
+                if b.overflow != (0, 0) {
+                    // the overflow bar's label, right-aligned on it, over the empty gap bin
+                    let (p, fl) = b.overflow;
+                    let top = ((p as f64).max(min_h) * f64::from(u8::from(p > 0)))
+                        + ((fl as f64).max(min_h) * f64::from(u8::from(fl > 0)));
+                    let x = b.start + b.width * (n + 2) as f64;
+                    let y = (top + 2.0 * s / scale.1).min(y1 - TEXT_PT * 1.2 * s / scale.1);
+                    let ts = text_style(TEXT_PT, s, DARK).pos(Pos::new(HPos::Right, VPos::Bottom));
+                    let text = format!("> {}", tick_label(b.end(), b.end() - b.start));
+                    chart.draw_series([Text::new(text, (x, y), ts)])?;
                 }
             }
             for &(v, color) in limits {
@@ -874,23 +902,6 @@ fn render(dir: &Path, stem: &str, f: &Fig) -> Result<Vec<PathBuf>, String> {
     let png = encode_png(&buf, w, h).map_err(|x| format!("{}: {x}", png_path.display()))?;
     std::fs::write(&png_path, png).map_err(|x| format!("{}: {x}", png_path.display()))?;
     Ok(vec![svg_path, png_path])
-}
-
-/// RGB8 pixels as a PNG with its physical size (300 dpi) recorded (a copy of the private
-/// `encode_png` of `plots.rs`).
-fn encode_png(rgb: &[u8], w: u32, h: u32) -> Result<Vec<u8>, png::EncodingError> {
-    let mut out = Vec::new();
-    {
-        let mut enc = png::Encoder::new(&mut out, w, h);
-        enc.set_color(png::ColorType::Rgb);
-        enc.set_depth(png::BitDepth::Eight);
-        let ppm = (PX_PER_PT * 72.0 / 0.0254).round() as u32;
-        enc.set_pixel_dims(Some(png::PixelDimensions { xppu: ppm, yppu: ppm, unit: png::Unit::Meter }));
-        let mut wr = enc.write_header()?;
-        wr.write_image_data(rgb)?;
-        wr.finish()?;
-    }
-    Ok(out)
 }
 
 #[cfg(test)]
@@ -978,11 +989,13 @@ mod tests {
         assert!(svg.contains("1000 runs, 31 failed, 5 n/a (no value, not binned)"), "the counts");
         assert_text_at_least_8_pt(&svg);
         let fig = histogram_figure(&h).expect("laid out");
-        assert!(fig.x.lo < 11.0 && 11.0 < fig.x.hi && fig.x.hi > 300.0, "the limit and the outlier are on the axis");
+        assert!(fig.x.lo < 11.0 && 11.0 < fig.x.hi, "the limit is on the axis");
         let Body::Histogram { bins: Some(b), .. } = &fig.body else { panic!("bins") };
         assert!((10..=60).contains(&b.counts.len()), "{} bins", b.counts.len());
-        let (p, f): (usize, usize) = b.counts.iter().fold((0, 0), |a, c| (a.0 + c.0, a.1 + c.1));
+        assert!(b.end() < 300.0 && b.overflow.0 + b.overflow.1 >= 1, "the 300 rpm outlier in the overflow bar: {b:?}");
+        let (p, f): (usize, usize) = b.counts.iter().chain([&b.overflow]).fold((0, 0), |a, c| (a.0 + c.0, a.1 + c.1));
         assert_eq!((p + f, f), (995, 30), "every finite value is binned, the n/a one is not");
+        assert!(svg.contains(": last bar"), "the caption says how many are beyond the bins");
     }
 
     #[test]

@@ -190,13 +190,42 @@ pub struct Written {
     pub table: String,
 }
 
+/// What ran: the tool, the commit, and each instance's archive (`archives`: instance →
+/// path) with its model, GUID and SHA-256.
+pub fn provenance(
+    models: &[(&str, &ModelDescription)],
+    archives: &[(String, PathBuf)],
+) -> Result<summary::StudyProvenance, StudyError> {
+    use sha2::Digest as _;
+    let mut fmus = Vec::new();
+    for (inst, path) in archives {
+        let bytes = fs::read(path).map_err(|e| StudyError::Io(path.clone(), e.to_string()))?;
+        let md = models.iter().find(|(n, _)| n == inst).map(|(_, m)| *m);
+        fmus.push(summary::FmuArchive {
+            instance: inst.clone(),
+            file: path.file_name().map_or_else(String::new, |n| n.to_string_lossy().into_owned()),
+            model_name: md.map_or_else(String::new, |m| m.model_name.clone()),
+            guid: md.map_or_else(String::new, |m| m.guid.clone()),
+            sha256: sha2::Sha256::digest(&bytes).iter().map(|b| format!("{b:02x}")).collect(),
+        });
+    }
+    Ok(summary::StudyProvenance {
+        tool: format!("csifoc {}", env!("CARGO_PKG_VERSION")),
+        commit: super::git_commit(),
+        fmus,
+    })
+}
+
 /// Write the study's results into `out`: `runs.csv`, `summary.json`, `figures/` and
-/// `worst/`. `records` holds exactly one record per run, in any order.
+/// `worst/`. `records` holds exactly one record per run, in any order; `archives` gives
+/// each instance's FMU archive (for the provenance).
+#[allow(clippy::too_many_arguments)]
 pub fn write_results(
     scenario: &Scenario,
     study: &Study,
     draws: &[Vec<ScalarValue>],
     models: &[(&str, &ModelDescription)],
+    archives: &[(String, PathBuf)],
     records: &[Record],
     execution: &Execution,
     out: &Path,
@@ -297,7 +326,7 @@ pub fn write_results(
         files.push(file);
     }
 
-    let summary = summary::summarize(scenario, study, &qs, &records, worst, execution);
+    let summary = summary::summarize(scenario, study, &qs, &records, worst, provenance(models, archives)?, execution);
     let json_path = out.join("summary.json");
     let json = serde_json::to_string_pretty(&summary).map_err(|e| StudyError::Io(json_path.clone(), e.to_string()))?;
     fs::write(&json_path, json + "\n").map_err(io(&json_path))?;

@@ -132,8 +132,36 @@ pub struct Summary {
     pub rank_by: String,
     /// The worst runs.
     pub worst: Vec<Worst>,
+    /// What ran: the tool, the commit and the FMU archives.
+    pub provenance: StudyProvenance,
     /// How it was executed (the only part that depends on the cluster and the machine).
     pub execution: ExecutionSummary,
+}
+
+/// `summary.json`'s `provenance`.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct StudyProvenance {
+    /// `csifoc <version>`.
+    pub tool: String,
+    /// The repository's commit (with " (modified)" for uncommitted changes), or "unknown".
+    pub commit: String,
+    /// Each instance's FMU archive.
+    pub fmus: Vec<FmuArchive>,
+}
+
+/// One FMU archive of a study.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct FmuArchive {
+    /// The instance.
+    pub instance: String,
+    /// The archive's file name.
+    pub file: String,
+    /// The model's name.
+    pub model_name: String,
+    /// Its GUID.
+    pub guid: String,
+    /// SHA-256 of the archive (the name of the workers' cache folder).
+    pub sha256: String,
 }
 
 /// `summary.json`'s `execution`.
@@ -213,6 +241,7 @@ pub fn summarize(
     qs: &[Quantity],
     records: &[Record],
     worst: Vec<Worst>,
+    provenance: StudyProvenance,
     execution: &Execution,
 ) -> Summary {
     let runs = records.len();
@@ -266,6 +295,7 @@ pub fn summarize(
         quantities,
         rank_by: study.rank_by.name(),
         worst,
+        provenance,
         execution: ExecutionSummary {
             scheduler: execution.scheduler.clone(),
             workers: execution.workers,
