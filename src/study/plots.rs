@@ -323,10 +323,16 @@ fn legend_rows(p: &Panel, width: f64, s: f64) -> Vec<Vec<(String, RGBColor, bool
     let mut entries: Vec<(String, RGBColor, bool, bool)> =
         p.envelopes.iter().map(|e| (e.label.clone(), e.color, false, true)).collect();
     entries.extend(p.lines.iter().map(|l| (l.label.clone(), l.color, l.dashed, false)));
-    let mut rows: Vec<Vec<_>> = vec![Vec::new()];
+    pack_rows(entries, width, |e| entry_width(&e.0, s))
+}
+
+/// `entries` in rows of at most `width` (each entry `entry_width` wide; an entry wider than
+/// `width` gets a row of its own), in order.
+pub(crate) fn pack_rows<T>(entries: Vec<T>, width: f64, entry_width: impl Fn(&T) -> f64) -> Vec<Vec<T>> {
+    let mut rows: Vec<Vec<T>> = vec![Vec::new()];
     let mut x = 0.0;
     for e in entries {
-        let w = entry_width(&e.0, s);
+        let w = entry_width(&e);
         if x > 0.0 && x + w > width {
             rows.push(Vec::new());
             x = 0.0;

@@ -22,7 +22,9 @@ use plotters::style::text_anchor::{HPos, Pos, VPos};
 use plotters_bitmap::BitMapBackend;
 
 use crate::study::font::{self, Fonted, SIZE_PER_EM};
-use crate::study::plots::{PX_PER_PT, Width, dash, encode_png, pad_range, px, text_style, tick_label, wrap_lines};
+use crate::study::plots::{
+    PX_PER_PT, Width, dash, encode_png, pack_rows, pad_range, px, text_style, tick_label, wrap_lines,
+};
 
 /// A pass limit drawn on a figure (a vertical line on a histogram, a horizontal one on a
 /// scatter).
@@ -448,19 +450,7 @@ fn y_area(ticks: &[(f64, String)], title_lines: usize) -> f64 {
 
 /// Legend rows: the entries that fit `width` [pt] each.
 fn legend_rows(entries: Vec<(String, Mark)>, width: f64) -> Vec<Vec<(String, Mark)>> {
-    let mut rows: Vec<Vec<(String, Mark)>> = vec![Vec::new()];
-    let mut x = 0.0;
-    for e in entries {
-        let w = entry_width(&e.0);
-        if x > 0.0 && x + w > width {
-            rows.push(Vec::new());
-            x = 0.0;
-        }
-        x += w;
-        rows.last_mut().expect("one row").push(e);
-    }
-    rows.retain(|r| !r.is_empty());
-    rows
+    pack_rows(entries, width, |e| entry_width(&e.0))
 }
 
 fn entry_width(label: &str) -> f64 {
@@ -938,6 +928,17 @@ mod tests {
         (values, failed)
     }
 
+    /// The histogram of [`skewed`] values, with the paper's 11 rpm limit.
+    fn dn_t23_histogram<'a>(values: &'a [f64], failed: &'a [bool]) -> Histogram<'a> {
+        Histogram {
+            title: "dn_t23 over 1000 runs".into(),
+            x_label: "dn_t23 [rpm]".into(),
+            values,
+            failed,
+            limits: vec![limit(11.0, "pass: <= 11 rpm")],
+        }
+    }
+
     fn limit(value: f64, label: &str) -> Limit {
         Limit { value, label: label.into() }
     }
@@ -968,13 +969,7 @@ mod tests {
     #[test]
     fn a_histogram_is_written_as_png_and_svg_with_the_limit_inside_its_range() {
         let (values, failed) = skewed();
-        let h = Histogram {
-            title: "dn_t23 over 1000 runs".into(),
-            x_label: "dn_t23 [rpm]".into(),
-            values: &values,
-            failed: &failed,
-            limits: vec![limit(11.0, "pass: <= 11 rpm")],
-        };
+        let h = dn_t23_histogram(&values, &failed);
         let dir = tempfile::tempdir().expect("a temp dir");
         let paths = write_histogram(dir.path(), "dn_t23", &h).expect("written");
         assert_eq!(paths, vec![dir.path().join("dn_t23.svg"), dir.path().join("dn_t23.png")]);
@@ -1152,13 +1147,7 @@ mod tests {
     #[test]
     fn the_same_input_gives_byte_identical_files() {
         let (values, failed) = skewed();
-        let h = Histogram {
-            title: "dn_t23 over 1000 runs".into(),
-            x_label: "dn_t23 [rpm]".into(),
-            values: &values,
-            failed: &failed,
-            limits: vec![limit(11.0, "pass: <= 11 rpm")],
-        };
+        let h = dn_t23_histogram(&values, &failed);
         let (x, y, sf) = scatter_data();
         let s = sample_scatter(&x, &y, &sf);
         let (a, b) = (tempfile::tempdir().expect("a temp dir"), tempfile::tempdir().expect("a temp dir"));
