@@ -202,13 +202,15 @@ fn results_do_not_depend_on_the_order_of_the_records_and_the_worst_run_reproduce
     let archives = s.fmu_files(&fmu_dir());
     let tmp = tempfile::tempdir().unwrap();
     let (a, b) = (tmp.path().join("a"), tmp.path().join("b"));
+    let text = std::fs::read_to_string(packager::repo_root().join("scenarios/monte-carlo.toml")).unwrap();
+    let plan = monte_carlo::Plan { scenario: &s, text: &text, study: &st, draws: &d, models: &md, archives: &archives };
     let exec = Execution { scheduler: "test".into(), workers: 1, wall_s: 1.0 };
-    monte_carlo::write_results(&s, &st, &d, &md, &archives, &records, &exec, &a).unwrap();
+    monte_carlo::write_results(&plan, &records, &exec, &a).unwrap();
     let mut shuffled = records.clone();
     shuffled.reverse();
     shuffled.swap(0, 3);
     let exec2 = Execution { scheduler: "other".into(), workers: 7, wall_s: 3.0 };
-    let w = monte_carlo::write_results(&s, &st, &d, &md, &archives, &shuffled, &exec2, &b).unwrap();
+    let w = monte_carlo::write_results(&plan, &shuffled, &exec2, &b).unwrap();
     let read = |p: &PathBuf, f: &str| std::fs::read(p.join(f)).unwrap();
     assert_eq!(read(&a, "runs.csv"), read(&b, "runs.csv"));
     let json = |p: &PathBuf| {
@@ -254,4 +256,56 @@ fn results_do_not_depend_on_the_order_of_the_records_and_the_worst_run_reproduce
         let cli_value = method["startup"][key]["value"].as_f64();
         assert_eq!(cli_value, rec.value(key), "{key}: the CLI and the study, bit for bit ({method})");
     }
+}
+
+fn chromium() -> PathBuf {
+    for c in ["chromium", "chromium-browser", "google-chrome"] {
+        if let Ok(o) = Command::new("which").arg(c).output()
+            && o.status.success()
+        {
+            return PathBuf::from(String::from_utf8_lossy(&o.stdout).trim());
+        }
+    }
+    panic!(
+        "headless Chromium is needed to check the report: `apt-get install chromium` (tools/install-toolchains.sh does)"
+    );
+}
+
+#[test]
+fn the_study_report_is_one_self_contained_page_whose_figures_a_browser_shows() {
+    let (s, st, d, records) = run_shipped(4);
+    let owned = models(&s);
+    let md: Vec<(&str, &ModelDescription)> = owned.iter().map(|(n, m)| (n.as_str(), m)).collect();
+    let archives = s.fmu_files(&fmu_dir());
+    let text = std::fs::read_to_string(packager::repo_root().join("scenarios/monte-carlo.toml")).unwrap();
+    let plan = monte_carlo::Plan { scenario: &s, text: &text, study: &st, draws: &d, models: &md, archives: &archives };
+    let tmp = tempfile::tempdir().unwrap();
+    let exec = Execution { scheduler: "local".into(), workers: 2, wall_s: 0.5 };
+    let w = monte_carlo::write_results(&plan, &records, &exec, tmp.path()).unwrap();
+    let html = std::fs::read_to_string(tmp.path().join("report.html")).unwrap();
+    let pngs = w.files.iter().filter(|p| p.extension().is_some_and(|e| e == "png")).count();
+    assert_eq!(html.matches("src=\"data:image/png;base64,").count(), pngs, "every figure embedded");
+    assert_eq!(html.matches("src=\"").count(), pngs, "nothing else loaded");
+    assert!(!html.contains("href=") && !html.contains("http"), "no link out of the page");
+    for text in ["Wilson score 95 %", "dn_t23 &lt;= 11", "worst/1-run-", "plant.R_c", "SHA-256", "[study.vary]"] {
+        assert!(html.contains(text), "the report shows {text}");
+    }
+    let browser = chromium();
+    let probe = html.replace(
+        "</body>",
+        "<script>window.addEventListener('load',()=>{const i=[...document.images];\
+         document.body.setAttribute('data-shown',i.filter(x=>x.complete&&x.naturalWidth>0).length+'/'+i.length);});\
+         </script></body>",
+    );
+    let page = tmp.path().join("probe.html");
+    std::fs::write(&page, probe).unwrap();
+    let out = Command::new(&browser)
+        .args(["--headless", "--no-sandbox", "--disable-gpu", "--virtual-time-budget=5000", "--dump-dom"])
+        .arg(format!("--user-data-dir={}", tmp.path().join("profile").display()))
+        .env("HOME", tmp.path())
+        .arg(&page)
+        .output()
+        .unwrap();
+    let dom = String::from_utf8_lossy(&out.stdout);
+    assert!(dom.contains(&format!("data-shown=\"{pngs}/{pngs}\"")), "not every figure decoded in Chromium");
 }

@@ -275,7 +275,16 @@ fn write_study(
     let execution: Execution = serde_json::from_str(info).map_err(|e| fail(format!("info is not valid: {e}")))?;
     let out = out_dir.unwrap_or_else(|| monte_carlo::default_out(&sc));
     let written = py.detach(|| {
-        monte_carlo::write_results(&sc, &study, &draws, &refs(&models), &archives, &records, &execution, &out)
+        let models = refs(&models);
+        let plan = monte_carlo::Plan {
+            scenario: &sc,
+            text,
+            study: &study,
+            draws: &draws,
+            models: &models,
+            archives: &archives,
+        };
+        monte_carlo::write_results(&plan, &records, &execution, &out)
     });
     let written = written.map_err(|e| fail(e.to_string()))?;
     let d = PyDict::new(py);

@@ -47,7 +47,7 @@ pub fn base64(data: &[u8]) -> String {
     o
 }
 
-const STYLE: &str = "body{font-family:'DejaVu Sans',Verdana,sans-serif;max-width:1100px;margin:1.5em auto;\
+pub(crate) const STYLE: &str = "body{font-family:'DejaVu Sans',Verdana,sans-serif;max-width:1100px;margin:1.5em auto;\
 padding:0 1em;color:#222;line-height:1.4}h1{font-size:1.5em}h2{font-size:1.2em;margin-top:1.6em;\
 border-bottom:1px solid #ccc}table{border-collapse:collapse;margin:.5em 0;font-size:.9em}\
 td,th{border:1px solid #ccc;padding:.25em .5em;vertical-align:top}th{background:#f3f3f3;text-align:left}\

@@ -10,6 +10,7 @@
 //! depends only on the records, sorted by run.
 
 pub mod figures;
+pub mod report;
 pub mod summary;
 
 use std::collections::BTreeMap;
@@ -216,20 +217,32 @@ pub fn provenance(
     })
 }
 
-/// Write the study's results into `out`: `runs.csv`, `summary.json`, `figures/` and
-/// `worst/`. `records` holds exactly one record per run, in any order; `archives` gives
-/// each instance's FMU archive (for the provenance).
-#[allow(clippy::too_many_arguments)]
+/// What a study's results are written from: the checked scenario and its file's text, the
+/// study, every run's draw, the FMUs' modelDescriptions and archives (instance → path).
+pub struct Plan<'a> {
+    /// The scenario.
+    pub scenario: &'a Scenario,
+    /// Its file's text (quoted in the report).
+    pub text: &'a str,
+    /// Its study.
+    pub study: &'a Study,
+    /// Every run's drawn values.
+    pub draws: &'a [Vec<ScalarValue>],
+    /// Each instance's modelDescription.
+    pub models: &'a [(&'a str, &'a ModelDescription)],
+    /// Each instance's archive (for the provenance).
+    pub archives: &'a [(String, PathBuf)],
+}
+
+/// Write the study's results into `out`: `runs.csv`, `summary.json`, `report.html`,
+/// `figures/` and `worst/`. `records` holds exactly one record per run, in any order.
 pub fn write_results(
-    scenario: &Scenario,
-    study: &Study,
-    draws: &[Vec<ScalarValue>],
-    models: &[(&str, &ModelDescription)],
-    archives: &[(String, PathBuf)],
+    plan: &Plan,
     records: &[Record],
     execution: &Execution,
     out: &Path,
 ) -> Result<Written, StudyError> {
+    let Plan { scenario, study, draws, models, archives, .. } = *plan;
     let mut records = records.to_vec();
     records.sort_by_key(|r| r.index);
     for (k, r) in records.iter().enumerate() {
@@ -283,6 +296,7 @@ pub fn write_results(
     }
     let ranked = summary::worst(&records, &study.rank_by.name(), study.worst);
     let mut worst = Vec::new();
+    let mut worst_runs = Vec::new();
     if !ranked.is_empty() {
         fs::create_dir_all(&worst_dir).map_err(io(&worst_dir))?;
     }
@@ -314,7 +328,11 @@ pub fn write_results(
             drawn.join("\n"),
             case.to_toml()
         );
-        fs::write(&file, text).map_err(io(&file))?;
+        fs::write(&file, &text).map_err(io(&file))?;
+        worst_runs.push(report::WorstRun {
+            drawn: study.vary.iter().zip(&draws[k]).map(|(v, x)| (v.key.to_string(), exact(x))).collect(),
+            scenario: text,
+        });
         worst.push(summary::Worst {
             rank: rank + 1,
             run: r.index,
@@ -332,7 +350,18 @@ pub fn write_results(
     fs::write(&json_path, json + "\n").map_err(io(&json_path))?;
     files.push(json_path);
 
-    files.extend(write_figures(study, &qs, draws, models, &records, &out.join("figures"))?);
+    let figures = write_figures(study, &qs, draws, models, &records, &out.join("figures"))?;
+    let mut embedded = Vec::new();
+    for (caption, paths) in &figures {
+        if let Some(png) = paths.iter().find(|p| p.extension().is_some_and(|e| e == "png")) {
+            embedded.push(report::Embedded { caption: caption.clone(), png: fs::read(png).map_err(io(png))? });
+        }
+        files.extend(paths.iter().cloned());
+    }
+    let html_path = out.join("report.html");
+    let html = report::html(&summary, (&scenario.origin(), plan.text), &worst_runs, &embedded);
+    fs::write(&html_path, html).map_err(io(&html_path))?;
+    files.push(html_path);
     let table = summary::table(&summary);
     Ok(Written { files, summary, table })
 }
@@ -346,7 +375,7 @@ fn write_figures(
     models: &[(&str, &ModelDescription)],
     records: &[Record],
     dir: &Path,
-) -> Result<Vec<PathBuf>, StudyError> {
+) -> Result<Vec<(String, Vec<PathBuf>)>, StudyError> {
     if dir.exists() {
         fs::remove_dir_all(dir).map_err(|e| StudyError::Io(dir.to_path_buf(), e.to_string()))?;
     }
@@ -378,7 +407,14 @@ fn write_figures(
             failed: &failed,
             limits: limits_of(&name),
         };
-        files.extend(figures::write_histogram(dir, &format!("hist-{}", file_stem(&name)), &h).map_err(fig_err)?);
+        let caption = format!(
+            "{name} over the {n} runs: failed runs stacked in red{}",
+            if h.limits.is_empty() { String::new() } else { "; dashed: the pass limit".into() }
+        );
+        files.push((
+            caption,
+            figures::write_histogram(dir, &format!("hist-{}", file_stem(&name)), &h).map_err(fig_err)?,
+        ));
     }
     let y_name = study.rank_by.name();
     let y: Vec<f64> = records.iter().map(|r| r.value(&y_name).unwrap_or(f64::NAN)).collect();
@@ -401,7 +437,11 @@ fn write_figures(
             log_x: v.distribution.is_log(),
             y_limits: limits_of(&y_name),
         };
-        files.extend(figures::write_scatter(dir, &format!("scatter-{}", file_stem(&key)), &s).map_err(fig_err)?);
+        let caption = format!("{y_name} against the drawn {key}: red crosses are failed runs");
+        files.push((
+            caption,
+            figures::write_scatter(dir, &format!("scatter-{}", file_stem(&key)), &s).map_err(fig_err)?,
+        ));
     }
     Ok(files)
 }
