@@ -258,19 +258,6 @@ fn results_do_not_depend_on_the_order_of_the_records_and_the_worst_run_reproduce
     }
 }
 
-fn chromium() -> PathBuf {
-    for c in ["chromium", "chromium-browser", "google-chrome"] {
-        if let Ok(o) = Command::new("which").arg(c).output()
-            && o.status.success()
-        {
-            return PathBuf::from(String::from_utf8_lossy(&o.stdout).trim());
-        }
-    }
-    panic!(
-        "headless Chromium is needed to check the report: `apt-get install chromium` (tools/install-toolchains.sh does)"
-    );
-}
-
 #[test]
 fn the_study_report_is_one_self_contained_page_whose_figures_a_browser_shows() {
     let (s, st, d, records) = run_shipped(4);
@@ -290,7 +277,7 @@ fn the_study_report_is_one_self_contained_page_whose_figures_a_browser_shows() {
     for text in ["Wilson score 95 %", "dn_t23 &lt;= 11", "worst/1-run-", "plant.R_c", "SHA-256", "[study.vary]"] {
         assert!(html.contains(text), "the report shows {text}");
     }
-    let browser = chromium();
+    let browser = common::chromium();
     let probe = html.replace(
         "</body>",
         "<script>window.addEventListener('load',()=>{const i=[...document.images];\
@@ -299,13 +286,7 @@ fn the_study_report_is_one_self_contained_page_whose_figures_a_browser_shows() {
     );
     let page = tmp.path().join("probe.html");
     std::fs::write(&page, probe).unwrap();
-    let out = Command::new(&browser)
-        .args(["--headless", "--no-sandbox", "--disable-gpu", "--virtual-time-budget=5000", "--dump-dom"])
-        .arg(format!("--user-data-dir={}", tmp.path().join("profile").display()))
-        .env("HOME", tmp.path())
-        .arg(&page)
-        .output()
-        .unwrap();
+    let out = common::headless(&browser, &tmp.path().join("profile")).arg("--dump-dom").arg(&page).output().unwrap();
     let dom = String::from_utf8_lossy(&out.stdout);
     assert!(dom.contains(&format!("data-shown=\"{pngs}/{pngs}\"")), "not every figure decoded in Chromium");
 }

@@ -4,8 +4,9 @@
 //! self-contained page whose figures a browser (headless Chromium) actually shows.
 //! Needs the FMUs from `cargo run --release -- build` (or CSIFOC_FMU_DIR).
 
+mod common;
+
 use std::path::{Path, PathBuf};
-use std::process::Command;
 use std::sync::OnceLock;
 
 use csifoc::master::scenario::Scenario;
@@ -244,30 +245,9 @@ fn the_report_is_one_self_contained_page_with_figures_metrics_scenario_and_prove
     assert!(html.contains("n/a") && html.contains("commit") && html.contains("wall time"));
 }
 
-fn chromium() -> PathBuf {
-    for c in ["chromium", "chromium-browser", "google-chrome"] {
-        if let Ok(o) = Command::new("which").arg(c).output()
-            && o.status.success()
-        {
-            return PathBuf::from(String::from_utf8_lossy(&o.stdout).trim());
-        }
-    }
-    panic!(
-        "headless Chromium is needed to check the report: `apt-get install chromium` (tools/install-toolchains.sh does)"
-    );
-}
-
-fn headless(browser: &Path, profile: &Path) -> Command {
-    let mut c = Command::new(browser);
-    c.args(["--headless", "--no-sandbox", "--disable-gpu", "--hide-scrollbars", "--virtual-time-budget=5000"])
-        .arg(format!("--user-data-dir={}", profile.display()))
-        .env("HOME", profile);
-    c
-}
-
 #[test]
 fn a_browser_shows_every_figure_of_the_report() {
-    let browser = chromium();
+    let browser = common::chromium();
     let s = paper();
     let html = std::fs::read_to_string(s.out().join("report.html")).unwrap();
     let dir = tempfile::tempdir().unwrap();
@@ -280,7 +260,7 @@ fn a_browser_shows_every_figure_of_the_report() {
     );
     let page = dir.path().join("probe.html");
     std::fs::write(&page, probe).unwrap();
-    let out = headless(&browser, dir.path()).arg("--dump-dom").arg(&page).output().unwrap();
+    let out = common::headless(&browser, dir.path()).arg("--dump-dom").arg(&page).output().unwrap();
     let dom = String::from_utf8_lossy(&out.stdout);
     let n = FIGURES.len();
     assert!(
@@ -290,7 +270,7 @@ fn a_browser_shows_every_figure_of_the_report() {
     );
     // and a screenshot of the real report shows the figures' colours
     let shot = dir.path().join("report.png");
-    let st = headless(&browser, dir.path())
+    let st = common::headless(&browser, dir.path())
         .arg(format!("--screenshot={}", shot.display()))
         .arg("--window-size=1200,2600")
         .arg(s.out().join("report.html"))

@@ -243,3 +243,28 @@ pub fn genuine_state_bytes_still_work(s: &mut Slave, bytes: &[u8]) {
     let st = s.free_state(good);
     assert_ok(s, st, "fmi2FreeFMUstate");
 }
+
+/// Headless Chromium (Debian's `chromium`, which tools/install-toolchains.sh installs), for
+/// the tests that look at an HTML report as a browser shows it. Panics when there is none.
+pub fn chromium() -> PathBuf {
+    for c in ["chromium", "chromium-browser", "google-chrome"] {
+        if let Ok(o) = std::process::Command::new("which").arg(c).output()
+            && o.status.success()
+        {
+            return PathBuf::from(String::from_utf8_lossy(&o.stdout).trim());
+        }
+    }
+    panic!(
+        "headless Chromium is needed to check the report: `apt-get install chromium` (tools/install-toolchains.sh does)"
+    );
+}
+
+/// `browser` headless, with its own profile in `profile` (no network, no GPU, no sandbox: as root).
+pub fn headless(browser: &Path, profile: &Path) -> std::process::Command {
+    let mut c = std::process::Command::new(browser);
+    c.args(["--headless", "--no-sandbox", "--disable-gpu", "--hide-scrollbars", "--virtual-time-budget=5000"])
+        .args(["--disable-background-networking", "--disable-component-update", "--no-first-run"])
+        .arg(format!("--user-data-dir={}", profile.display()))
+        .env("HOME", profile);
+    c
+}
