@@ -14,7 +14,7 @@ use std::path::PathBuf;
 use std::process::Command;
 
 use csifoc::master::scenario::{ScalarValue, Scenario};
-use csifoc::master::{Fmu, ModelDescription, fmu};
+use csifoc::master::{Fmu, ModelDescription};
 use csifoc::packager;
 use csifoc::study::monte_carlo::{self, Execution, Record};
 
@@ -186,7 +186,7 @@ fn run_shipped(n: usize) -> (Scenario, csifoc::master::study_table::Study, Vec<V
 }
 
 fn models(s: &Scenario) -> Vec<(String, ModelDescription)> {
-    s.fmu_files(&fmu_dir()).into_iter().map(|(i, p)| (i, fmu::read_model_description(&p).unwrap())).collect()
+    s.read_models(&fmu_dir()).unwrap()
 }
 
 #[test]

@@ -99,15 +99,6 @@ fn simulate(py: Python<'_>, scenario: &str, set: Vec<String>, fmu_dir: Option<Pa
     Ok(out.unbind())
 }
 
-/// The modelDescription of each instance's FMU in `dir` (nothing is loaded).
-fn models_of(sc: &Scenario, dir: &Path) -> Result<Vec<(String, ModelDescription)>, String> {
-    sc.check_fmus(dir).map_err(|e| e.to_string())?;
-    sc.fmu_files(dir)
-        .into_iter()
-        .map(|(inst, path)| Ok((inst, fmu::read_model_description(&path).map_err(|e| e.to_string())?)))
-        .collect()
-}
-
 fn refs(models: &[(String, ModelDescription)]) -> Vec<(&str, &ModelDescription)> {
     models.iter().map(|(n, m)| (n.as_str(), m)).collect()
 }
@@ -143,7 +134,8 @@ fn study_plan(py: Python<'_>, scenario: &str, fmu_dir: Option<PathBuf>, runs: Op
     let (text, origin) = source(scenario).map_err(fail)?;
     let sc = Scenario::parse(&text, &origin).map_err(|e| fail(e.to_string()))?;
     let dir = fmu_dir.unwrap_or_else(packager::fmu_dir);
-    let models = models_of(&sc, &dir).map_err(fail)?;
+    // read once; study_draws checks the scenario and its table against them
+    let models = sc.read_models(&dir).map_err(|e| fail(e.to_string()))?;
     let (study, draws) = sc.study_draws(&refs(&models), runs).map_err(|e| fail(e.to_string()))?;
     let d = PyDict::new(py);
     d.set_item("name", &sc.name)?;

@@ -744,17 +744,26 @@ impl Scenario {
     /// (nothing is loaded) and [`Scenario::check`] against them; a missing or unreadable
     /// FMU fails naming the `[fmus]` line.
     pub fn check_fmus(&self, fmu_dir: &Path) -> Result<(), ScenarioError> {
-        let mut models = Vec::new();
-        for (inst, path) in self.fmu_files(fmu_dir) {
-            let md = fmu::read_model_description(&path).map_err(|error| ScenarioError::Fmu {
-                at: self.at(&format!("fmus.{inst}")),
-                instance: inst.clone(),
-                error: Box::new(error),
-            })?;
-            models.push((inst, md));
-        }
+        let models = self.read_models(fmu_dir)?;
         let refs: Vec<(&str, &ModelDescription)> = models.iter().map(|(n, m)| (n.as_str(), m)).collect();
         self.check_models(&refs)
+    }
+
+    /// The modelDescription of each instance of `[fmus]`, in stepping order, read from its
+    /// archive in `fmu_dir` (nothing is loaded); a missing or unreadable FMU fails naming
+    /// the `[fmus]` line. Not checked against the scenario: [`Scenario::check_models`] does that.
+    pub fn read_models(&self, fmu_dir: &Path) -> Result<Vec<(String, ModelDescription)>, ScenarioError> {
+        self.fmu_files(fmu_dir)
+            .into_iter()
+            .map(|(inst, path)| {
+                let md = fmu::read_model_description(&path).map_err(|error| ScenarioError::Fmu {
+                    at: self.at(&format!("fmus.{inst}")),
+                    instance: inst.clone(),
+                    error: Box::new(error),
+                })?;
+                Ok((inst, md))
+            })
+            .collect()
     }
 
     /// [`Scenario::check`] against modelDescriptions: `models` gives each instance's.

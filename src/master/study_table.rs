@@ -630,7 +630,7 @@ impl Scenario {
 
 /// The instances of the controller (with `theta_ctrl` and `speed_ref`) and of the plant
 /// (with `theta_e` and `speed`), when both are there.
-fn controller_and_plant<'a>(models: &[(&'a str, &ModelDescription)]) -> Option<(&'a str, &'a str)> {
+pub fn controller_and_plant<'a>(models: &[(&'a str, &ModelDescription)]) -> Option<(&'a str, &'a str)> {
     let has = |md: &ModelDescription, names: [&str; 2]| names.iter().all(|n| md.variables.iter().any(|v| v.name == *n));
     let c = models.iter().find(|(_, m)| has(m, ["theta_ctrl", "speed_ref"]))?.0;
     let p = models.iter().find(|(_, m)| has(m, ["theta_e", "speed"]))?.0;

@@ -45,6 +45,15 @@ fn mode_label(m: i64) -> (&'static str, &'static str, RGBColor) {
     MODES.iter().find(|x| x.0 == m).map_or(("fault/other", "?", RGBColor(240, 170, 170)), |x| (x.1, x.2, x.3))
 }
 
+/// The y range that holds every panel of `panels` (None for no panel): panels that share
+/// one scale.
+fn shared_y(panels: &[Panel]) -> Option<(f64, f64)> {
+    panels
+        .iter()
+        .map(super::plots::y_range)
+        .fold(None, |acc: Option<(f64, f64)>, (a, b)| Some(acc.map_or((a, b), |(x, y)| (x.min(a), y.max(b)))))
+}
+
 /// The mode intervals of a run from its `mode` signal.
 pub fn mode_bands(t: &[f64], mode: &[f64], stop: f64) -> Vec<Band> {
     let mut out: Vec<Band> = Vec::new();
@@ -271,10 +280,7 @@ pub fn write_all(results: &[RunResult], ctx: &Context, out: &Path) -> Result<Vec
     }
     per_run.reverse();
     // the per-run panels share one y scale
-    let shared = per_run
-        .iter()
-        .map(super::plots::y_range)
-        .fold(None, |acc: Option<(f64, f64)>, (a, b)| Some(acc.map_or((a, b), |(x, y)| (x.min(a), y.max(b)))));
+    let shared = shared_y(&per_run);
     let mut f = base("Angle errors against the true electrical angle theta_e, in degrees");
     push_nonempty(&mut f, ctrl_err);
     for mut p in per_run {
@@ -382,10 +388,7 @@ pub fn write_all(results: &[RunResult], ctx: &Context, out: &Path) -> Result<Vec
         }
         zooms.push(z);
     }
-    let shared = zooms
-        .iter()
-        .map(super::plots::y_range)
-        .fold(None, |acc: Option<(f64, f64)>, (a, b)| Some(acc.map_or((a, b), |(x, y)| (x.min(a), y.max(b)))));
+    let shared = shared_y(&zooms);
     let mut f = base("Phase currents: envelope over the run, and zoomed cycles");
     push_nonempty(&mut f, env);
     for mut z in zooms {

@@ -260,6 +260,31 @@ def _pair_transfers(ctrl, plant):
             get_cr, cr, get_ci, ci, get_pr, pr, get_pb, pb)
 
 
+def _pair_recorder(rec, c_real, c_int, p_real, get_cr, cr, get_ci, ci, get_pr, pr, get_pb, pb):
+    """``record(t)``: read every output of both FMUs into the next row of ``rec`` (time,
+    controller Reals, Integers, plant Reals, Booleans: the column order of both drivers)."""
+    row = np.empty(len(rec.names))
+    a, b, c2 = 1 + len(c_real), 1 + len(c_real) + len(c_int), 1 + len(c_real) + len(c_int) + len(p_real)
+    cr_v, ci_v, pr_v = (np.ctypeslib.as_array(x) for x in (cr, ci, pr))
+    pb_v = np.ctypeslib.as_array(pb) if pb is not None else None
+
+    def record(t):
+        get_cr()
+        get_ci()
+        get_pr()
+        row[0] = t
+        row[1:a] = cr_v
+        row[a:b] = ci_v
+        row[b:c2] = pr_v
+        if pb_v is not None:
+            get_pb()
+            row[c2:] = pb_v
+        rec.data[rec.n] = row
+        rec.n += 1
+
+    return record
+
+
 def run_two_fmus_fmpy(controller_fmu, plant_fmu, plant_params: Mapping | None = None,
                       controller_params: Mapping | None = None, stop: float = STOP,
                       record_every: int = 1, h: float = H,
@@ -282,12 +307,7 @@ def run_two_fmus_fmpy(controller_fmu, plant_fmu, plant_params: Mapping | None = 
         every = max(1, int(record_every))
         names = ["time"] + c_real + c_int + p_real + p_bool
         rec = Recorder(names, (n + every - 1) // every)
-        row = np.empty(len(names))
-        a, b, c2 = 1 + len(c_real), 1 + len(c_real) + len(c_int), 1 + len(c_real) + len(c_int) + len(p_real)
-        cr_v = np.ctypeslib.as_array(cr)
-        ci_v = np.ctypeslib.as_array(ci)
-        pr_v = np.ctypeslib.as_array(pr)
-        pb_v = np.ctypeslib.as_array(pb) if pb is not None else None
+        record = _pair_recorder(rec, c_real, c_int, p_real, get_cr, cr, get_ci, ci, get_pr, pr, get_pb, pb)
         c_step, p_step = ctrl.fmu.fmi2DoStep, plant.fmu.fmi2DoStep
         cc, pc = ctrl.c, plant.c
 
@@ -300,18 +320,7 @@ def run_two_fmus_fmpy(controller_fmu, plant_fmu, plant_params: Mapping | None = 
                 hook(k, t, ctrl, plant)
             c_step(cc, t, h, fmi2True)
             if k % every == 0:
-                get_cr()
-                get_ci()
-                get_pr()
-                row[0] = t
-                row[1:a] = cr_v
-                row[a:b] = ci_v
-                row[b:c2] = pr_v
-                if pb_v is not None:
-                    get_pb()
-                    row[c2:] = pb_v
-                rec.data[rec.n] = row
-                rec.n += 1
+                record(t)
             get_cmd()
             set_cmd()
             p_step(pc, t, h, fmi2True)
@@ -344,10 +353,7 @@ def run_two_fmus_fmpy_jacobi(controller_fmu, plant_fmu, plant_params: Mapping | 
         n = _n_steps(stop, h)
         names = ["time"] + c_real + c_int + p_real + p_bool
         rec = Recorder(names, n)
-        row = np.empty(len(names))
-        a, b, c2 = 1 + len(c_real), 1 + len(c_real) + len(c_int), 1 + len(c_real) + len(c_int) + len(p_real)
-        cr_v, ci_v, pr_v = (np.ctypeslib.as_array(x) for x in (cr, ci, pr))
-        pb_v = np.ctypeslib.as_array(pb) if pb is not None else None
+        record = _pair_recorder(rec, c_real, c_int, p_real, get_cr, cr, get_ci, ci, get_pr, pr, get_pb, pb)
         c_step, p_step = ctrl.fmu.fmi2DoStep, plant.fmu.fmi2DoStep
         cc, pc = ctrl.c, plant.c
         t0 = _time.perf_counter()
@@ -356,18 +362,7 @@ def run_two_fmus_fmpy_jacobi(controller_fmu, plant_fmu, plant_params: Mapping | 
             # every output first (from the step that ended at t) ...
             get_meas()
             get_cmd()
-            get_cr()
-            get_ci()
-            get_pr()
-            row[0] = t
-            row[1:a] = cr_v
-            row[a:b] = ci_v
-            row[b:c2] = pr_v
-            if pb_v is not None:
-                get_pb()
-                row[c2:] = pb_v
-            rec.data[rec.n] = row
-            rec.n += 1
+            record(t)
             # ... then every input, then every FMU steps
             set_meas()
             set_cmd()

@@ -21,7 +21,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::master::cosim::VarRef;
 use crate::master::scenario::{ScalarValue, Scenario};
-use crate::master::study_table::{METRICS, Quantity, Study};
+use crate::master::study_table::{METRICS, Quantity, Study, controller_and_plant};
 use crate::master::{Fmu, ModelDescription};
 
 use super::StudyError;
@@ -71,10 +71,7 @@ impl Record {
 
 /// The controller and plant instances (the pair whose startup the figures describe).
 fn pair(models: &[(&str, &ModelDescription)]) -> Option<(String, String)> {
-    let has = |md: &ModelDescription, names: [&str; 2]| names.iter().all(|n| md.variables.iter().any(|v| v.name == *n));
-    let c = models.iter().find(|(_, m)| has(m, ["theta_ctrl", "speed_ref"]))?.0;
-    let p = models.iter().find(|(_, m)| has(m, ["theta_e", "speed"]))?.0;
-    Some((c.to_string(), p.to_string()))
+    controller_and_plant(models).map(|(c, p)| (c.to_string(), p.to_string()))
 }
 
 /// The quantities every run of the study records, in the column order of `runs.csv`: the
