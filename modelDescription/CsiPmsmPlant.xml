@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="CsiPmsmPlant" guid="{98d7bd0d-a347-cd25-d54a-06ed6ac35179}" description="CSI-fed surface PMSM submersible-pump drive: diode front end with asymmetric H-bridge, DC-link inductor, averaged current-source inverter, output filter capacitors, long cable (series R-L or one pi section), SPMSM and pump load with breakaway friction." version="0.1.0" generationTool="csifoc 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="CsiPmsmPlant" guid="{1b1206cf-7e8d-bc52-58e0-8c08e26d1fd5}" description="CSI-fed surface PMSM submersible-pump drive: diode front end with asymmetric H-bridge, DC-link inductor, averaged current-source inverter, output filter capacitors, long cable (series R-L or one pi section), SPMSM and pump load with breakaway friction." version="0.1.0" generationTool="csifoc 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="CsiPmsmPlant" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="A">
@@ -99,7 +99,7 @@
     <ScalarVariable name="k_pump" valueReference="13" description="Pump load coefficient: T = k_pump w|w|" causality="parameter" variability="fixed" initial="exact">
       <Real unit="N.m.s2/rad2" start="0.011" min="0" max="1000"/>
     </ScalarVariable>
-    <ScalarVariable name="T_break" valueReference="14" description="Breakaway (Coulomb) friction torque" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="T_break" valueReference="14" description="Breakaway (Coulomb) friction torque (tunable: a new value applies from the next fmi2DoStep, where a rotor held at standstill breaks away if |T_e - load_torque| exceeds it)" causality="parameter" variability="tunable" initial="exact">
       <Real unit="N.m" start="2.2" min="0" max="100000"/>
     </ScalarVariable>
     <ScalarVariable name="R_dc" valueReference="15" description="DC-link resistance" causality="parameter" variability="fixed" initial="exact">
@@ -198,6 +198,48 @@
     <ScalarVariable name="noise_seed" valueReference="46" description="Seed of the measurement noise (the same seed gives the same noise on every platform)" causality="parameter" variability="fixed" initial="exact">
       <Integer start="0" min="0" max="2147483647"/>
     </ScalarVariable>
+    <ScalarVariable name="gain_error_i_a" valueReference="47" description="Relative gain error g of the i_a sensor, i_a = ADC((1 + g) x + offset_i_a + noise) (0.02: +2 %)" causality="parameter" variability="fixed" initial="exact">
+      <Real start="0" min="-0.5" max="0.5"/>
+    </ScalarVariable>
+    <ScalarVariable name="gain_error_i_b" valueReference="48" description="Relative gain error of the i_b sensor" causality="parameter" variability="fixed" initial="exact">
+      <Real start="0" min="-0.5" max="0.5"/>
+    </ScalarVariable>
+    <ScalarVariable name="gain_error_i_c" valueReference="49" description="Relative gain error of the i_c sensor" causality="parameter" variability="fixed" initial="exact">
+      <Real start="0" min="-0.5" max="0.5"/>
+    </ScalarVariable>
+    <ScalarVariable name="gain_error_v_a" valueReference="50" description="Relative gain error of the v_a sensor" causality="parameter" variability="fixed" initial="exact">
+      <Real start="0" min="-0.5" max="0.5"/>
+    </ScalarVariable>
+    <ScalarVariable name="gain_error_v_b" valueReference="51" description="Relative gain error of the v_b sensor" causality="parameter" variability="fixed" initial="exact">
+      <Real start="0" min="-0.5" max="0.5"/>
+    </ScalarVariable>
+    <ScalarVariable name="gain_error_v_c" valueReference="52" description="Relative gain error of the v_c sensor" causality="parameter" variability="fixed" initial="exact">
+      <Real start="0" min="-0.5" max="0.5"/>
+    </ScalarVariable>
+    <ScalarVariable name="gain_error_i_dc" valueReference="53" description="Relative gain error of the i_dc sensor" causality="parameter" variability="fixed" initial="exact">
+      <Real start="0" min="-0.5" max="0.5"/>
+    </ScalarVariable>
+    <ScalarVariable name="offset_i_a" valueReference="54" description="Offset of the i_a sensor, added after the gain error and before the noise" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="A" start="0" min="-100" max="100"/>
+    </ScalarVariable>
+    <ScalarVariable name="offset_i_b" valueReference="55" description="Offset of the i_b sensor" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="A" start="0" min="-100" max="100"/>
+    </ScalarVariable>
+    <ScalarVariable name="offset_i_c" valueReference="56" description="Offset of the i_c sensor" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="A" start="0" min="-100" max="100"/>
+    </ScalarVariable>
+    <ScalarVariable name="offset_v_a" valueReference="57" description="Offset of the v_a sensor" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="V" start="0" min="-2000" max="2000"/>
+    </ScalarVariable>
+    <ScalarVariable name="offset_v_b" valueReference="58" description="Offset of the v_b sensor" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="V" start="0" min="-2000" max="2000"/>
+    </ScalarVariable>
+    <ScalarVariable name="offset_v_c" valueReference="59" description="Offset of the v_c sensor" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="V" start="0" min="-2000" max="2000"/>
+    </ScalarVariable>
+    <ScalarVariable name="offset_i_dc" valueReference="60" description="Offset of the i_dc sensor" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="A" start="0" min="-100" max="100"/>
+    </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
@@ -217,13 +259,13 @@
       <Unknown index="38" dependencies=""/>
     </Outputs>
     <InitialUnknowns>
-      <Unknown index="25" dependencies=""/>
-      <Unknown index="26" dependencies=""/>
-      <Unknown index="27" dependencies=""/>
-      <Unknown index="28" dependencies=""/>
-      <Unknown index="29" dependencies=""/>
-      <Unknown index="30" dependencies=""/>
-      <Unknown index="31" dependencies=""/>
+      <Unknown index="25" dependencies="42 44 45 47 55"/>
+      <Unknown index="26" dependencies="42 44 45 47 56"/>
+      <Unknown index="27" dependencies="42 44 45 47 57"/>
+      <Unknown index="28" dependencies="43 44 46 47 58"/>
+      <Unknown index="29" dependencies="43 44 46 47 59"/>
+      <Unknown index="30" dependencies="43 44 46 47 60"/>
+      <Unknown index="31" dependencies="42 44 45 47 61"/>
       <Unknown index="32" dependencies="17"/>
       <Unknown index="33" dependencies=""/>
       <Unknown index="34" dependencies=""/>

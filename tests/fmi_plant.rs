@@ -230,6 +230,46 @@ fn the_cable_resistance_is_tunable_after_initialization_and_applies_from_the_nex
     expect_error(&b, st, &["R_c", "minimum"], "fmi2SetReal(R_c = -1)");
 }
 
+/// T_break is tunable like R_c: a rotor held at standstill by a large T_break against the
+/// motor's torque stays there; lowered below |T_e − load_torque| during the run, it breaks away
+/// at the next step. Fixed parameters (the sensor calibration among them) still refuse a change.
+#[test]
+fn the_breakaway_torque_is_tunable_and_a_held_rotor_breaks_away_from_the_next_step() {
+    use std::f64::consts::{FRAC_PI_2, TAU};
+    let fmu = open_plant();
+    let (t_break, speed, theta, torque) =
+        (vr(&fmu, "T_break"), vr(&fmu, "speed"), vr(&fmu, "theta_e"), vr(&fmu, "torque"));
+    let mut s = ready_with(&fmu, "held", &[("T_break", 200.0)]);
+    // m on the rotor's q axis (theta0 = 0.3 rad + 90°): the torque builds up to tens of N·m
+    let q = 0.3 + FRAC_PI_2;
+    let m = [0.8 * q.cos(), 0.8 * (q - TAU / 3.0).cos(), 0.8 * (q + TAU / 3.0).cos()];
+    let inputs = Inputs::of(&fmu);
+    let hold = |s: &mut Slave, _: f64| inputs.set(s, m, 0.2);
+    let t = run(&mut s, 0.0, H, 2000, hold, |s, t| {
+        assert_eq!((get_real(s, speed), get_real(s, theta)), (0.0, 0.3), "t = {t}: T_break = 200 N·m let go");
+    });
+    let t_e = get_real(&mut s, torque);
+    assert!(t_e > 20.0 && t_e < 200.0, "T_e = {t_e} N·m");
+    // lowered below T_e: stored at once, applied by the next step
+    set_reals(&mut s, &[t_break], &[0.5 * t_e]);
+    assert_eq!(get_real(&mut s, t_break), 0.5 * t_e);
+    assert_eq!(get_real(&mut s, speed), 0.0, "not yet stepped");
+    let t = run(&mut s, t, H, 1, hold, nothing);
+    let n = get_real(&mut s, speed);
+    assert!(n > 0.0, "the step after T_break was lowered: speed {n} rpm");
+    run(&mut s, t, H, 500, hold, nothing);
+    assert!(get_real(&mut s, speed) > n, "the rotor accelerates");
+    // out of its range it is refused like any parameter
+    let st = s.set_real(&[t_break], &[-1.0]);
+    expect_error(&s, st, &["T_break", "minimum"], "fmi2SetReal(T_break = -1)");
+    assert_eq!(get_real(&mut s, t_break), 0.5 * t_e);
+    // fixed parameters still refuse a change during the run
+    for (p, v) in [("k_pump", 0.02), ("J", 0.1), ("gain_error_i_a", 0.01), ("offset_v_b", 1.0)] {
+        let st = s.set_real(&[vr(&fmu, p)], &[v]);
+        expect_error(&s, st, &[p, "fixed parameter"], &format!("fmi2SetReal({p}) after initialization"));
+    }
+}
+
 #[test]
 fn nan_and_infinity_are_refused_on_inputs_and_parameters() {
     let fmu = open_plant();

@@ -1,6 +1,7 @@
 //! The built CsiPmsmPlant FMU with the issue-10 capabilities: the switched CSI
 //! (`inverter_model = 1`), the 6-pulse rectifier (`rectifier_model = 1`) and the sensor model
-//! (`noise_i`, `noise_v`, `adc_bits`), loaded with libloading as an importer would.
+//! (`gain_error_*`, `offset_*`, `noise_i`, `noise_v`, `adc_bits`), loaded with libloading as an
+//! importer would.
 //!
 //! Needs target/fmu/CsiPmsmPlant.fmu (`cargo run --release -- build`; `CSIFOC_FMU_DIR`
 //! points elsewhere). The switched plant's speed is measured by `csifoc bench`, not here.
@@ -122,6 +123,124 @@ fn switched_fmu_follows_the_averaged_fmu_for_both_cables() {
             let err = ca.iter().zip(&cb).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max) / (hi - lo);
             println!("cable_model {cable} {name}: switched vs averaged {err:.2e} of range");
             assert!(err < 5e-3, "cable_model {cable} {name}: {err:.3e} of range");
+        }
+    }
+}
+
+/// A distinct gain error and offset on every measured channel, in [`REAL_OUTPUTS`] order
+/// (i_a, i_b, i_c, v_a, v_b, v_c, i_dc): (gain error name, g, offset name, o).
+const CALIBRATION: [(&str, f64, &str, f64); 7] = [
+    ("gain_error_i_a", 0.011, "offset_i_a", 0.13),
+    ("gain_error_i_b", -0.023, "offset_i_b", -0.27),
+    ("gain_error_i_c", 0.037, "offset_i_c", 0.31),
+    ("gain_error_v_a", -0.041, "offset_v_a", -1.9),
+    ("gain_error_v_b", 0.052, "offset_v_b", 2.3),
+    ("gain_error_v_c", -0.067, "offset_v_c", -3.7),
+    ("gain_error_i_dc", 0.073, "offset_i_dc", 0.43),
+];
+
+/// The 14 parameters of [`CALIBRATION`], by name.
+fn calibration() -> Vec<(&'static str, f64)> {
+    CALIBRATION.iter().flat_map(|&(g_name, g, o_name, o)| [(g_name, g), (o_name, o)]).collect()
+}
+
+/// The documented ADC: q = fs/2^(bits−1), x ↦ q·clamp(round(x/q), −2^(bits−1), 2^(bits−1) − 1).
+fn adc(x: f64, fs: f64, bits: u32) -> f64 {
+    let half = f64::from(2u32.pow(bits - 1));
+    let q = fs / half;
+    (x / q).round().clamp(-half, half - 1.0) * q
+}
+
+/// Full scale of the ADC of measured output `j` ([`REAL_OUTPUTS`] order): v_a..v_c are
+/// voltages (the default v_fs), the others currents (the default i_fs).
+fn full_scale(j: usize) -> f64 {
+    if (3..6).contains(&j) { 1000.0 } else { 50.0 }
+}
+
+#[test]
+fn sensor_gain_errors_and_offsets_give_gain_times_truth_plus_offset_bit_for_bit_and_leave_the_truth_alone() {
+    let fmu = open_plant();
+    let vrs = output_vrs(&fmu);
+    let m_limited = vr(&fmu, "m_limited");
+    for cable in [0, 1] {
+        // In initialization mode the plant is at rest (x = 0): the measurements are the offsets.
+        let mut init = instantiate(&fmu, "init");
+        let st = init.enter_initialization_mode();
+        assert_ok(&init, st, "fmi2EnterInitializationMode");
+        for (p, v) in calibration() {
+            set_reals(&mut init, &[vr(&fmu, p)], &[v]);
+        }
+        let initial = get_reals(&mut init, &vrs);
+        for (j, &(_, _, _, o)) in CALIBRATION.iter().enumerate() {
+            assert_eq!(initial[j].to_bits(), o.to_bits(), "initialization mode: {}", REAL_OUTPUTS[j]);
+        }
+        let mut clean = ready_at(&fmu, "clean", 0.0, &[], &[("cable_model", cable)]);
+        let mut sensed = ready_at(&fmu, "calibrated", 0.0, &calibration(), &[("cable_model", cable)]);
+        let inputs = Inputs::of(&fmu);
+        let mut t = 0.0;
+        for k in 0..=3000 {
+            let (x, y) = (get_reals(&mut clean, &vrs), get_reals(&mut sensed, &vrs));
+            for (j, &(_, g, _, o)) in CALIBRATION.iter().enumerate() {
+                // y = (1 + g)·x + o
+                let want = (1.0 + g) * x[j] + o;
+                assert_eq!(y[j].to_bits(), want.to_bits(), "cable {cable} step {k}: {}", REAL_OUTPUTS[j]);
+            }
+            assert_eq!(bits(&y[7..]), bits(&x[7..]), "cable {cable} step {k}: the truth outputs moved");
+            let limited = |s: &mut Slave| {
+                let mut b = [false];
+                let st = s.get_boolean(&[m_limited], &mut b);
+                assert_ok(s, st, "fmi2GetBoolean(m_limited)");
+                b[0]
+            };
+            assert_eq!(limited(&mut clean), limited(&mut sensed), "cable {cable} step {k}: m_limited");
+            for s in [&mut clean, &mut sensed] {
+                drive(inputs, 0.0)(s, t);
+                let st = s.do_step(t, H);
+                assert_ok(s, st, "fmi2DoStep");
+            }
+            t += H;
+        }
+        let speed = vrs[8];
+        assert!(get_real(&mut clean, speed) > 10.0, "cable {cable}: the drive never turned the rotor");
+    }
+}
+
+#[test]
+fn with_noise_and_an_adc_each_measurement_is_the_adc_of_gain_times_truth_plus_offset_plus_the_same_noise() {
+    let fmu = open_plant();
+    let vrs = output_vrs(&fmu);
+    const BITS: i32 = 16; // codes of 1.5 mA and 31 mV: a gain or offset in the wrong place moves them
+    for cable in [0, 1] {
+        let seed = [("noise_seed", 9), ("cable_model", cable)];
+        let mut clean = ready_at(&fmu, "clean", 0.0, &[], &seed[1..]);
+        let mut noisy = ready_at(&fmu, "noisy", 0.0, &NOISE, &seed);
+        let mut sensed = ready_at(
+            &fmu,
+            "calibrated noisy ADC",
+            0.0,
+            &[&NOISE[..], &calibration()].concat(),
+            &[seed[0], seed[1], ("adc_bits", BITS)],
+        );
+        let inputs = Inputs::of(&fmu);
+        let mut t = 0.0;
+        for k in 0..=2000 {
+            let (x, xn, y) = (get_reals(&mut clean, &vrs), get_reals(&mut noisy, &vrs), get_reals(&mut sensed, &vrs));
+            for (j, &(_, g, _, o)) in CALIBRATION.iter().enumerate() {
+                // σ·n from the error-free noisy instance (the same stream), exact to an ulp of x:
+                // far below a code, so the ADC's code is exact
+                let sigma_n = xn[j] - x[j];
+                // y = ADC((1 + g)·x + o + σ·n)
+                let want = adc((1.0 + g) * x[j] + o + sigma_n, full_scale(j), BITS as u32);
+                assert_eq!(y[j].to_bits(), want.to_bits(), "cable {cable} step {k}: {}", REAL_OUTPUTS[j]);
+                assert!(sigma_n != 0.0, "cable {cable} step {k}: {} carries no noise", REAL_OUTPUTS[j]);
+            }
+            assert_eq!(bits(&y[7..]), bits(&x[7..]), "cable {cable} step {k}: the truth outputs moved");
+            for s in [&mut clean, &mut noisy, &mut sensed] {
+                drive(inputs, 0.0)(s, t);
+                let st = s.do_step(t, H);
+                assert_ok(s, st, "fmi2DoStep");
+            }
+            t += H;
         }
     }
 }

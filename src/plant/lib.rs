@@ -1,8 +1,8 @@
 //! The CSI-fed PMSM drive plant of docs/design.md §2–3: diode rectifier (constant or 6-pulse) and
 //! H-bridge, DC link, current-source inverter (averaged, or switched with space-vector
 //! modulation), output filter, long cable (series or one π section), surface PMSM and pump
-//! load with breakaway (a stick/slip regime), and the sensors of the measured outputs (noise,
-//! ADC). The averaged CSI is integrated with an exponential RK4 scheme that propagates the
+//! load with breakaway (a stick/slip regime), and the sensors of the measured outputs (gain
+//! error and offset, noise, ADC). The averaged CSI is integrated with an exponential RK4 scheme that propagates the
 //! linear filter/cable network exactly, the switched CSI with classic RK4 pieces cut at every
 //! switching-segment boundary; both resolve the stick/slip and diode events inside their
 //! steps.

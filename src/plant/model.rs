@@ -34,7 +34,7 @@
 
 use super::network::{Block, EtdCoeffs, network_matrix, network_size};
 use super::params::{CableModel, InverterModel, PlantError, PlantParams, RectifierModel};
-use super::sensors::{Channel, gaussian, measure};
+use super::sensors::{Calibration, Channel, gaussian, measure};
 use super::state::{I_DC, IM_A, IM_B, IS_A, IS_B, PSI_A, PSI_B, PlantState, THETA, V_A, V_B, VM_A, VM_B, W_M};
 use super::switching::{Dwell, SEGMENTS, Switching};
 use serde::{Deserialize, Serialize};
@@ -947,9 +947,28 @@ impl Plant {
         Ok(plant)
     }
 
-    /// The parameters the plant was built with (and `R_c` as last set).
+    /// The parameters the plant was built with (and the tunable `R_c`, `T_break` as last set).
     pub fn params(&self) -> &PlantParams {
         &self.params
+    }
+
+    /// Change the breakaway torque `T_break` (N·m) from the next step on — a pump freeing
+    /// itself or seizing. The state is kept; stick or slip is decided again at the next step's
+    /// start with the new value, so a rotor held at standstill breaks away there when
+    /// |T_e − load_torque| exceeds it. Refused, leaving the plant unchanged, when the
+    /// parameter set with it would be.
+    pub fn set_breakaway_torque(&mut self, t_break: f64) -> Result<(), PlantError> {
+        if t_break == self.params.t_break {
+            return Ok(());
+        }
+        let params = PlantParams { t_break, ..self.params.clone() };
+        params.validate()?;
+        self.params = params;
+        // only the mechanics' coefficient changes: the network and its exponentials stay
+        if let Some(data) = self.derived.0.as_deref_mut() {
+            data.c.t_break = t_break;
+        }
+        Ok(())
     }
 
     /// Change the cable resistance `R_c` (Ω) from the next step on — a cable warming up in
@@ -1106,24 +1125,31 @@ impl Plant {
     }
 
     /// Outputs from the state only (no direct feedthrough from the inputs), the measurements
-    /// i_a … v_c, i_dc through the sensors: noise of standard deviation `noise_i`, `noise_v`
-    /// (sample [`Plant::sample`] of each channel), then the `adc_bits` ADC over ±`i_fs`,
-    /// ±`v_fs` (`sensors.rs`). The true quantities (theta_e, speed, torque, i_d, i_q), v_dc
-    /// and m_limited are exact.
+    /// i_a … v_c, i_dc through the sensors, y = ADC((1 + g)·x + o + σ·n) per channel: the
+    /// channel's `gain_error_*` g and `offset_*` o, noise of standard deviation `noise_i`,
+    /// `noise_v` (sample [`Plant::sample`] of each channel), then the `adc_bits` ADC over
+    /// ±`i_fs`, ±`v_fs` (`sensors.rs`). The true quantities (theta_e, speed, torque, i_d,
+    /// i_q), v_dc and m_limited are exact.
     pub fn outputs(&self) -> PlantOutputs {
         let o = self.ideal_outputs();
         let p = &self.params;
         let (seed, sample, bits) = (p.noise_seed, self.state.sample, p.adc_bits);
-        let current = |x: f64, ch: Channel| measure(x, p.noise_i, || gaussian(seed, sample, ch), p.i_fs, bits);
-        let voltage = |x: f64, ch: Channel| measure(x, p.noise_v, || gaussian(seed, sample, ch), p.v_fs, bits);
+        let cal = |gain_error, offset| Calibration { gain_error, offset };
+        // y = ADC((1 + g)·x + o + σ·n)
+        let current = |x: f64, ch: Channel, cal: Calibration| {
+            measure(x, cal, p.noise_i, || gaussian(seed, sample, ch), p.i_fs, bits)
+        };
+        let voltage = |x: f64, ch: Channel, cal: Calibration| {
+            measure(x, cal, p.noise_v, || gaussian(seed, sample, ch), p.v_fs, bits)
+        };
         PlantOutputs {
-            i_a: current(o.i_a, Channel::IA),
-            i_b: current(o.i_b, Channel::IB),
-            i_c: current(o.i_c, Channel::IC),
-            v_a: voltage(o.v_a, Channel::VA),
-            v_b: voltage(o.v_b, Channel::VB),
-            v_c: voltage(o.v_c, Channel::VC),
-            i_dc: current(o.i_dc, Channel::IDc),
+            i_a: current(o.i_a, Channel::IA, cal(p.gain_error_i_a, p.offset_i_a)),
+            i_b: current(o.i_b, Channel::IB, cal(p.gain_error_i_b, p.offset_i_b)),
+            i_c: current(o.i_c, Channel::IC, cal(p.gain_error_i_c, p.offset_i_c)),
+            v_a: voltage(o.v_a, Channel::VA, cal(p.gain_error_v_a, p.offset_v_a)),
+            v_b: voltage(o.v_b, Channel::VB, cal(p.gain_error_v_b, p.offset_v_b)),
+            v_c: voltage(o.v_c, Channel::VC, cal(p.gain_error_v_c, p.offset_v_c)),
+            i_dc: current(o.i_dc, Channel::IDc, cal(p.gain_error_i_dc, p.offset_i_dc)),
             ..o
         }
     }

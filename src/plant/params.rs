@@ -71,6 +71,16 @@ pub mod ranges {
     pub const V_FS: (f64, f64) = (1e-3, 1e7);
     /// `noise_seed` (–): seed of the measurement noise.
     pub const NOISE_SEED: (f64, f64) = (0.0, 2_147_483_647.0);
+    /// `gain_error_i_a`, `gain_error_i_b`, `gain_error_i_c`, `gain_error_v_a`, `gain_error_v_b`,
+    /// `gain_error_v_c`, `gain_error_i_dc` (–): relative gain error of a sensor channel
+    /// (0.02 = +2 %), up to ±50 %.
+    pub const GAIN_ERROR: (f64, f64) = (-0.5, 0.5);
+    /// `offset_i_a`, `offset_i_b`, `offset_i_c`, `offset_i_dc` (A): offset of a current sensor,
+    /// up to twice the default `i_fs`.
+    pub const OFFSET_I: (f64, f64) = (-100.0, 100.0);
+    /// `offset_v_a`, `offset_v_b`, `offset_v_c` (V): offset of a voltage sensor, up to twice the
+    /// default `v_fs`.
+    pub const OFFSET_V: (f64, f64) = (-2000.0, 2000.0);
 }
 
 /// Largest accepted `h_max` (s): coarser internal steps cannot resolve the cable dynamics.
@@ -243,6 +253,34 @@ pub struct PlantParams {
     pub v_fs: f64,
     /// `noise_seed` (–): seed of the measurement noise.
     pub noise_seed: u32,
+    /// `gain_error_i_a` (–): relative gain error of the i_a sensor (0.02 = +2 %).
+    pub gain_error_i_a: f64,
+    /// `gain_error_i_b` (–): relative gain error of the i_b sensor.
+    pub gain_error_i_b: f64,
+    /// `gain_error_i_c` (–): relative gain error of the i_c sensor.
+    pub gain_error_i_c: f64,
+    /// `gain_error_v_a` (–): relative gain error of the v_a sensor.
+    pub gain_error_v_a: f64,
+    /// `gain_error_v_b` (–): relative gain error of the v_b sensor.
+    pub gain_error_v_b: f64,
+    /// `gain_error_v_c` (–): relative gain error of the v_c sensor.
+    pub gain_error_v_c: f64,
+    /// `gain_error_i_dc` (–): relative gain error of the i_dc sensor.
+    pub gain_error_i_dc: f64,
+    /// `offset_i_a` (A): offset of the i_a sensor.
+    pub offset_i_a: f64,
+    /// `offset_i_b` (A): offset of the i_b sensor.
+    pub offset_i_b: f64,
+    /// `offset_i_c` (A): offset of the i_c sensor.
+    pub offset_i_c: f64,
+    /// `offset_v_a` (V): offset of the v_a sensor.
+    pub offset_v_a: f64,
+    /// `offset_v_b` (V): offset of the v_b sensor.
+    pub offset_v_b: f64,
+    /// `offset_v_c` (V): offset of the v_c sensor.
+    pub offset_v_c: f64,
+    /// `offset_i_dc` (A): offset of the i_dc sensor.
+    pub offset_i_dc: f64,
 }
 
 impl Default for PlantParams {
@@ -277,6 +315,20 @@ impl Default for PlantParams {
             i_fs: 50.0,
             v_fs: 1000.0,
             noise_seed: 0,
+            gain_error_i_a: 0.0,
+            gain_error_i_b: 0.0,
+            gain_error_i_c: 0.0,
+            gain_error_v_a: 0.0,
+            gain_error_v_b: 0.0,
+            gain_error_v_c: 0.0,
+            gain_error_i_dc: 0.0,
+            offset_i_a: 0.0,
+            offset_i_b: 0.0,
+            offset_i_c: 0.0,
+            offset_v_a: 0.0,
+            offset_v_b: 0.0,
+            offset_v_c: 0.0,
+            offset_i_dc: 0.0,
         }
     }
 }
@@ -447,6 +499,16 @@ fn describe(name: &str) -> (&'static str, &'static str, &'static str) {
             "the ADC resolution",
             "set adc_bits to 0 for ideal measurements (the default) or to the ADC's bits (e.g. 12)",
         ),
+        "gain_error_i_a" | "gain_error_i_b" | "gain_error_i_c" | "gain_error_v_a" | "gain_error_v_b"
+        | "gain_error_v_c" | "gain_error_i_dc" => {
+            ("", "the sensor's relative gain error", "set it to 0 for an exact gain (the default), e.g. 0.02 for +2 %")
+        }
+        "offset_i_a" | "offset_i_b" | "offset_i_c" | "offset_i_dc" => {
+            ("A", "the current sensor's offset", "set it to 0 for no offset (the default)")
+        }
+        "offset_v_a" | "offset_v_b" | "offset_v_c" => {
+            ("V", "the voltage sensor's offset", "set it to 0 for no offset (the default)")
+        }
         _ => ("", "the parameter", "check the parameter table in docs/design.md §3"),
     }
 }
@@ -535,7 +597,7 @@ impl std::error::Error for PlantError {}
 
 impl PlantParams {
     /// Real parameters with their FMU names and accepted ranges, in table order.
-    fn reals(&self) -> [(&'static str, f64, (f64, f64)); 22] {
+    fn reals(&self) -> [(&'static str, f64, (f64, f64)); 36] {
         [
             ("R_s", self.r_s, ranges::R_S),
             ("L_s", self.l_s, ranges::L_S),
@@ -559,6 +621,20 @@ impl PlantParams {
             ("noise_v", self.noise_v, ranges::NOISE_V),
             ("i_fs", self.i_fs, ranges::I_FS),
             ("v_fs", self.v_fs, ranges::V_FS),
+            ("gain_error_i_a", self.gain_error_i_a, ranges::GAIN_ERROR),
+            ("gain_error_i_b", self.gain_error_i_b, ranges::GAIN_ERROR),
+            ("gain_error_i_c", self.gain_error_i_c, ranges::GAIN_ERROR),
+            ("gain_error_v_a", self.gain_error_v_a, ranges::GAIN_ERROR),
+            ("gain_error_v_b", self.gain_error_v_b, ranges::GAIN_ERROR),
+            ("gain_error_v_c", self.gain_error_v_c, ranges::GAIN_ERROR),
+            ("gain_error_i_dc", self.gain_error_i_dc, ranges::GAIN_ERROR),
+            ("offset_i_a", self.offset_i_a, ranges::OFFSET_I),
+            ("offset_i_b", self.offset_i_b, ranges::OFFSET_I),
+            ("offset_i_c", self.offset_i_c, ranges::OFFSET_I),
+            ("offset_v_a", self.offset_v_a, ranges::OFFSET_V),
+            ("offset_v_b", self.offset_v_b, ranges::OFFSET_V),
+            ("offset_v_c", self.offset_v_c, ranges::OFFSET_V),
+            ("offset_i_dc", self.offset_i_dc, ranges::OFFSET_I),
         ]
     }
 
@@ -569,7 +645,8 @@ impl PlantParams {
     /// (≤ 0 with `cable_model = 1`); `pole_pairs` = 0; any value outside [`ranges`];
     /// `h_max` > [`H_MAX_LIMIT`]; an `h_max` with which the explicit couplings would be
     /// unstable (at the internal step the plant takes); `T_sw`, `noise_i`, `noise_v`, `i_fs`,
-    /// `v_fs`, `adc_bits` outside [`ranges`] (`noise_i`, `noise_v` ≥ 0; `T_sw`, `i_fs`, `v_fs` > 0).
+    /// `v_fs`, `adc_bits`, the sensors' `gain_error_*` and `offset_*` outside [`ranges`]
+    /// (`noise_i`, `noise_v` ≥ 0; `T_sw`, `i_fs`, `v_fs` > 0).
     pub fn validate(&self) -> Result<(), PlantError> {
         for (name, value, _) in self.reals() {
             if !value.is_finite() {

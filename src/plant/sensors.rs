@@ -1,4 +1,5 @@
-//! The measurement chain of the surface outputs (i_a, i_b, i_c, v_a, v_b, v_c, i_dc):
+//! The measurement chain of the surface outputs (i_a, i_b, i_c, v_a, v_b, v_c, i_dc): per
+//! channel y = ADC((1 + g)·x + o + σ·n) — the channel's gain error g and offset o, then
 //! additive Gaussian noise, then a bipolar ADC. Never applied to the state or to the truth
 //! outputs.
 //!
@@ -8,7 +9,7 @@
 //! [0, 1), and one standard normal sample √(−2 ln u₁)·cos(2π u₂) (Box–Muller, through the
 //! pure-Rust libm so every platform computes the same bits).
 //!
-//! Owns: the generator, [`Channel`], [`quantize`]. Must not touch: the state equations,
+//! Owns: the generator, [`Channel`], [`Calibration`], [`quantize`], [`measure`]. Must not touch: the state equations,
 //! FMI.
 
 use std::f64::consts::TAU;
@@ -67,8 +68,29 @@ pub(super) fn quantize(x: f64, fs: f64, bits: u32) -> f64 {
     (x / q).round().clamp(-half_codes, half_codes - 1.0) * q
 }
 
-/// One measurement: x + σ·n (σ > 0 only, so σ = 0 leaves x's bits alone), then the ADC.
-pub(super) fn measure(x: f64, sigma: f64, noise: impl FnOnce() -> f64, fs: f64, bits: u32) -> f64 {
-    let noisy = if sigma > 0.0 { x + sigma * noise() } else { x };
+/// The static error of one sensor channel: gain error g (0.02 = +2 %) and offset o, in the
+/// channel's unit.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) struct Calibration {
+    /// g (–).
+    pub gain_error: f64,
+    /// o (A or V).
+    pub offset: f64,
+}
+
+impl Calibration {
+    /// (1 + g)·x + o, each term only where it is not zero, so g = o = 0 leaves x's bits alone
+    /// (−0.0 + 0.0 would be +0.0).
+    fn apply(self, x: f64) -> f64 {
+        let scaled = if self.gain_error != 0.0 { (1.0 + self.gain_error) * x } else { x };
+        if self.offset != 0.0 { scaled + self.offset } else { scaled }
+    }
+}
+
+/// One measurement y = ADC((1 + g)·x + o + σ·n): gain error and offset first, then the noise
+/// (σ > 0 only, so σ = 0 leaves the bits alone), then the ADC.
+pub(super) fn measure(x: f64, cal: Calibration, sigma: f64, noise: impl FnOnce() -> f64, fs: f64, bits: u32) -> f64 {
+    let calibrated = cal.apply(x);
+    let noisy = if sigma > 0.0 { calibrated + sigma * noise() } else { calibrated };
     quantize(noisy, fs, bits)
 }

@@ -646,6 +646,38 @@ fn the_rotor_breaks_away_only_when_the_net_torque_exceeds_t_break_in_its_directi
 }
 
 #[test]
+fn a_rotor_held_by_a_large_t_break_breaks_away_at_the_next_step_once_it_is_lowered() {
+    for model in [CableModel::Series, CableModel::Pi] {
+        let params = PlantParams { t_break: 200.0, ..params_with(model) };
+        let q_axis = params.theta0 + 0.5 * PI;
+        let mut plant = Plant::new(params.clone()).unwrap();
+        // m on the q axis: T_e builds up to tens of N·m, far below T_break = 200 N·m
+        let drive = inputs_at(0.8, q_axis, 0.2, 0.0);
+        for _ in 0..2000 {
+            plant.step(&drive, 1e-4);
+            assert_eq!((plant.outputs().speed, plant.outputs().theta_e), (0.0, params.theta0), "{model:?}");
+        }
+        let t_e = plant.outputs().torque;
+        assert!(t_e > 20.0, "{model:?}: T_e {t_e}");
+        // refused: the plant is unchanged
+        let before = plant.clone();
+        assert!(plant.set_breakaway_torque(-1.0).unwrap_err().to_string().starts_with("T_break"));
+        assert_eq!(plant, before);
+        // lowered below |T_e − load_torque|: the state is kept, and the next step breaks away
+        plant.set_breakaway_torque(0.5 * t_e).unwrap();
+        assert_eq!((plant.params().t_break, &plant.state), (0.5 * t_e, &before.state));
+        plant.step(&drive, 1e-4);
+        assert!(plant.outputs().speed > 0.0, "{model:?}: {:?}", plant.outputs());
+        // the same as a plant built with that T_break from the same state
+        let mut fresh = Plant::new(PlantParams { t_break: 0.5 * t_e, ..params.clone() }).unwrap();
+        fresh.state = before.state;
+        fresh.step(&drive, 1e-4);
+        assert_eq!(bits(&fresh.outputs()), bits(&plant.outputs()), "{model:?}");
+        assert_eq!(fresh.state, plant.state, "{model:?}");
+    }
+}
+
+#[test]
 fn a_huge_modulation_is_limited_to_the_unit_circle_without_overflow() {
     for model in [CableModel::Series, CableModel::Pi] {
         let mut base = Plant::new(params_with(model)).unwrap();
@@ -890,7 +922,7 @@ fn open_loop_rotating_modulation_drags_rotor_to_synchronous_speed_pi_cable() {
 
 // ---- switched CSI, 6-pulse rectifier, sensors (issue 10) -----------------------------------
 
-use super::sensors::quantize;
+use super::sensors::{Calibration, Channel, gaussian, measure, quantize};
 use super::switching::{ACTIVE, Dwell};
 
 fn switched(cable_model: CableModel) -> PlantParams {
@@ -1213,6 +1245,89 @@ fn sensors_leave_the_truth_outputs_and_the_state_untouched() {
     }
 }
 
+/// `p` with a distinct gain error and offset on every measured channel.
+fn calibrated(p: PlantParams) -> PlantParams {
+    PlantParams {
+        gain_error_i_a: 0.011,
+        gain_error_i_b: -0.023,
+        gain_error_i_c: 0.037,
+        gain_error_v_a: -0.041,
+        gain_error_v_b: 0.052,
+        gain_error_v_c: -0.067,
+        gain_error_i_dc: 0.073,
+        offset_i_a: 0.13,
+        offset_i_b: -0.27,
+        offset_i_c: 0.31,
+        offset_v_a: -1.9,
+        offset_v_b: 2.3,
+        offset_v_c: -3.7,
+        offset_i_dc: 0.43,
+        ..p
+    }
+}
+
+/// Every measured channel as (channel, output, gain error, offset, σ, full scale).
+fn channels(p: &PlantParams, o: &PlantOutputs) -> [(Channel, f64, f64, f64, f64, f64); 7] {
+    [
+        (Channel::IA, o.i_a, p.gain_error_i_a, p.offset_i_a, p.noise_i, p.i_fs),
+        (Channel::IB, o.i_b, p.gain_error_i_b, p.offset_i_b, p.noise_i, p.i_fs),
+        (Channel::IC, o.i_c, p.gain_error_i_c, p.offset_i_c, p.noise_i, p.i_fs),
+        (Channel::VA, o.v_a, p.gain_error_v_a, p.offset_v_a, p.noise_v, p.v_fs),
+        (Channel::VB, o.v_b, p.gain_error_v_b, p.offset_v_b, p.noise_v, p.v_fs),
+        (Channel::VC, o.v_c, p.gain_error_v_c, p.offset_v_c, p.noise_v, p.v_fs),
+        (Channel::IDc, o.i_dc, p.gain_error_i_dc, p.offset_i_dc, p.noise_i, p.i_fs),
+    ]
+}
+
+#[test]
+fn each_measurement_is_the_adc_of_gain_times_truth_plus_offset_plus_noise_bit_for_bit() {
+    for model in [CableModel::Series, CableModel::Pi] {
+        for (noise_i, noise_v, adc_bits) in [(0.0, 0.0, 0), (0.2, 1.5, 0), (0.2, 1.5, 12)] {
+            let p = calibrated(PlantParams { cable_model: model, ..noisy(noise_i, noise_v, adc_bits, 5) });
+            let mut clean = Plant::new(params_with(model)).unwrap();
+            let mut sensed = Plant::new(p.clone()).unwrap();
+            let check = |sensed: &Plant, clean: &Plant, k: usize| {
+                let (x, y) = (clean.outputs(), sensed.outputs());
+                for ((ch, x, g, o, sigma, fs), (_, y, ..)) in channels(&p, &x).into_iter().zip(channels(&p, &y)) {
+                    let n = gaussian(p.noise_seed, sensed.sample(), ch);
+                    // y = ADC((1 + g)·x + o + σ·n)
+                    let want = quantize((1.0 + g) * x + o + sigma * n, fs, adc_bits);
+                    assert_eq!(y.to_bits(), want.to_bits(), "{model:?} {ch:?} step {k}: {y} vs {want}");
+                }
+                assert_eq!(bits(&y)[7..], bits(&x)[7..], "{model:?} step {k}: the truth outputs moved");
+            };
+            check(&sensed, &clean, 0); // the initial outputs: x = 0, y = ADC(o + σ·n)
+            let mut k = 0;
+            drag_run(&mut clean, 1e-4, 0.1, 0.5, |_, clean, inputs| {
+                sensed.step(inputs, 1e-4);
+                k += 1;
+                assert_eq!(sensed.state, clean.state, "{model:?} step {k}");
+                check(&sensed, clean, k);
+            });
+        }
+    }
+}
+
+#[test]
+fn zero_gain_errors_and_offsets_leave_every_bit_of_the_measurements_alone() {
+    // the calibration is skipped where it is 0: −0.0 + 0.0 would be +0.0
+    let none = Calibration { gain_error: 0.0, offset: 0.0 };
+    for x in [-0.0, 0.0, 1e-300, -3.7, f64::MAX] {
+        assert_eq!(measure(x, none, 0.0, || unreachable!("σ = 0 draws no noise"), 50.0, 0).to_bits(), x.to_bits());
+    }
+    let negative_zero = Calibration { gain_error: -0.0, offset: -0.0 };
+    assert_eq!(measure(-0.0, negative_zero, 0.0, || 0.0, 50.0, 0).to_bits(), (-0.0f64).to_bits());
+    // one calibrated channel moves only its own output
+    let mut plain = Plant::new(PlantParams::default()).unwrap();
+    let mut one = Plant::new(PlantParams { offset_v_b: 2.0, ..PlantParams::default() }).unwrap();
+    drag_run(&mut plain, 1e-4, 0.05, 0.0, |_, plain, inputs| {
+        one.step(inputs, 1e-4);
+        let (a, b) = (bits(&plain.outputs()), bits(&one.outputs()));
+        assert_eq!((a[..4].to_vec(), a[5..].to_vec()), (b[..4].to_vec(), b[5..].to_vec()));
+        assert_eq!(one.outputs().v_b, plain.outputs().v_b + 2.0);
+    });
+}
+
 #[test]
 fn the_adc_quantizes_to_full_scale_over_half_the_codes_and_clamps() {
     let q = 50.0 / 128.0; // 8 bits over ±50
@@ -1262,6 +1377,13 @@ fn new_switches_and_sensor_parameters_are_validated_with_messages_naming_them() 
         ("i_fs", |p| p.i_fs = 0.0),
         ("v_fs", |p| p.v_fs = 1e9),
         ("adc_bits", |p| p.adc_bits = 25),
+        ("gain_error_i_a", |p| p.gain_error_i_a = 0.51),
+        ("gain_error_v_c", |p| p.gain_error_v_c = -0.51),
+        ("gain_error_i_dc", |p| p.gain_error_i_dc = f64::NAN),
+        ("offset_i_b", |p| p.offset_i_b = -100.5),
+        ("offset_i_dc", |p| p.offset_i_dc = 100.5),
+        ("offset_v_a", |p| p.offset_v_a = 2000.5),
+        ("offset_v_b", |p| p.offset_v_b = f64::INFINITY),
     ];
     for (name, edit) in cases {
         let mut p = PlantParams::default();

@@ -36,7 +36,7 @@ variables! {
         J = real_parameter(0.08, "kg.m2").min(0.0).max(R::J.1).describe("Rotor plus pump inertia (>= 1e-6 kg.m2)"),
         B = real_parameter(0.005, "N.m.s/rad").min(R::B.0).max(R::B.1).describe("Viscous friction"),
         k_pump = real_parameter(0.011, "N.m.s2/rad2").min(R::K_PUMP.0).max(R::K_PUMP.1).describe("Pump load coefficient: T = k_pump w|w|"),
-        T_break = real_parameter(2.2, "N.m").min(R::T_BREAK.0).max(R::T_BREAK.1).describe("Breakaway (Coulomb) friction torque"),
+        T_break = real_parameter(2.2, "N.m").min(R::T_BREAK.0).max(R::T_BREAK.1).tunable().describe("Breakaway (Coulomb) friction torque (tunable: a new value applies from the next fmi2DoStep, where a rotor held at standstill breaks away if |T_e - load_torque| exceeds it)"),
         R_dc = real_parameter(0.1, "Ohm").min(R::R_DC.0).max(R::R_DC.1).describe("DC-link resistance"),
         theta0 = real_parameter(0.3, "rad").min(R::THETA0.0).max(R::THETA0.1).display("deg").describe("Initial electrical rotor angle"),
         cable_model = integer_parameter(0).min(0.0).max(1.0).describe("0: series R-L cable; 1: one pi section"),
@@ -46,13 +46,13 @@ variables! {
         m_c = real_input(0.0, "").describe("CSI modulation, phase c"),
         duty_dc = real_input(0.0, "").min(-1.0).max(1.0).describe("Duty of the asymmetric H-bridge on the DC link"),
         load_torque = real_input(0.0, "N.m").describe("Additional load torque on the shaft"),
-        i_a = real_output("A").initially_depends_on(&[]).describe("Line current into the cable, phase a, after the filter capacitors"),
-        i_b = real_output("A").initially_depends_on(&[]).describe("Line current into the cable, phase b"),
-        i_c = real_output("A").initially_depends_on(&[]).describe("Line current into the cable, phase c"),
-        v_a = real_output("V").initially_depends_on(&[]).describe("Filter capacitor phase voltage, phase a"),
-        v_b = real_output("V").initially_depends_on(&[]).describe("Filter capacitor phase voltage, phase b"),
-        v_c = real_output("V").initially_depends_on(&[]).describe("Filter capacitor phase voltage, phase c"),
-        i_dc = real_output("A").initially_depends_on(&[]).describe("DC-link current"),
+        i_a = real_output("A").initially_depends_on(&["offset_i_a", "noise_i", "noise_seed", "adc_bits", "i_fs"]).describe("Line current into the cable, phase a, after the filter capacitors"),
+        i_b = real_output("A").initially_depends_on(&["offset_i_b", "noise_i", "noise_seed", "adc_bits", "i_fs"]).describe("Line current into the cable, phase b"),
+        i_c = real_output("A").initially_depends_on(&["offset_i_c", "noise_i", "noise_seed", "adc_bits", "i_fs"]).describe("Line current into the cable, phase c"),
+        v_a = real_output("V").initially_depends_on(&["offset_v_a", "noise_v", "noise_seed", "adc_bits", "v_fs"]).describe("Filter capacitor phase voltage, phase a"),
+        v_b = real_output("V").initially_depends_on(&["offset_v_b", "noise_v", "noise_seed", "adc_bits", "v_fs"]).describe("Filter capacitor phase voltage, phase b"),
+        v_c = real_output("V").initially_depends_on(&["offset_v_c", "noise_v", "noise_seed", "adc_bits", "v_fs"]).describe("Filter capacitor phase voltage, phase c"),
+        i_dc = real_output("A").initially_depends_on(&["offset_i_dc", "noise_i", "noise_seed", "adc_bits", "i_fs"]).describe("DC-link current"),
         theta_e = real_output("rad").display("deg").initially_depends_on(&["theta0"]).describe("True electrical rotor angle, wrapped to [-pi, pi) (verification only)"),
         speed = real_output("rpm").initially_depends_on(&[]).describe("True mechanical speed (verification only)"),
         torque = real_output("N.m").initially_depends_on(&[]).describe("Electromagnetic torque (verification only)"),
@@ -69,6 +69,20 @@ variables! {
         i_fs = real_parameter(50.0, "A").min(R::I_FS.0).max(R::I_FS.1).describe("Full scale of the current ADC: it covers [-i_fs, i_fs)"),
         v_fs = real_parameter(1000.0, "V").min(R::V_FS.0).max(R::V_FS.1).describe("Full scale of the voltage ADC: it covers [-v_fs, v_fs)"),
         noise_seed = integer_parameter(0).min(R::NOISE_SEED.0).max(R::NOISE_SEED.1).describe("Seed of the measurement noise (the same seed gives the same noise on every platform)"),
+        gain_error_i_a = real_parameter(0.0, "").min(R::GAIN_ERROR.0).max(R::GAIN_ERROR.1).describe("Relative gain error g of the i_a sensor, i_a = ADC((1 + g) x + offset_i_a + noise) (0.02: +2 %)"),
+        gain_error_i_b = real_parameter(0.0, "").min(R::GAIN_ERROR.0).max(R::GAIN_ERROR.1).describe("Relative gain error of the i_b sensor"),
+        gain_error_i_c = real_parameter(0.0, "").min(R::GAIN_ERROR.0).max(R::GAIN_ERROR.1).describe("Relative gain error of the i_c sensor"),
+        gain_error_v_a = real_parameter(0.0, "").min(R::GAIN_ERROR.0).max(R::GAIN_ERROR.1).describe("Relative gain error of the v_a sensor"),
+        gain_error_v_b = real_parameter(0.0, "").min(R::GAIN_ERROR.0).max(R::GAIN_ERROR.1).describe("Relative gain error of the v_b sensor"),
+        gain_error_v_c = real_parameter(0.0, "").min(R::GAIN_ERROR.0).max(R::GAIN_ERROR.1).describe("Relative gain error of the v_c sensor"),
+        gain_error_i_dc = real_parameter(0.0, "").min(R::GAIN_ERROR.0).max(R::GAIN_ERROR.1).describe("Relative gain error of the i_dc sensor"),
+        offset_i_a = real_parameter(0.0, "A").min(R::OFFSET_I.0).max(R::OFFSET_I.1).describe("Offset of the i_a sensor, added after the gain error and before the noise"),
+        offset_i_b = real_parameter(0.0, "A").min(R::OFFSET_I.0).max(R::OFFSET_I.1).describe("Offset of the i_b sensor"),
+        offset_i_c = real_parameter(0.0, "A").min(R::OFFSET_I.0).max(R::OFFSET_I.1).describe("Offset of the i_c sensor"),
+        offset_v_a = real_parameter(0.0, "V").min(R::OFFSET_V.0).max(R::OFFSET_V.1).describe("Offset of the v_a sensor"),
+        offset_v_b = real_parameter(0.0, "V").min(R::OFFSET_V.0).max(R::OFFSET_V.1).describe("Offset of the v_b sensor"),
+        offset_v_c = real_parameter(0.0, "V").min(R::OFFSET_V.0).max(R::OFFSET_V.1).describe("Offset of the v_c sensor"),
+        offset_i_dc = real_parameter(0.0, "A").min(R::OFFSET_I.0).max(R::OFFSET_I.1).describe("Offset of the i_dc sensor"),
     }
 }
 
@@ -115,7 +129,9 @@ motor current after the motor-end half of C_c.</li>
 <li>Breakaway (stick/slip): at standstill the rotor stays exactly at rest while |T_e &minus; load_torque| &le;
 T_break and breaks away, with T_break opposing it, when the net torque exceeds T_break. Within an internal step
 the friction sign is that of the motion at its start; a zero crossing of the speed ends the step there and stick
-or slip is decided again (a decelerating rotor stops and stays stopped).</li>
+or slip is decided again (a decelerating rotor stops and stays stopped). T_break is tunable: a new value applies from
+the next fmi2DoStep, whose start decides stick or slip with it (a rotor held at standstill breaks away there when
+|T_e &minus; load_torque| exceeds the new T_break).</li>
 </ul>
 <h2>Switched CSI (inverter_model = 1)</h2>
 <ul>
@@ -152,13 +168,16 @@ u<sub>dc</sub> = duty_dc&middot;v<sub>rect</sub>(t) enters the DC link. The inte
 exponential RK4 at the start, middle and end of an internal step; RK4 pieces at theirs; the diode events at the times they
 are tested).</li>
 </ul>
-<h2>Sensors (noise_i, noise_v, adc_bits)</h2>
+<h2>Sensors (gain_error_*, offset_*, noise_i, noise_v, adc_bits)</h2>
 <ul>
 <li>Applied to the measurement outputs i_a, i_b, i_c, v_a, v_b, v_c, i_dc only (never to theta_e, speed, torque, i_d, i_q,
-v_dc, nor to the state): first noise x + &sigma;&middot;n (&sigma; = noise_i for currents, noise_v for voltages), then, with
+v_dc, nor to the state), per channel x: y = ADC((1 + g)&middot;x + o + &sigma;&middot;n). First the channel's gain error
+g = gain_error_x (relative: 0.02 is +2 %, within [&minus;0.5, 0.5]) and offset o = offset_x (within &plusmn;100 A for i_a,
+i_b, i_c, i_dc, &plusmn;2000 V for v_a, v_b, v_c); both default to 0, and a channel with g = o = 0 is bit-identical to a
+sensor without them. Then noise &sigma;&middot;n (&sigma; = noise_i for currents, noise_v for voltages), then, with
 adc_bits = b &gt; 0, a bipolar mid-tread ADC of 2<sup>b</sup> codes over [&minus;fs, fs): q = fs/2<sup>b&minus;1</sup>,
 x &#8614; q&middot;clamp(round(x/q), &minus;2<sup>b&minus;1</sup>, 2<sup>b&minus;1</sup> &minus; 1) (fs = i_fs or v_fs; round half away
-from zero).</li>
+from zero). The plant starts at rest, so the initial measurements (also in initialization mode) are ADC(o + &sigma;&middot;n).</li>
 <li>A new sample per output per communication point: the outputs after the k-th fmi2DoStep carry sample k, the initial
 outputs sample 0. n is standard normal from a counter-based generator: key = SplitMix64(SplitMix64(SplitMix64(noise_seed)
 &oplus; k) &oplus; channel) with channel 0..6 = i_a, i_b, i_c, v_a, v_b, v_c, i_dc; u<sub>1</sub> = (&lfloor;key/2<sup>11</sup>&rfloor;
@@ -174,8 +193,8 @@ pub struct PlantModel {
 }
 
 /// Whether the parameter values in `v` make a valid plant (the checks of the plant's
-/// construction, cross-checks included): what a retuning of `R_c` during the run must pass
-/// ([`Model::retune`]); `Err` says what is wrong.
+/// construction, cross-checks included): what a retuning of `R_c` or `T_break` during the run
+/// must pass ([`Model::retune`]); `Err` says what is wrong.
 pub fn check_parameters(v: &Values) -> Result<(), String> {
     params(v)?.validate().map_err(|e| e.to_string())
 }
@@ -231,7 +250,32 @@ fn params(v: &Values) -> Result<PlantParams, String> {
         i_fs: v.real(i_fs),
         v_fs: v.real(v_fs),
         noise_seed: seed,
+        gain_error_i_a: v.real(gain_error_i_a),
+        gain_error_i_b: v.real(gain_error_i_b),
+        gain_error_i_c: v.real(gain_error_i_c),
+        gain_error_v_a: v.real(gain_error_v_a),
+        gain_error_v_b: v.real(gain_error_v_b),
+        gain_error_v_c: v.real(gain_error_v_c),
+        gain_error_i_dc: v.real(gain_error_i_dc),
+        offset_i_a: v.real(offset_i_a),
+        offset_i_b: v.real(offset_i_b),
+        offset_i_c: v.real(offset_i_c),
+        offset_v_a: v.real(offset_v_a),
+        offset_v_b: v.real(offset_v_b),
+        offset_v_c: v.real(offset_v_c),
+        offset_i_dc: v.real(offset_i_dc),
     })
+}
+
+/// `params` with the tunable parameters `R_c` and `T_break` as set in `v`: what the next step
+/// runs with.
+fn tuned(params: &PlantParams, v: &Values) -> PlantParams {
+    PlantParams { r_c: v.real(PlantVar::R_c), t_break: v.real(PlantVar::T_break), ..params.clone() }
+}
+
+/// Whether a tunable parameter in `v` differs from the one `params` holds (set since the last step).
+fn retuned(params: &PlantParams, v: &Values) -> bool {
+    v.real(PlantVar::R_c) != params.r_c || v.real(PlantVar::T_break) != params.t_break
 }
 
 fn inputs(v: &Values) -> PlantInputs {
@@ -260,14 +304,13 @@ impl Model for PlantModel {
     }
 
     /// Internal steps of a communication step ([`Plant::internal_steps`]; a step with a
-    /// stick/slip or diode event adds a bounded number of short pieces), with the `R_c`
-    /// the step will use.
+    /// stick/slip or diode event adds a bounded number of short pieces), with the `R_c` and
+    /// `T_break` the step will use.
     fn step_cost(&self, h: f64, values: &Values) -> f64 {
-        let r_c = values.real(PlantVar::R_c);
-        if r_c == self.plant.params().r_c {
+        if !retuned(self.plant.params(), values) {
             return self.plant.internal_steps(h) as f64;
         }
-        let next = PlantParams { r_c, ..self.plant.params().clone() };
+        let next = tuned(self.plant.params(), values);
         match next.validate() {
             Ok(()) => next.internal_steps(h) as f64,
             Err(_) => self.plant.internal_steps(h) as f64, // the step will refuse it
@@ -276,8 +319,9 @@ impl Model for PlantModel {
 
     fn validate(&self, values: &Values) -> Result<(), String> {
         self.plant.params().validate().map_err(|e| e.to_string())?;
-        // R_c is tunable: a value set since the last step is applied at the next one
-        let stored = PlantParams { r_c: self.plant.params().r_c, ..params(values)? };
+        // R_c and T_break are tunable: a value set since the last step is applied at the next one
+        let (r_c, t_break) = (self.plant.params().r_c, self.plant.params().t_break);
+        let stored = PlantParams { r_c, t_break, ..params(values)? };
         if stored != *self.plant.params() {
             return Err("the plant's parameters differ from the parameter values stored with it".into());
         }
@@ -310,19 +354,21 @@ impl Model for PlantModel {
         v.set_boolean(m_limited, o.m_limited);
     }
 
-    /// A new `R_c` set during the run: refused at once when the parameter set with it
-    /// would be invalid (it applies from the next step, below).
+    /// A new `R_c` or `T_break` set during the run: refused at once when the parameter set with
+    /// it would be invalid (it applies from the next step, below).
     fn retune(&mut self, values: &Values) -> Result<(), String> {
-        let r_c = values.real(PlantVar::R_c);
-        PlantParams { r_c, ..self.plant.params().clone() }.validate().map_err(|e| e.to_string())
+        tuned(self.plant.params(), values).validate().map_err(|e| e.to_string())
     }
 
     fn do_step(&mut self, t: f64, h: f64, values: &Values, log: &mut StepLog) -> Result<(), String> {
-        // the tunable R_c, as last set
-        let before = self.plant.params().r_c;
+        // the tunable R_c and T_break, as last set
+        let (r_c, t_break) = (self.plant.params().r_c, self.plant.params().t_break);
         self.plant
             .set_cable_resistance(values.real(PlantVar::R_c))
-            .map_err(|e| format!("t = {t}: {e}; R_c stays {before} Ohm"))?;
+            .map_err(|e| format!("t = {t}: {e}; R_c stays {r_c} Ohm"))?;
+        self.plant
+            .set_breakaway_torque(values.real(PlantVar::T_break))
+            .map_err(|e| format!("t = {t}: {e}; T_break stays {t_break} N.m"))?;
         let was_limited = self.plant.m_limited();
         self.plant.try_step(&inputs(values), h).map_err(|e| format!("t = {t}: {e}"))?;
         if self.plant.m_limited() && !was_limited {
@@ -399,6 +445,20 @@ mod tests {
             (theta0, R::THETA0),
             (cable_model, (0.0, 1.0)),
             (h_max, R::H_MAX),
+            (gain_error_i_a, R::GAIN_ERROR),
+            (gain_error_i_b, R::GAIN_ERROR),
+            (gain_error_i_c, R::GAIN_ERROR),
+            (gain_error_v_a, R::GAIN_ERROR),
+            (gain_error_v_b, R::GAIN_ERROR),
+            (gain_error_v_c, R::GAIN_ERROR),
+            (gain_error_i_dc, R::GAIN_ERROR),
+            (offset_i_a, R::OFFSET_I),
+            (offset_i_b, R::OFFSET_I),
+            (offset_i_c, R::OFFSET_I),
+            (offset_v_a, R::OFFSET_V),
+            (offset_v_b, R::OFFSET_V),
+            (offset_v_c, R::OFFSET_V),
+            (offset_i_dc, R::OFFSET_I),
         ];
         let strictly_positive = [L_s, L_c, V_grid, f_grid, L_dc, C_o, psi_f, J];
         for (var, (lo, hi)) in cases {
@@ -429,6 +489,31 @@ mod tests {
                 assert!(msg.contains(name), "{name} = {bad}: {msg}");
             }
         }
+    }
+
+    /// The table's tunable parameters are exactly those the model applies at the next step
+    /// (`tuned`): R_c and T_break; a pending T_break is counted, checked and applied like R_c.
+    #[test]
+    fn the_tunable_parameters_are_r_c_and_t_break_and_apply_from_the_next_step() {
+        let tunable: Vec<&str> = PlantVar::TABLE
+            .iter()
+            .filter(|d| d.variability == csifoc_fmi2::Variability::Tunable)
+            .map(|d| d.name)
+            .collect();
+        assert_eq!(tunable, ["R_c", "T_break"]);
+        let mut v = Values::from_table(PlantVar::TABLE);
+        let mut log = StepLog::default();
+        let mut m = PlantModel::initialize(&v, 0.0, &mut log).unwrap();
+        v.set_real(PlantVar::T_break, 50.0);
+        m.retune(&v).unwrap();
+        assert_eq!(m.step_cost(1e-4, &v), 1.0);
+        assert!(m.validate(&v).is_ok(), "a pending T_break is not a mismatch");
+        m.do_step(0.0, 1e-4, &v, &mut log).unwrap();
+        assert_eq!(m.plant.params().t_break, 50.0);
+        m.validate(&v).unwrap();
+        let mut bad = v.clone();
+        bad.set_real(PlantVar::T_break, -1.0);
+        assert!(m.retune(&bad).unwrap_err().contains("T_break"));
     }
 
     #[test]
