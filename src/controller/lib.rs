@@ -57,6 +57,7 @@
 
 #![forbid(unsafe_code)]
 
+pub mod calibrate;
 pub mod clock;
 pub mod current;
 pub mod dclink;
@@ -71,6 +72,7 @@ pub mod transforms;
 
 pub use params::{ControllerError, ControllerParams, Transition};
 
+use calibrate::{Calibrated, Calibration, CalibrationResult};
 use clock::SampleClock;
 use csifoc_math as math;
 use current::{CurrentControl, CurrentGains};
@@ -97,6 +99,22 @@ const ESTIMATOR_LEAD: f64 = 1.5;
 /// Smallest DC-link current used as divisor in `m = i_w*/i_dc` (A) (numerical guard only:
 /// below it the modulation saturates at |m| = 1 anyway).
 const I_DC_DIVISOR_MIN: f64 = 1e-9;
+
+/// Largest offset or noise a calibration accepts, as a fraction of `i_start` for the
+/// currents and of `R_est·i_start` for the voltages (–): more means a current flowed or a
+/// turning rotor's EMF was read.
+const CALIBRATION_LIMIT_FRACTION: f64 = 0.2;
+
+/// Largest angle the I-f stabilizer moves the control angle by (rad).
+const IF_DAMPING_MAX_ANGLE: f64 = 0.5;
+
+/// How far each automatic restart turns the align angle on (rad): 120° electrical, so a
+/// restart never aligns where the failed start did.
+const RESTART_ALIGN_STEP: f64 = 2.0 * PI / 3.0;
+
+/// How many times terminal 3 searches again when its search ended away from the optimum
+/// (`po_accept`).
+const PO_RETRIES_MAX: u32 = 2;
 
 /// Seconds per minute over one revolution in radians: rpm = rad/s · 60/(2π).
 const RPM_PER_RAD_S: f64 = 60.0 / (2.0 * PI);
@@ -276,6 +294,12 @@ pub struct ControllerOutputs {
     /// The resistance identified at standstill in this start (Ω), 0 while none is (align
     /// not over, identification off, or its result refused).
     pub r_identified: f64,
+    /// Current-sensor noise measured in the calibration (A), 0 before.
+    pub noise_i_measured: f64,
+    /// Voltage-sensor noise measured in the calibration (V), 0 before.
+    pub noise_v_measured: f64,
+    /// Automatic restarts since `enable` went true.
+    pub restarts: u32,
     /// Operating mode.
     pub mode: Mode,
     /// Fault code (`None` unless `mode` is `Fault`).
@@ -284,7 +308,7 @@ pub struct ControllerOutputs {
 
 impl ControllerOutputs {
     /// The Real outputs with their FMU names.
-    fn reals(&self) -> [(&'static str, f64); 14] {
+    fn reals(&self) -> [(&'static str, f64); 16] {
         [
             ("m_a", self.m_a),
             ("m_b", self.m_b),
@@ -300,6 +324,8 @@ impl ControllerOutputs {
             ("iq_ref", self.iq_ref),
             ("i_dc_ref", self.i_dc_ref),
             ("R_identified", self.r_identified),
+            ("noise_i_measured", self.noise_i_measured),
+            ("noise_v_measured", self.noise_v_measured),
         ]
     }
 
@@ -329,6 +355,8 @@ impl ControllerOutputs {
             &mut self.iq_ref,
             &mut self.i_dc_ref,
             &mut self.r_identified,
+            &mut self.noise_i_measured,
+            &mut self.noise_v_measured,
         ] {
             if !x.is_finite() {
                 *x = 0.0;
@@ -354,6 +382,9 @@ impl Default for ControllerOutputs {
             iq_ref: 0.0,
             i_dc_ref: 0.0,
             r_identified: 0.0,
+            noise_i_measured: 0.0,
+            noise_v_measured: 0.0,
+            restarts: 0,
             mode: Mode::Stopped,
             fault: FaultCode::None,
         }
@@ -392,6 +423,24 @@ pub enum ControllerEvent {
         /// The fit, or why it was not used.
         detail: String,
     },
+    /// The zero-current calibration at the start of align ended.
+    Calibration {
+        /// Sample instant (s).
+        time: f64,
+        /// What was found and what it set, or why it was refused.
+        detail: String,
+    },
+    /// An automatic restart after a fault.
+    Restart {
+        /// Sample instant (s).
+        time: f64,
+        /// This restart's number (1 for the first).
+        attempt: u32,
+        /// `restart_attempts`.
+        of: u32,
+        /// The fault it restarts after.
+        after: FaultCode,
+    },
     /// A fault was latched.
     Fault {
         /// Sample instant (s).
@@ -411,6 +460,8 @@ impl ControllerEvent {
             ControllerEvent::ModeChange { time, .. }
             | ControllerEvent::GuardWaiting { time, .. }
             | ControllerEvent::Identification { time, .. }
+            | ControllerEvent::Calibration { time, .. }
+            | ControllerEvent::Restart { time, .. }
             | ControllerEvent::Fault { time, .. } => *time += dt,
         }
         self
@@ -432,6 +483,17 @@ impl fmt::Display for ControllerEvent {
             ControllerEvent::Identification { time, r: None, detail } => {
                 write!(f, "t={time:.4} s: R not identified, R_est stays: {detail}")
             }
+            ControllerEvent::Calibration { time, detail } => {
+                write!(f, "t={time:.4} s: zero-current calibration: {detail}")
+            }
+            ControllerEvent::Restart { time, attempt, of, after } => {
+                write!(
+                    f,
+                    "t={time:.4} s: automatic restart {attempt} of {of} after fault {} ({})",
+                    *after as i32,
+                    after.describe()
+                )
+            }
             ControllerEvent::Fault { time, code, detail } => {
                 write!(f, "t={time:.4} s: FAULT {} ({code:?}): {detail}", *code as i32)
             }
@@ -450,6 +512,14 @@ struct Derived {
     pll_kp_run: f64,
     pll_ki_run: f64,
     speed_a_run: f64,
+    /// The same once sensorless with sensors that the calibration found noisy.
+    pll_kp_noisy: f64,
+    pll_ki_noisy: f64,
+    speed_a_noisy: f64,
+    /// Coefficient of the low-pass on the EMF across the align vector.
+    align_a: f64,
+    /// Coefficient of the low-pass on the PLL speed the I-f stabilizer uses.
+    stab_a: f64,
     /// rpm (mechanical) per rad/s (electrical).
     rpm_per_rad: f64,
     /// I-f final electrical speed (rad/s).
@@ -465,29 +535,13 @@ impl Derived {
     fn new(p: &ControllerParams) -> Result<Derived, ControllerError> {
         let (pll_kp, pll_ki) = Pll::gains(p.pll_bandwidth, p.pll_damping);
         let (pll_kp_run, pll_ki_run) = Pll::gains(p.pll_bandwidth_sensorless, p.pll_damping);
+        let (pll_kp_noisy, pll_ki_noisy) = Pll::gains(p.pll_bandwidth_noisy, p.pll_damping);
         let rpm_per_rad = RPM_PER_RAD_S / p.pole_pairs as f64;
-        let est = if p.estimator {
-            let model = EstimatorModel {
-                ts: p.ts,
-                c_filter: p.c_filter,
-                r: p.r_est,
-                l: p.l_est,
-                l_dc: p.l_dc_est,
-                r_dc: p.r_dc_est,
-                f_grid: p.f_grid_est,
-                sigma_i: p.est_sigma_i,
-                sigma_v: p.est_sigma_v,
-                q_iw: p.est_q_iw,
-                q_e: p.est_q_e,
-                q_dc: p.est_q_dc,
-                lead: ESTIMATOR_LEAD,
-            };
-            Some(Box::new(EstimatorGains::new(&model).map_err(|e| ControllerError {
+        // with noise_tuning the calibration decides on the estimator (Controller::tune)
+        let est = if p.estimator && !p.noise_tuning {
+            Some(Box::new(estimator_gains(p, p.est_sigma_i, p.est_sigma_v).map_err(|message| ControllerError {
                 parameter: "estimator",
-                message: format!(
-                    "{e}: the estimator's gains do not settle for these noise figures; make est_q_iw, est_q_e and \
-                     est_q_dc larger against est_sigma_i and est_sigma_v, or set estimator = false"
-                ),
+                message: format!("{message}, or set estimator = false"),
             })?))
         } else {
             None
@@ -500,12 +554,54 @@ impl Derived {
             pll_kp_run,
             pll_ki_run,
             speed_a_run: 1.0 - math::exp(-p.speed_filter_bandwidth_sensorless * p.ts),
+            pll_kp_noisy,
+            pll_ki_noisy,
+            speed_a_noisy: 1.0 - math::exp(-p.speed_filter_bandwidth_noisy * p.ts),
+            align_a: 1.0 - math::exp(-p.align_damping_bandwidth * p.ts),
+            stab_a: 1.0 - math::exp(-p.if_damping_bandwidth * p.ts),
             rpm_per_rad,
             omega_if: p.if_speed / rpm_per_rad,
             accel_if: p.ramp_rate / rpm_per_rad,
             est,
         })
     }
+}
+
+/// The measurement estimator's gains for sensor noise `sigma_i` (A) and `sigma_v` (V) and
+/// the process noise of the parameters; `Err` says what to change.
+fn estimator_gains(p: &ControllerParams, sigma_i: f64, sigma_v: f64) -> Result<EstimatorGains, String> {
+    let model = EstimatorModel {
+        ts: p.ts,
+        c_filter: p.c_filter,
+        r: p.r_est,
+        l: p.l_est,
+        l_dc: p.l_dc_est,
+        r_dc: p.r_dc_est,
+        f_grid: p.f_grid_est,
+        sigma_i,
+        sigma_v,
+        q_iw: p.est_q_iw,
+        q_e: p.est_q_e,
+        q_dc: p.est_q_dc,
+        lead: ESTIMATOR_LEAD,
+    };
+    EstimatorGains::new(&model).map_err(|e| {
+        format!(
+            "{e}: the estimator's gains do not settle for sensor noise {sigma_i} A / {sigma_v} V; make est_q_iw, \
+             est_q_e and est_q_dc larger against it"
+        )
+    })
+}
+
+/// What the zero-current calibration of this start set (`noise_tuning`).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+struct Tuning {
+    /// Offsets and noise found (zero offsets while none is accepted).
+    cal: Calibrated,
+    /// The sensors were found noisy: narrow sensorless bandwidths.
+    noisy: bool,
+    /// The estimator's gains chosen from the measured noise (noisy sensors only).
+    est: Option<Box<EstimatorGains>>,
 }
 
 /// `e^{j·theta_comp}` for the last `theta_comp` it was asked for: a cache, not state —
@@ -541,6 +637,8 @@ pub struct Controller {
     pll: Pll,
     /// Filtered electrical speed estimate (rad/s).
     omega_f: f64,
+    /// The PLL speed low-passed for the I-f stabilizer (rad/s).
+    omega_stab: f64,
     /// Virtual frame angle θ* for the next sample (rad).
     theta_v: f64,
     /// Virtual frame speed ω* [rad/s electrical].
@@ -567,9 +665,35 @@ pub struct Controller {
     r_fit: ResistanceFit,
     /// `R` identified in this start (Ω), used instead of `R_est` once set.
     r_identified: Option<f64>,
+    /// Align angle `theta_align` of this start (turned on by each automatic restart) (rad).
+    align_base: f64,
+    /// Low-passed EMF across the align vector: the d-axis voltage less `R i_d` (V).
+    align_e_d: f64,
+    /// The same low-pass of `v·i` (W) and `|i|²` (A²) in align: the running fit of R.
+    align_vi: f64,
+    align_ii: f64,
+    /// The zero-current calibration's sums, and what it set.
+    calibration: Calibration,
+    tuning: Tuning,
+    /// Automatic restarts since `enable` went true.
+    restarts: u32,
+    /// Sample instant from which the pending automatic restart is due (s).
+    restart_at: Option<f64>,
+    /// The zero-current calibration of this start is under way.
+    calibrating: bool,
+    /// Searches started again in this terminal 3 (`po_accept`).
+    po_retries: u32,
     out: ControllerOutputs,
     #[serde(skip)]
     comp_rot: RotCache,
+}
+
+/// The gains of the measurement estimator in use: chosen by the calibration
+/// (`noise_tuning`), else those of the parameters (`estimator`), else none.
+macro_rules! est_gains {
+    ($self:ident) => {
+        $self.tuning.est.as_deref().or($self.derived.est.as_deref())
+    };
 }
 
 impl Controller {
@@ -594,6 +718,7 @@ impl Controller {
             obs: EmfObserver::default(),
             pll: Pll::default(),
             omega_f: 0.0,
+            omega_stab: 0.0,
             theta_v: 0.0,
             omega_v: 0.0,
             theta_comp: 0.0,
@@ -610,6 +735,16 @@ impl Controller {
             pending_duty: 0.0,
             r_fit: ResistanceFit::default(),
             r_identified: None,
+            align_base: params.theta_align,
+            align_e_d: 0.0,
+            align_vi: 0.0,
+            align_ii: 0.0,
+            calibration: Calibration::default(),
+            tuning: Tuning::default(),
+            restarts: 0,
+            restart_at: None,
+            calibrating: false,
+            po_retries: 0,
             out: ControllerOutputs::default(),
             comp_rot: RotCache::default(),
             params,
@@ -632,6 +767,7 @@ impl Controller {
         let scalars = [
             ("t_start", self.t_start),
             ("omega_f", self.omega_f),
+            ("omega_stab", self.omega_stab),
             ("theta_v", self.theta_v),
             ("omega_v", self.omega_v),
             ("theta_comp", self.theta_comp),
@@ -642,6 +778,11 @@ impl Controller {
             ("pending_duty", self.pending_duty),
             ("pending_m", self.pending_m.re),
             ("pending_m", self.pending_m.im),
+            ("align_base", self.align_base),
+            ("align_e_d", self.align_e_d),
+            ("align_vi", self.align_vi),
+            ("align_ii", self.align_ii),
+            ("restart_at", self.restart_at.unwrap_or(0.0)),
         ];
         if let Some((name, v)) = scalars.into_iter().find(|(_, v)| !v.is_finite()) {
             return state(format!("`{name}` = {v} is not finite"));
@@ -657,9 +798,19 @@ impl Controller {
             ("current loop", self.cur.is_finite()),
             ("DC-link loop", self.dc.is_finite()),
             ("perturb and observe", self.po.is_finite()),
+            ("calibration", self.calibration.is_finite()),
         ] {
             if !finite {
                 return state(format!("the {block} state is not finite"));
+            }
+        }
+        if let Some(g) = &self.tuning.est {
+            let t = &self.tuning;
+            let p = &self.params;
+            let (si, sv) = (t.cal.sigma_i.max(p.noise_threshold_i), t.cal.sigma_v.max(p.noise_threshold_v));
+            match estimator_gains(p, si, sv) {
+                Ok(want) if want == **g => {}
+                _ => return state("the estimator's gains do not match the measured noise".into()),
             }
         }
         Ok(())
@@ -735,7 +886,7 @@ impl Controller {
     /// non-finite output is a fault ([`FaultCode::NonFinite`]) with the safe outputs,
     /// never a result.
     fn sample(&mut self, tk: f64, inp: &ControllerInputs, ev: &mut Vec<ControllerEvent>) {
-        if self.derived.est.is_some() {
+        if est_gains!(self).is_some() {
             self.est.next_sample();
         }
         self.cycle(tk, inp, ev);
@@ -771,12 +922,23 @@ impl Controller {
         match self.mode {
             Mode::Fault => {
                 if rising {
-                    self.fresh_start(tk, ev);
+                    self.restarts = 0;
+                    self.fresh_start(tk, "enable false then true: fault cleared, fresh start".into(), ev);
+                } else if !inp.enable {
+                    self.restart_at = None;
+                } else if self.restart_at.is_some_and(|t| tk + clock::CLOCK_TOLERANCE * self.params.ts >= t) {
+                    // automatic restart (DESIGN §4.7), aligning 120° further on
+                    let after = self.fault;
+                    self.restarts += 1;
+                    let (attempt, of) = (self.restarts, self.params.restart_attempts);
+                    ev.push(ControllerEvent::Restart { time: tk, attempt, of, after });
+                    self.fresh_start(tk, format!("automatic restart {attempt} of {of}"), ev);
                 }
             }
             Mode::Stopped => {
                 if inp.enable {
-                    self.fresh_start(tk, ev);
+                    self.restarts = 0;
+                    self.fresh_start(tk, "enable true: fresh start".into(), ev);
                 }
             }
             _ => {
@@ -809,9 +971,24 @@ impl Controller {
         // Time since the start, nudged by the clock tolerance so an instant k·Ts that is
         // meant to equal a switch time (e.g. 3.0 s) is not lost to rounding.
         let tau = tk - self.t_start + clock::CLOCK_TOLERANCE * ts;
+        // Zero-current calibration at the start of align (calibrate): the samples read
+        // only the sensors' offsets and noise; from its end on the offsets are removed.
+        let raw = [inp.i_a, inp.i_b, inp.i_c, inp.v_a, inp.v_b, inp.v_c, inp.i_dc];
+        if self.mode == Mode::Align && self.calibrating {
+            if tau < self.params.t_calibrate {
+                // no current at all meanwhile, DC link included: the safe outputs
+                self.calibration.add(&raw);
+                self.safe_step(inp.i_dc);
+                return;
+            }
+            self.finish_calibration(tk, ev);
+        }
+        let o = &self.tuning.cal.offsets;
+        let y: [f64; calibrate::CHANNELS] = std::array::from_fn(|k| raw[k] - o[k]);
         // Clarke of the surface measurements (DESIGN §2).
-        let i_raw = clarke(inp.i_a, inp.i_b, inp.i_c);
-        let v_raw = clarke(inp.v_a, inp.v_b, inp.v_c);
+        let i_raw = clarke(y[0], y[1], y[2]);
+        let v_raw = clarke(y[3], y[4], y[5]);
+        let i_dc_raw = y[6];
 
         // Standstill resistance fit over the end of align (rident: v_c = R i_s), on the
         // samples themselves (it averages them).
@@ -821,13 +998,13 @@ impl Controller {
         }
 
         // Measurement estimator (estimator): the control law sees its estimates.
-        let (i, v, i_dc) = match &self.derived.est {
+        let (i, v, i_dc) = match est_gains!(self) {
             Some(g) => {
                 let half_e = Cplx::expj(0.5 * self.pll.omega() * ts);
-                let x = self.est.update(i_raw, v_raw, inp.i_dc, half_e, p.v_rect_est, g);
+                let x = self.est.update(i_raw, v_raw, i_dc_raw, half_e, p.v_rect_est, g);
                 (x.i, x.v, x.i_dc)
             }
-            None => (i_raw, v_raw, inp.i_dc),
+            None => (i_raw, v_raw, i_dc_raw),
         };
 
         // Back-EMF observer (DESIGN §4: e = v_c − R i_s − L_est di_s/dt, R identified or
@@ -841,7 +1018,11 @@ impl Controller {
         // (`pll_bandwidth_sensorless`, `speed_filter_bandwidth_sensorless`).
         let d = &self.derived;
         let (pll_kp, pll_ki, speed_a) = if self.mode == Mode::Sensorless {
-            (d.pll_kp_run, d.pll_ki_run, d.speed_a_run)
+            if self.tuning.noisy {
+                (d.pll_kp_noisy, d.pll_ki_noisy, d.speed_a_noisy)
+            } else {
+                (d.pll_kp_run, d.pll_ki_run, d.speed_a_run)
+            }
         } else {
             (d.pll_kp, d.pll_ki, d.speed_a)
         };
@@ -857,6 +1038,11 @@ impl Controller {
         // Sequencer (DESIGN §4 steps 1–6).
         self.sequence(tk, tau, e_mag, n_est, ev);
 
+        // Align vector (DESIGN §4.6): two steps, first theta_align + align_first_offset,
+        // then turned onto theta_align; the virtual frame's d axis 90° behind it.
+        if self.mode == Mode::Align {
+            self.theta_v = wrap(self.align_angle(tau) - FRAC_PI_2);
+        }
         // Virtual frame (DESIGN §4 step 2): θ* = ∫ω*, ω* ramped at ramp_rate to if_speed.
         let theta_star = self.theta_v;
         let omega_star = self.omega_v;
@@ -865,7 +1051,23 @@ impl Controller {
         }
         self.theta_v = wrap(self.theta_v + omega_star * ts);
 
-        // Compensator (DESIGN §4 step 3): dθ_comp/dt = k·wrap(θ* − θ_est − θ_comp).
+        // I-f stabilizer (DESIGN §4.5): θ_if = θ* − if_damping·(ω̂_e − ω*), with the PLL's
+        // own speed (the least lag), faded in from half of `if_damping_speed` to all of it
+        // (the PLL locks on the EMF first); it damps the rotor's hunting about θ*.
+        let p = &self.params;
+        self.omega_stab += self.derived.stab_a * (self.pll.omega() - self.omega_stab);
+        let theta_if = if matches!(self.mode, Mode::If | Mode::Compensate) && p.if_damping > 0.0 {
+            let n_star = omega_star * self.derived.rpm_per_rad;
+            let gate = (2.0 * n_star / p.if_damping_speed - 1.0).clamp(0.0, 1.0);
+            let shift = -p.if_damping * (self.omega_stab - omega_star) * gate;
+            theta_star + shift.clamp(-IF_DAMPING_MAX_ANGLE, IF_DAMPING_MAX_ANGLE)
+        } else {
+            theta_star
+        };
+
+        // Compensator (DESIGN §4 step 3): dθ_comp/dt = k·wrap(θ* − θ_est − θ_comp), on the
+        // virtual angle itself: the stabilizer's shift averages to zero, and its noise
+        // stays out of θ_comp.
         if self.mode == Mode::Compensate {
             let err = wrap(theta_star - theta_est - self.theta_comp);
             self.theta_comp = wrap(self.theta_comp + self.params.comp_gain * ts * err);
@@ -875,8 +1077,12 @@ impl Controller {
         // Control angle and current reference per mode (DESIGN §4 steps 1–6).
         let p = &self.params;
         let (theta_ctrl, omega_base, iq_fixed) = match self.mode {
-            Mode::Align => (theta_star, 0.0, Some(p.i_start * (tau / p.t_align_ramp).clamp(0.0, 1.0))),
-            Mode::If | Mode::Compensate => (theta_star, omega_star, Some(p.i_start)),
+            // the align current ramps after the zero-current calibration
+            Mode::Align => {
+                let ramp = ((tau - p.t_calibrate) / p.t_align_ramp).clamp(0.0, 1.0);
+                (theta_star, 0.0, Some(p.i_start * ramp))
+            }
+            Mode::If | Mode::Compensate => (theta_if, omega_star, Some(p.i_start)),
             Mode::Terminal2 => (theta_est + self.theta_comp, self.omega_f, Some(p.i_start)),
             _ => (theta_est + self.theta_comp, self.omega_f, None),
         };
@@ -889,16 +1095,43 @@ impl Controller {
         let i_dq = park(i, rot);
         let v_dq = park(v, rot);
 
+        // Align damping (DESIGN §4.6): the EMF across the align vector, e_d = v_d − R i_d
+        // (low-passed), is the turning rotor's; a d current −align_damping·e_d brakes it.
+        // R is the standstill fit R̂ = ⟨v·i⟩/⟨|i|²⟩ running over the same low-pass (the
+        // swing's EMF lies across the current and averages out), so that an error of R_est
+        // does not feed the damping current back on itself; damping starts once the
+        // current is at half of i_start.
+        let mut id_ref = 0.0;
+        if self.mode == Mode::Align {
+            let (a, p) = (self.derived.align_a, &self.params);
+            let (i_s, v_s) = (park(i_raw, rot), park(v_raw, rot));
+            self.align_vi += a * (v_s.re * i_s.re + v_s.im * i_s.im - self.align_vi);
+            self.align_ii += a * (i_s.norm_sqr() - self.align_ii);
+            let i_half = 0.5 * p.i_start;
+            let r_hat = if self.align_ii >= i_half * i_half {
+                (self.align_vi / self.align_ii).clamp(p.r_est / p.r_ident_ratio_max, p.r_est * p.r_ident_ratio_max)
+            } else {
+                p.r_est
+            };
+            let e_d = v_s.re - r_hat * i_s.re;
+            self.align_e_d += a * (e_d - self.align_e_d);
+            if p.align_damping > 0.0 && self.align_ii >= i_half * i_half {
+                id_ref = (-p.align_damping * self.align_e_d).clamp(-i_half, i_half);
+            }
+        }
+
         let mut theta_comp_rate = 0.0;
         let iq_ref = match iq_fixed {
             Some(iq) => iq,
             None => {
                 if self.mode == Mode::Terminal3 {
-                    // the sampled voltage, averaged by the search's own windows (the
-                    // estimator's v_c carries its averaged model's offset from the switched
-                    // inverter, about 0.4° in the angle found), and the estimated current
-                    let v_po = if self.derived.est.is_some() { park(v_raw, rot) } else { v_dq };
-                    theta_comp_rate = self.po_cycle(v_po, i_dq);
+                    // the sampled voltage and current, averaged by the search's own windows
+                    // (the estimator's carry its averaged model's offset from the switched
+                    // inverter, about 0.4° in the angle found, and sensor gain errors bias
+                    // its blend of model and samples)
+                    let (v_po, i_po) =
+                        if est_gains!(self).is_some() { (park(v_raw, rot), park(i_raw, rot)) } else { (v_dq, i_dq) };
+                    theta_comp_rate = self.po_cycle(v_po, i_po);
                 }
                 self.speed_cycle(inp.speed_ref, n_est)
             }
@@ -908,7 +1141,7 @@ impl Controller {
         // Current loop in the control frame (DESIGN §4): i_w* = i_s* + jω C_filter v_c.
         let p = &self.params;
         let gains = CurrentGains { kp: p.current_kp, ki: p.current_ki, integ_max: p.i_max, c_filter: p.c_filter, ts };
-        let i_ref = Cplx::new(0.0, iq_ref);
+        let i_ref = Cplx::new(id_ref, iq_ref);
         let i_w = self.cur.update(i_ref, i_dq, v_dq, omega_ctrl, &gains);
 
         // DC-link reference (DESIGN §4): i_dc_ref = |i_w*|/m_target, floor i_dc_min.
@@ -924,7 +1157,7 @@ impl Controller {
         // the delay, else 0.5) of the modulation and the feed-forward.
         let half = Cplx::expj(0.5 * omega_ctrl * ts);
         let lead = if model.delay { half * half * half } else { half };
-        let (i_hat, d_ff) = match &self.derived.est {
+        let (i_hat, d_ff) = match est_gains!(self) {
             // the estimator's own prediction, and its DC-link disturbance as feed-forward
             Some(g) => (self.est.predict_i_dc(v * half, g, p.v_rect_est), self.est.disturbance_ahead(g)),
             None => (self.dc.predict_rot(i_dc, v, half, &model), 0.0),
@@ -935,7 +1168,7 @@ impl Controller {
 
         // DC-link PI with v_inv feed-forward and delay compensation (DESIGN §7).
         let duty = self.dc.duty_rot(self.i_dc_ref, i_hat, m_ab, v, lead, d_ff, &model);
-        if self.derived.est.is_some() {
+        if est_gains!(self).is_some() {
             self.est.set_command(Applied { m: m_ab, duty });
         }
 
@@ -963,6 +1196,9 @@ impl Controller {
             iq_ref,
             i_dc_ref: self.i_dc_ref,
             r_identified: self.r_identified.unwrap_or(0.0),
+            noise_i_measured: self.tuning.cal.sigma_i,
+            noise_v_measured: self.tuning.cal.sigma_v,
+            restarts: self.restarts,
             mode: self.mode,
             fault: self.fault,
         };
@@ -982,8 +1218,35 @@ impl Controller {
         let emf_msg = move || format!("estimated EMF {e_mag:.1} V below e_min_switch {e_min} V");
         match self.mode {
             Mode::Align if tau >= t_align => {
-                self.finish_identification(tk, ev);
-                self.change_mode(tk, Mode::If, "t_align elapsed: I-f ramp starts".into(), ev);
+                // Park check (DESIGN §4.6): the rotor is at rest when the EMF across the
+                // align vector has died away; align is held up to t_align_extend for it.
+                let (e_d, e_park, extend_max) = (self.align_e_d.abs(), p.align_park_emf, p.t_align_extend);
+                let over = tau - t_align;
+                let parked = e_d < e_park;
+                if !parked && over < extend_max {
+                    let what = move || {
+                        format!("rotor not parked: EMF across the align vector {e_d:.2} V >= align_park_emf {e_park} V")
+                    };
+                    self.wait(tk, what, ev);
+                } else {
+                    let why = if !self.waiting {
+                        "t_align elapsed: I-f ramp starts".to_string()
+                    } else {
+                        // the rest of the timeline moves with the extension
+                        let shift = tk - self.t_start - t_align;
+                        self.t_start += shift;
+                        if parked {
+                            format!("rotor parked {shift:.4} s after t_align: I-f ramp starts, timeline moved by it")
+                        } else {
+                            format!(
+                                "rotor still moving after t_align_extend {extend_max} s (EMF {e_d:.2} V): I-f ramp \
+                                 starts anyway, timeline moved by {shift:.4} s"
+                            )
+                        }
+                    };
+                    self.finish_identification(tk, ev);
+                    self.change_mode(tk, Mode::If, why, ev);
+                }
             }
             Mode::If => match transition {
                 Transition::Smooth if tau >= t_compensate => {
@@ -1036,7 +1299,26 @@ impl Controller {
                 }
             }
             Mode::Terminal3 => {
-                if self.po.phase() == PoPhase::Done {
+                // Acceptance (DESIGN §4.5): at the optimum u_d' ≈ ψ_f sin(θ_ctrl − θ_e)
+                // vanishes; a search that ended where it does not (noise misled its climb)
+                // starts again from there, in the direction u_d' gives.
+                let g = self.po.slope_at_centre();
+                let off = g.abs() > p.psi_f_est * math::sin(p.po_accept);
+                let retry = off && self.po_retries < PO_RETRIES_MAX && !self.waiting;
+                if self.po.phase() == PoPhase::Done && retry && tau < t_terminal3 + po_timeout {
+                    let deg = (g / p.psi_f_est).clamp(-1.0, 1.0).asin().to_degrees();
+                    let at = self.theta_comp;
+                    let cfg = self.po_config();
+                    self.po.start(at, -g, &cfg);
+                    self.po_retries += 1;
+                    let what = format!(
+                        "P&O ended at theta_comp {:.2} deg where u_d' puts the angle {deg:.1} deg off (po_accept {:.1} \
+                         deg): searching again from there",
+                        at.to_degrees(),
+                        self.params.po_accept.to_degrees()
+                    );
+                    ev.push(ControllerEvent::GuardWaiting { time: tk, mode: self.mode, what });
+                } else if self.po.phase() == PoPhase::Done {
                     if self.theta_comp == self.po.target() {
                         // `waiting` is set here only by the timeout notice below.
                         let how = if self.waiting { "P&O stopped at po_timeout" } else { "P&O converged" };
@@ -1073,6 +1355,7 @@ impl Controller {
             Transition::Smooth => {
                 let cfg = self.po_config();
                 self.po.start(self.theta_comp, -self.theta_comp, &cfg);
+                self.po_retries = 0;
             }
         }
     }
@@ -1213,26 +1496,45 @@ impl Controller {
         }
     }
 
-    /// Latches a fault.
+    /// Latches a fault; a loss of synchronism or an over-current with restarts left
+    /// schedules an automatic restart `restart_delay` later (DESIGN §4.7).
     fn enter_fault(&mut self, tk: f64, code: FaultCode, detail: String, ev: &mut Vec<ControllerEvent>) {
         ev.push(ControllerEvent::Fault { time: tk, code, detail });
-        let reason = format!("fault: {}", code.describe());
+        let p = &self.params;
+        let restartable = matches!(code, FaultCode::LossOfSync | FaultCode::OverCurrent);
+        self.restart_at = (restartable && self.restarts < p.restart_attempts).then_some(tk + p.restart_delay);
+        let reason = match self.restart_at {
+            Some(t) => format!("fault: {}; automatic restart at t = {t:.4} s", code.describe()),
+            None => format!("fault: {}", code.describe()),
+        };
         self.change_mode(tk, Mode::Fault, reason, ev);
         self.fault = code;
     }
 
-    /// Fresh start at a rising edge of `enable`: all estimator and regulator states reset.
-    fn fresh_start(&mut self, tk: f64, ev: &mut Vec<ControllerEvent>) {
-        let from = self.mode;
+    /// Fresh start (a rising edge of `enable`, or an automatic restart): all estimator and
+    /// regulator states reset; the align angle is `theta_align`, turned on by
+    /// `RESTART_ALIGN_STEP` per automatic restart.
+    fn fresh_start(&mut self, tk: f64, why: String, ev: &mut Vec<ControllerEvent>) {
         let p = &self.params;
         self.t_start = tk;
         self.fault = FaultCode::None;
+        self.restart_at = None;
+        self.align_base =
+            if self.restarts == 0 { p.theta_align } else { wrap(p.theta_align + f64::from(self.restarts) * RESTART_ALIGN_STEP) };
+        self.align_e_d = 0.0;
+        self.align_vi = 0.0;
+        self.align_ii = 0.0;
+        self.calibration = Calibration::default();
+        // an automatic restart keeps the calibration of the first start: the rotor may
+        // still be turning (its EMF is no sensor offset)
+        self.calibrating = p.t_calibrate > 0.0 && self.restarts == 0;
         self.est.restart();
         self.obs = EmfObserver::default();
         self.pll = Pll::default();
         self.omega_f = 0.0;
+        self.omega_stab = 0.0;
         // DESIGN §4 step 2: the virtual frame starts 90° behind the parked rotor.
-        self.theta_v = wrap(p.theta_align - FRAC_PI_2);
+        self.theta_v = wrap(self.align_base - FRAC_PI_2);
         self.omega_v = 0.0;
         self.theta_comp = 0.0;
         self.comp_err = 0.0;
@@ -1246,20 +1548,77 @@ impl Controller {
         self.pending_duty = 0.0;
         self.r_fit = ResistanceFit::default();
         self.r_identified = None;
-        let why = if from == Mode::Fault {
-            "enable false then true: fault cleared, fresh start"
-        } else {
-            "enable true: fresh start"
-        };
-        self.change_mode(tk, Mode::Align, why.into(), ev);
+        self.change_mode(tk, Mode::Align, why, ev);
     }
 
     /// The commands of this sample, for the measurement estimator (when it is on).
     #[inline]
     fn record_command(&mut self, a: Applied) {
-        if self.derived.est.is_some() {
+        if est_gains!(self).is_some() {
             self.est.set_command(a);
         }
+    }
+
+    /// The align vector's angle at `tau` (DESIGN §4.6): `theta_align + align_first_offset`
+    /// until `t_align_first`, then turned onto `theta_align` over `t_align_slew`
+    /// (`align_base` is `theta_align` turned on by the restarts).
+    fn align_angle(&self, tau: f64) -> f64 {
+        let p = &self.params;
+        let base = self.align_base;
+        if p.align_first_offset == 0.0 || tau >= p.t_align_first + p.t_align_slew {
+            base
+        } else if tau < p.t_align_first {
+            base + p.align_first_offset
+        } else {
+            base + p.align_first_offset * (1.0 - (tau - p.t_align_first) / p.t_align_slew)
+        }
+    }
+
+    /// End of the zero-current calibration (calibrate): take the offsets, and with
+    /// `noise_tuning` choose the estimator and the sensorless bandwidths from the noise.
+    /// A refused calibration keeps what the last accepted one set.
+    fn finish_calibration(&mut self, tk: f64, ev: &mut Vec<ControllerEvent>) {
+        self.calibrating = false;
+        let p = &self.params;
+        let (i_limit, v_limit) = (CALIBRATION_LIMIT_FRACTION * p.i_start, CALIBRATION_LIMIT_FRACTION * p.r_est * p.i_start);
+        let detail = match self.calibration.finish(i_limit, v_limit) {
+            CalibrationResult::Accepted { cal, samples } => {
+                let o = cal.offsets;
+                let mut detail = format!(
+                    "{samples} samples: offsets i_a {:.4}, i_b {:.4}, i_c {:.4}, i_dc {:.4} A, v_a {:.3}, v_b {:.3}, v_c \
+                     {:.3} V; noise {:.4} A, {:.3} V",
+                    o[0], o[1], o[2], o[6], o[3], o[4], o[5], cal.sigma_i, cal.sigma_v
+                );
+                let mut tuning = Tuning { cal, noisy: false, est: None };
+                if p.noise_tuning {
+                    tuning.noisy = cal.sigma_i > p.noise_threshold_i || cal.sigma_v > p.noise_threshold_v;
+                    if tuning.noisy {
+                        let (si, sv) = (cal.sigma_i.max(p.noise_threshold_i), cal.sigma_v.max(p.noise_threshold_v));
+                        match estimator_gains(p, si, sv) {
+                            Ok(g) => {
+                                tuning.est = Some(Box::new(g));
+                                detail += &format!(
+                                    "; noisy sensors: estimator on with est_sigma_i {si:.4} A, est_sigma_v {sv:.3} V, \
+                                     sensorless PLL {} rad/s and speed filter {} rad/s",
+                                    p.pll_bandwidth_noisy, p.speed_filter_bandwidth_noisy
+                                );
+                            }
+                            Err(e) => detail += &format!("; noisy sensors, but {e}: the estimator stays off"),
+                        }
+                    } else {
+                        detail += "; quiet sensors: estimator off";
+                    }
+                }
+                if tuning.est.is_some() {
+                    // the estimator starts from this sample's measurements
+                    self.est.restart();
+                }
+                self.tuning = tuning;
+                detail
+            }
+            CalibrationResult::Rejected(why) => why,
+        };
+        ev.push(ControllerEvent::Calibration { time: tk, detail });
     }
 
     /// The lumped resistance the observer and `u_q'` use: identified, else `R_est`.
@@ -1280,7 +1639,7 @@ impl Controller {
             Identified::Rejected(why) => (None, why),
         };
         self.r_identified = r;
-        if let (Some(r), Some(g)) = (r, &self.derived.est) {
+        if let (Some(r), Some(g)) = (r, est_gains!(self)) {
             // the estimator's model follows the identified R (its gains stay)
             self.est.set_model(g.ac_model(r));
         }
@@ -1318,6 +1677,7 @@ impl Controller {
         self.out.i_dc_ref = self.i_dc_ref;
         self.out.mode = self.mode;
         self.out.fault = self.fault;
+        self.out.restarts = self.restarts;
     }
 
     /// Overrides the outputs of a cycle that ended in a fault with the safe state.
@@ -1333,6 +1693,7 @@ impl Controller {
         self.out.iq_ref = 0.0;
         self.out.mode = self.mode;
         self.out.fault = self.fault;
+        self.out.restarts = self.restarts;
     }
 }
 

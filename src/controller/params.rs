@@ -6,7 +6,7 @@
 //! the field says so, everything else SI.
 
 use serde::{Deserialize, Serialize};
-use std::f64::consts::{PI, TAU};
+use std::f64::consts::{FRAC_PI_2, PI, TAU};
 use std::fmt;
 
 /// Startup transition of DESIGN §4 (FMU integer parameter `transition`).
@@ -62,7 +62,7 @@ pub struct ParamRange {
 
 /// Number of numeric parameters (all but `transition`, `computation_delay`, `identify_r`
 /// and `estimator`).
-pub const NUMERIC_PARAMETERS: usize = 68;
+pub const NUMERIC_PARAMETERS: usize = 86;
 
 /// The range of every numeric parameter, in FMU order: every value inside it is
 /// workable on its own (finite results for inputs within their declared ranges); the
@@ -138,6 +138,24 @@ pub const RANGES: [ParamRange; NUMERIC_PARAMETERS] = [
     ParamRange { name: "f_grid_est", min: 1.0, max: 1e4, unit: "Hz" },
     ParamRange { name: "pll_bandwidth_sensorless", min: 1e-3, max: 1e6, unit: "rad/s" },
     ParamRange { name: "speed_filter_bandwidth_sensorless", min: 1e-3, max: 1e6, unit: "rad/s" },
+    ParamRange { name: "align_first_offset", min: -PI, max: PI, unit: "rad" },
+    ParamRange { name: "t_align_first", min: 0.0, max: 1e4, unit: "s" },
+    ParamRange { name: "t_align_slew", min: 0.0, max: 1e4, unit: "s" },
+    ParamRange { name: "align_damping", min: 0.0, max: 100.0, unit: "A/V" },
+    ParamRange { name: "align_damping_bandwidth", min: 1e-3, max: 1e6, unit: "rad/s" },
+    ParamRange { name: "align_park_emf", min: 0.0, max: 1e5, unit: "V" },
+    ParamRange { name: "t_align_extend", min: 0.0, max: 1e4, unit: "s" },
+    ParamRange { name: "if_damping", min: 0.0, max: 10.0, unit: "s" },
+    ParamRange { name: "if_damping_speed", min: 1e-3, max: 1e5, unit: "rpm" },
+    ParamRange { name: "if_damping_bandwidth", min: 1e-3, max: 1e6, unit: "rad/s" },
+    ParamRange { name: "po_accept", min: 1e-6, max: FRAC_PI_2, unit: "rad" },
+    ParamRange { name: "restart_attempts", min: 0.0, max: 100.0, unit: "" },
+    ParamRange { name: "restart_delay", min: 0.0, max: 1e4, unit: "s" },
+    ParamRange { name: "t_calibrate", min: 0.0, max: 1e4, unit: "s" },
+    ParamRange { name: "noise_threshold_i", min: 0.0, max: 1e3, unit: "A" },
+    ParamRange { name: "noise_threshold_v", min: 0.0, max: 1e4, unit: "V" },
+    ParamRange { name: "pll_bandwidth_noisy", min: 1e-3, max: 1e6, unit: "rad/s" },
+    ParamRange { name: "speed_filter_bandwidth_noisy", min: 1e-3, max: 1e6, unit: "rad/s" },
 ];
 
 /// All parameters of the controller. Field name = FMU parameter name.
@@ -312,6 +330,49 @@ pub struct ControllerParams {
     pub pll_bandwidth_sensorless: f64,
     /// Speed-filter corner in mode `Sensorless` (rad/s); `speed_filter_bandwidth` before.
     pub speed_filter_bandwidth_sensorless: f64,
+
+    // --- Robust startup: alignment, I-f stabilizer, restart, calibration ------------------
+    /// Two-step alignment: angle of the first align vector from `theta_align` (rad); 0 aligns in one step (the paper).
+    pub align_first_offset: f64,
+    /// End of the first align vector (s, from enable); then the vector turns to `theta_align`.
+    pub t_align_first: f64,
+    /// Time over which the align vector turns from the first angle to `theta_align` (s).
+    pub t_align_slew: f64,
+    /// Active damping of the rotor's swing in align: d current per volt of EMF across the align vector (A/V).
+    pub align_damping: f64,
+    /// Low-pass corner of the EMF across the align vector (damping and park check) (rad/s).
+    pub align_damping_bandwidth: f64,
+    /// Park check: the rotor is parked when the filtered EMF across the align vector is below this (V).
+    pub align_park_emf: f64,
+    /// Longest extension of align while the rotor is not parked (s); the rest of the timeline moves with it.
+    pub t_align_extend: f64,
+    /// I-f stabilizer: the virtual angle is moved by -if_damping (w_est - w*) (s); 0 is the paper's plain I-f.
+    pub if_damping: f64,
+    /// Commanded I-f speed from which the stabilizer acts fully; it fades in from half of it (rpm).
+    pub if_damping_speed: f64,
+    /// Low-pass corner of the PLL speed the I-f stabilizer uses (rad/s).
+    pub if_damping_bandwidth: f64,
+    /// Terminal 3 accepts its search's end only where `|u_d'| ≤ ψ_f_est sin(po_accept)`;
+    /// elsewhere it searches again from there (rad).
+    pub po_accept: f64,
+    /// Automatic restarts after a startup fault (loss of synchronism or over-current) before the fault stays latched.
+    pub restart_attempts: u32,
+    /// Time in the safe state before an automatic restart (s).
+    pub restart_delay: f64,
+    /// Zero-current calibration at the start of align: sensor offsets and noise (s); 0: none.
+    pub t_calibrate: f64,
+    /// Noise tuning: a current-sensor noise above this turns the estimator on (A).
+    pub noise_threshold_i: f64,
+    /// Noise tuning: a voltage-sensor noise above this turns the estimator on (V).
+    pub noise_threshold_v: f64,
+    /// Noise tuning: PLL natural frequency once sensorless with noisy sensors (rad/s).
+    pub pll_bandwidth_noisy: f64,
+    /// Noise tuning: speed-filter corner once sensorless with noisy sensors (rad/s).
+    pub speed_filter_bandwidth_noisy: f64,
+    /// Measure the sensors' noise in the zero-current calibration and choose `estimator`,
+    /// `est_sigma_i`, `est_sigma_v` and the sensorless bandwidths from it (they are then
+    /// ignored); false uses them as set.
+    pub noise_tuning: bool,
 }
 
 impl Default for ControllerParams {
@@ -353,7 +414,7 @@ impl Default for ControllerParams {
             speed_kp: 0.08,
             speed_ki: 1.0,
             iq_max: 10.0,
-            cos_min: 0.2,
+            cos_min: 0.05,
             speed_ref_min: 100.0,
             speed_ref_max: 900.0,
             speed_ref_rate: 200.0,
@@ -389,6 +450,25 @@ impl Default for ControllerParams {
             f_grid_est: 60.0,
             pll_bandwidth_sensorless: 100.0,
             speed_filter_bandwidth_sensorless: 100.0,
+            align_first_offset: FRAC_PI_2,
+            t_align_first: 0.15,
+            t_align_slew: 0.15,
+            align_damping: 0.3,
+            align_damping_bandwidth: 200.0,
+            align_park_emf: 3.0,
+            t_align_extend: 0.5,
+            if_damping: 0.03,
+            if_damping_speed: 150.0,
+            if_damping_bandwidth: 1000.0,
+            po_accept: 5f64.to_radians(),
+            restart_attempts: 3,
+            restart_delay: 1.0,
+            t_calibrate: 0.02,
+            noise_threshold_i: 0.05,
+            noise_threshold_v: 1.0,
+            pll_bandwidth_noisy: 20.0,
+            speed_filter_bandwidth_noisy: 30.0,
+            noise_tuning: true,
         }
     }
 }
@@ -426,13 +506,15 @@ fn bad(name: &'static str, message: String) -> Result<(), ControllerError> {
 /// `variability="tunable"`; [`crate::Controller::retune`] takes them from the next sample):
 /// the loop gains and bandwidths, the current and speed limits, and the P&O step limits.
 /// Everything else fixes the timeline, the models or the derived estimator, and stays.
-pub const TUNABLE: [&str; 20] = [
+pub const TUNABLE: [&str; 22] = [
     "observer_bandwidth",
     "pll_bandwidth",
     "pll_damping",
     "pll_bandwidth_sensorless",
     "speed_filter_bandwidth",
     "speed_filter_bandwidth_sensorless",
+    "pll_bandwidth_noisy",
+    "speed_filter_bandwidth_noisy",
     "current_kp",
     "current_ki",
     "dc_kp",
@@ -468,6 +550,7 @@ impl ControllerParams {
             ("computation_delay", self.computation_delay != new.computation_delay),
             ("identify_r", self.identify_r != new.identify_r),
             ("estimator", self.estimator != new.estimator),
+            ("noise_tuning", self.noise_tuning != new.noise_tuning),
         ] {
             if differs {
                 return bad(name, "is fixed during a run; set it before the start".into());
@@ -547,6 +630,24 @@ impl ControllerParams {
             ("f_grid_est", self.f_grid_est),
             ("pll_bandwidth_sensorless", self.pll_bandwidth_sensorless),
             ("speed_filter_bandwidth_sensorless", self.speed_filter_bandwidth_sensorless),
+            ("align_first_offset", self.align_first_offset),
+            ("t_align_first", self.t_align_first),
+            ("t_align_slew", self.t_align_slew),
+            ("align_damping", self.align_damping),
+            ("align_damping_bandwidth", self.align_damping_bandwidth),
+            ("align_park_emf", self.align_park_emf),
+            ("t_align_extend", self.t_align_extend),
+            ("if_damping", self.if_damping),
+            ("if_damping_speed", self.if_damping_speed),
+            ("if_damping_bandwidth", self.if_damping_bandwidth),
+            ("po_accept", self.po_accept),
+            ("restart_attempts", f64::from(self.restart_attempts)),
+            ("restart_delay", self.restart_delay),
+            ("t_calibrate", self.t_calibrate),
+            ("noise_threshold_i", self.noise_threshold_i),
+            ("noise_threshold_v", self.noise_threshold_v),
+            ("pll_bandwidth_noisy", self.pll_bandwidth_noisy),
+            ("speed_filter_bandwidth_noisy", self.speed_filter_bandwidth_noisy),
         ]
     }
 
@@ -584,17 +685,30 @@ impl ControllerParams {
         }
         positive("t_align", p.t_align, "the align time (s)")?;
         positive("t_align_ramp", p.t_align_ramp, "the align current ramp time (s)")?;
-        if p.t_align_ramp > p.t_align {
-            return bad("t_align_ramp", format!("must not exceed t_align ({} s); got {} s", p.t_align, p.t_align_ramp));
+        // Align (DESIGN §4.6): calibration, current ramp and the turn of the two-step vector
+        // end before the resistance fit's window.
+        let ramp_end = p.t_calibrate + p.t_align_ramp;
+        if ramp_end > p.t_align {
+            return bad(
+                "t_align_ramp",
+                format!("t_calibrate + t_align_ramp must not exceed t_align ({} s); got {ramp_end} s", p.t_align),
+            );
         }
-        if p.identify_r && p.r_ident_window > p.t_align - p.t_align_ramp {
+        let turn_end = if p.align_first_offset == 0.0 { 0.0 } else { p.t_align_first + p.t_align_slew };
+        if turn_end > p.t_align {
+            return bad(
+                "t_align_slew",
+                format!("t_align_first + t_align_slew must not exceed t_align ({} s); got {turn_end} s", p.t_align),
+            );
+        }
+        let steady_from = ramp_end.max(turn_end);
+        if p.identify_r && p.r_ident_window > p.t_align - steady_from {
             return bad(
                 "r_ident_window",
                 format!(
-                    "must fit in the constant-current part of align, t_align - t_align_ramp = {} s; got {} s (or set \
-                     identify_r = false)",
-                    p.t_align - p.t_align_ramp,
-                    p.r_ident_window
+                    "must fit in the constant-current part of align, from the end of the current ramp and of the \
+                     two-step turn ({steady_from} s) to t_align ({} s); got {} s (or set identify_r = false)",
+                    p.t_align, p.r_ident_window
                 ),
             );
         }

@@ -33,9 +33,11 @@
 //!   within a factor 2 of the model slope `slope` (i.e. `g` does not behave like the
 //!   derivative of `u`), the probe falls back to the vertex of the parabola through the
 //!   three `u` observations, with the curvature clamped to a factor 2 of the model's.
-//!   The move per round is limited to δ, and the limit is multiplied by `shrink` each
-//!   time the move reverses direction (a bisection under noise, full-speed walk-back
-//!   from a poor start). Done when the move is below `tol` or after `probe_rounds`
+//!   The move per round is limited to `step_max` for the slope fit (which measures how far
+//!   off the centre is, so a climb that noise stopped early is corrected in one round)
+//!   and to δ for the parabola; the limit is multiplied by `shrink` each time the move
+//!   reverses direction (a bisection under noise, full-speed walk-back from a poor
+//!   start). Done when the move is below `tol` or after `probe_rounds`
 //!   rounds; the final target is the last centre.
 
 use serde::{Deserialize, Serialize};
@@ -180,6 +182,12 @@ impl PerturbObserve {
         self.best_x
     }
 
+    /// The slope measurement `g` observed at the last probe centre (0 before the probe
+    /// phase): `≈ ψ sin(x − x*)`, so it says how far the final point is from the optimum.
+    pub fn slope_at_centre(&self) -> f64 {
+        self.g_centre
+    }
+
     /// Number of completed observations.
     pub fn observations(&self) -> u32 {
         self.observations
@@ -260,7 +268,7 @@ impl PerturbObserve {
             self.centre = prev_x;
             self.stage = ProbeStage::Centre;
             self.rounds = 0;
-            self.probe_lim = cfg.step_min;
+            self.probe_lim = cfg.step_max;
             self.last_shift = 0.0;
             self.target = self.centre;
         } else {
@@ -288,8 +296,10 @@ impl PerturbObserve {
                 self.target = self.centre - d;
             }
             ProbeStage::Minus => {
-                let lim = self.probe_lim;
-                let raw = self.probe_shift(u, g, cfg);
+                let (raw, trusted) = self.probe_shift(u, g, cfg);
+                // a trusted slope fit may move up to the limit (from step_max, shrinking on
+                // each reversal); the parabola fallback at most δ a round
+                let lim = if trusted { self.probe_lim } else { self.probe_lim.min(d) };
                 // NaN (not a panic) for a limit that is not a finite non-negative number.
                 let shift = if lim >= 0.0 { raw.clamp(-lim, lim) } else { f64::NAN };
                 self.rounds += 1;
@@ -312,14 +322,14 @@ impl PerturbObserve {
 
     /// Estimated offset of the maximum from the probe centre, from the three probes
     /// (centre, +δ, and the `(u_minus, g_minus)` just observed at −δ).
-    fn probe_shift(&self, u_minus: f64, g_minus: f64, cfg: &PoConfig) -> f64 {
+    fn probe_shift(&self, u_minus: f64, g_minus: f64, cfg: &PoConfig) -> (f64, bool) {
         let d = cfg.step_min;
         // Zero crossing of the line fitted to g at (−δ, 0, +δ): slope from the ends,
         // intercept = mean (least squares for symmetric abscissae).
         let slope = (self.g_plus - g_minus) / (2.0 * d);
         if cfg.slope > 0.0 && slope >= cfg.slope / MODEL_BAND && slope <= MODEL_BAND * cfg.slope {
             let mean = (g_minus + self.g_centre + self.g_plus) / 3.0;
-            return -mean / slope;
+            return (-mean / slope, true);
         }
         // Fallback: vertex of the parabola through (−δ, u−), (0, u0), (δ, u+).
         let (u0, up, um) = (self.u_centre, self.u_plus, u_minus);
@@ -327,13 +337,14 @@ impl PerturbObserve {
         if cfg.curvature > 0.0 {
             curv = curv.clamp(cfg.curvature / MODEL_BAND, MODEL_BAND * cfg.curvature);
         }
-        if curv > 0.0 {
+        let shift = if curv > 0.0 {
             d * (up - um) / (2.0 * curv)
         } else if up > um {
             d
         } else {
             -d
-        }
+        };
+        (shift, false)
     }
 }
 

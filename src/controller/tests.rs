@@ -200,7 +200,9 @@ fn rotating_inputs(k: usize, i_amp: f64, v_amp: f64) -> ControllerInputs {
 fn a_non_finite_computed_output_latches_fault_4_with_finite_safe_outputs() {
     let mut c = Controller::new(ControllerParams::default(), 0.0).unwrap();
     let (mut t, mut ev) = (0.0, Vec::new());
-    for k in 0..100 {
+    // past the zero-current calibration (t_calibrate), into the align proper
+    let k0 = (c.params.t_calibrate / c.params.ts) as usize + 100;
+    for k in 0..k0 {
         step(&mut c, &mut t, &rotating_inputs(k, 3.0, 200.0), &mut ev);
     }
     assert_eq!(c.outputs().mode, Mode::Align);
@@ -208,7 +210,7 @@ fn a_non_finite_computed_output_latches_fault_4_with_finite_safe_outputs() {
     c.params.pll_damping = f64::MAX;
     c.derived = Derived::new(&c.params).unwrap();
     ev.clear();
-    for k in 100..110 {
+    for k in k0..k0 + 10 {
         step(&mut c, &mut t, &rotating_inputs(k, 3.0, 200.0), &mut ev);
         let o = c.outputs();
         assert_eq!(o.first_non_finite(), None, "sample {k}: {o:?}");
@@ -378,6 +380,8 @@ fn set_numeric(p: &mut ControllerParams, name: &str, v: f64) {
         "pll_bandwidth_sensorless" => &mut p.pll_bandwidth_sensorless,
         "speed_filter_bandwidth" => &mut p.speed_filter_bandwidth,
         "speed_filter_bandwidth_sensorless" => &mut p.speed_filter_bandwidth_sensorless,
+        "pll_bandwidth_noisy" => &mut p.pll_bandwidth_noisy,
+        "speed_filter_bandwidth_noisy" => &mut p.speed_filter_bandwidth_noisy,
         "current_kp" => &mut p.current_kp,
         "current_ki" => &mut p.current_ki,
         "dc_kp" => &mut p.dc_kp,

@@ -82,6 +82,7 @@ pub const UNITS: &[Unit] = &[
     Unit { name: "A/(rpm.s)", base: base(0, 0, 0, 1, -1, 1.0 / RPM_IN_RAD_PER_S), display: &[] },
     Unit { name: "V/A", base: base(1, 2, -3, -2, 0, 1.0), display: &[] },
     Unit { name: "V/(A.s)", base: base(1, 2, -4, -2, 0, 1.0), display: &[] },
+    Unit { name: "A/V", base: base(-1, -2, 3, 2, 0, 1.0), display: &[] },
 ];
 
 /// Look a unit up by name.

@@ -29,6 +29,7 @@
 //! | `"normal"` | `sd` (≥ 0), `mean` (default: the nominal value; 1 when relative) | mean + sd · N(0, 1) |
 //! | `"log_uniform"` | `low`, `high` (0 < low < high) | exp of uniform in [ln low, ln high) |
 //! | `"choice"` | `values` (non-empty), `weights` (optional, ≥ 0, one per value) | one of the values |
+//! | `"integer_uniform"` | `low`, `high` (integers, low ≤ high; Integer variables only, never relative) | uniformly one of low … high, both included (e.g. a noise seed per run) |
 //!
 //! Quantities of the pass criteria: the startup figures of `[metrics]` (`dn_t12`, `dn_t23`,
 //! `dn_switch`, `di_osc`, `t_conv`, `angle_err_deg`), `final_speed_error` (|n − n_ref| at the
@@ -142,6 +143,13 @@ pub enum Distribution {
         #[serde(default)]
         relative: bool,
     },
+    /// An integer uniformly in low ..= high.
+    IntegerUniform {
+        /// Smallest value.
+        low: i64,
+        /// Largest value (included).
+        high: i64,
+    },
 }
 
 impl Distribution {
@@ -152,6 +160,7 @@ impl Distribution {
             | Distribution::Normal { relative, .. }
             | Distribution::LogUniform { relative, .. }
             | Distribution::Choice { relative, .. } => relative,
+            Distribution::IntegerUniform { .. } => false,
         }
     }
 
@@ -199,6 +208,11 @@ impl Distribution {
                     }
                 }
             }
+            Distribution::IntegerUniform { low, high } => {
+                if low > high {
+                    return Some(format!("integer_uniform: low = {low} must not be above high = {high}"));
+                }
+            }
         }
         None
     }
@@ -226,6 +240,7 @@ impl Distribution {
                     v => ScalarValue::Float(scale(v.as_f64())),
                 }
             }
+            Distribution::IntegerUniform { low, high } => ScalarValue::Int(rng.random_range(*low..=*high)),
         }
     }
 }
@@ -472,6 +487,20 @@ impl Scenario {
             let (md, var) = self.lookup(&path, &v.key, model_of(&v.key.instance), false)?;
             if !var.settable_at_start() {
                 return Err(self.not_settable(&path, &v.key, md, var, false));
+            }
+            if let Distribution::IntegerUniform { low, high } = v.distribution {
+                if var.ty != ScalarType::Integer {
+                    let ty = format!("{:?}", var.ty);
+                    return Err(self.invalid(
+                        &path,
+                        &key,
+                        format!("`{}` is {ty}: integer_uniform draws Integer variables only", v.key.variable),
+                    ));
+                }
+                for x in [low, high] {
+                    self.check_value(&path, &v.key, var, &ScalarValue::Int(x))?;
+                }
+                continue;
             }
             let continuous = !matches!(v.distribution, Distribution::Choice { .. });
             if var.ty != ScalarType::Real && (continuous || v.distribution.relative()) {

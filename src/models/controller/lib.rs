@@ -11,7 +11,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use std::f64::consts::{PI, TAU};
+use std::f64::consts::{FRAC_PI_2, PI, TAU};
 
 use csifoc_controller::{
     Controller, ControllerEvent, ControllerInputs, ControllerParams, FaultCode, MAX_CURRENT, MAX_SPEED_REF,
@@ -33,7 +33,7 @@ variables! {
         R_dc_est = real_parameter(0.1, "Ohm").min(0.0).max(1e3).describe("DC-link resistance estimate (feed-forward)"),
         i_start = real_parameter(7.0, "A").min(1e-3).max(1e4).describe("Align current and I-f q-axis current (> 0)"),
         t_align = real_parameter(0.5, "s").min(1e-6).max(1e4).describe("End of the align stage, from enable"),
-        t_align_ramp = real_parameter(0.2, "s").min(1e-6).max(1e4).describe("Duration of the align current ramp (<= t_align)"),
+        t_align_ramp = real_parameter(0.2, "s").min(1e-6).max(1e4).describe("Duration of the align current ramp after the calibration (t_calibrate + t_align_ramp <= t_align)"),
         theta_align = real_parameter(0.0, "rad").min(-TAU).max(TAU).display("deg").describe("Electrical angle of the align current; the virtual frame starts 90 deg behind it"),
         ramp_rate = real_parameter(200.0, "rpm/s").min(1e-3).max(1e6).describe("I-f speed ramp rate (> 0)"),
         if_speed = real_parameter(300.0, "rpm").min(1.0).max(1e5).describe("I-f final speed (> 0)"),
@@ -58,7 +58,7 @@ variables! {
         speed_kp = real_parameter(0.08, "A/rpm").min(0.0).max(1e3).tunable().describe("Speed PI proportional gain"),
         speed_ki = real_parameter(1.0, "A/(rpm.s)").min(0.0).max(1e5).tunable().describe("Speed PI integral gain"),
         iq_max = real_parameter(10.0, "A").min(1e-3).max(1e4).tunable().describe("Limit of the torque current and of iq_ref (> 0)"),
-        cos_min = real_parameter(0.2, "").min(0.01).max(1.0).describe("Floor of cos(theta_comp) in iq* = i_T*/cos(theta_comp)"),
+        cos_min = real_parameter(0.05, "").min(0.01).max(1.0).describe("Floor of cos(theta_comp) in iq* = i_T*/cos(theta_comp)"),
         speed_ref_min = real_parameter(100.0, "rpm").min(1e-3).max(1e5).tunable().describe("Lowest accepted speed reference (sensorless needs EMF; stop with enable)"),
         speed_ref_max = real_parameter(900.0, "rpm").min(1e-3).max(1e5).tunable().describe("Highest accepted speed reference"),
         speed_ref_rate = real_parameter(200.0, "rpm/s").min(1e-3).max(1e7).tunable().describe("Rate limit of the speed reference in closed loop (> 0)"),
@@ -119,6 +119,28 @@ variables! {
         f_grid_est = real_parameter(60.0, "Hz").min(1.0).max(1e4).describe("Estimator: grid frequency, for the rectifier ripple's 6th and 12th harmonics"),
         pll_bandwidth_sensorless = real_parameter(100.0, "rad/s").min(1e-3).max(1e6).tunable().describe("PLL natural frequency once sensorless (pll_bandwidth before)"),
         speed_filter_bandwidth_sensorless = real_parameter(100.0, "rad/s").min(1e-3).max(1e6).tunable().describe("Speed-estimate filter corner once sensorless (speed_filter_bandwidth before)"),
+        align_first_offset = real_parameter(FRAC_PI_2, "rad").min(-PI).max(PI).display("deg").describe("Two-step alignment: the first align vector points at theta_align + this angle (0: one step at theta_align, the paper)"),
+        t_align_first = real_parameter(0.15, "s").min(0.0).max(1e4).describe("Two-step alignment: end of the first align vector, from enable; the vector then turns to theta_align over t_align_slew"),
+        t_align_slew = real_parameter(0.15, "s").min(0.0).max(1e4).describe("Two-step alignment: time over which the align vector turns from the first angle to theta_align"),
+        align_damping = real_parameter(0.3, "A/V").min(0.0).max(100.0).describe("Align: d-axis current per volt of the EMF across the align vector, which damps the rotor's swing (0: none, the paper)"),
+        align_damping_bandwidth = real_parameter(200.0, "rad/s").min(1e-3).max(1e6).describe("Align: low-pass corner of the EMF across the align vector (damping and park check)"),
+        align_park_emf = real_parameter(3.0, "V").min(0.0).max(1e5).describe("Park check at the end of align: the rotor is at rest when the filtered EMF across the align vector is below this"),
+        t_align_extend = real_parameter(0.5, "s").min(0.0).max(1e4).describe("Park check: align is held up to this long while the rotor still moves (the timeline after it moves with it)"),
+        if_damping = real_parameter(0.03, "s").min(0.0).max(10.0).describe("I-f stabilizer: the control angle of terminal 1 is moved by -if_damping (w_est - w*), which damps the rotor's hunting (0: plain I-f, the paper)"),
+        if_damping_speed = real_parameter(150.0, "rpm").min(1e-3).max(1e5).describe("I-f stabilizer: commanded speed from which it acts fully; it fades in from half of it (the PLL locks first)"),
+        if_damping_bandwidth = real_parameter(1000.0, "rad/s").min(1e-3).max(1e6).describe("I-f stabilizer: low-pass corner of the PLL speed it uses"),
+        po_accept = real_parameter(5f64.to_radians(), "rad").min(1e-6).max(FRAC_PI_2).display("deg").describe("Terminal 3 accepts the end of its search only where |u_d'| <= psi_f_est sin(po_accept); elsewhere it searches again from there"),
+        restart_attempts = integer_parameter(3).min(0.0).max(100.0).describe("Automatic restarts after a loss of synchronism or over-current before the fault stays latched (0: none)"),
+        restart_delay = real_parameter(1.0, "s").min(0.0).max(1e4).describe("Time in the safe state before an automatic restart"),
+        t_calibrate = real_parameter(0.02, "s").min(0.0).max(1e4).describe("Zero-current calibration at the start of align: offsets and noise of every measurement are taken (0: none)"),
+        noise_threshold_i = real_parameter(0.05, "A").min(0.0).max(1e3).describe("Noise tuning: a measured current noise (standard deviation) above this turns the estimator on; also its floor for est_sigma_i"),
+        noise_threshold_v = real_parameter(1.0, "V").min(0.0).max(1e4).describe("Noise tuning: a measured voltage noise above this turns the estimator on; also its floor for est_sigma_v"),
+        pll_bandwidth_noisy = real_parameter(20.0, "rad/s").min(1e-3).max(1e6).tunable().describe("Noise tuning: PLL natural frequency once sensorless when the sensors are found noisy"),
+        speed_filter_bandwidth_noisy = real_parameter(30.0, "rad/s").min(1e-3).max(1e6).tunable().describe("Noise tuning: speed-estimate filter corner once sensorless when the sensors are found noisy"),
+        noise_tuning = boolean_parameter(true).describe("Measure the sensor noise in the zero-current calibration and choose estimator, est_sigma_i, est_sigma_v and the sensorless bandwidths from it (they are then ignored); false: use them as set"),
+        restarts = integer_output().describe("Automatic restarts since enable went true"),
+        noise_i_measured = discrete_real_output("A").describe("Current-sensor noise measured in the zero-current calibration (standard deviation, largest channel); 0 before"),
+        noise_v_measured = discrete_real_output("V").describe("Voltage-sensor noise measured in the zero-current calibration (standard deviation, largest channel); 0 before"),
     }
 }
 
@@ -339,6 +361,25 @@ fn params(v: &Values) -> Result<ControllerParams, String> {
         f_grid_est: v.real(f_grid_est),
         pll_bandwidth_sensorless: v.real(pll_bandwidth_sensorless),
         speed_filter_bandwidth_sensorless: v.real(speed_filter_bandwidth_sensorless),
+        align_first_offset: v.real(align_first_offset),
+        t_align_first: v.real(t_align_first),
+        t_align_slew: v.real(t_align_slew),
+        align_damping: v.real(align_damping),
+        align_damping_bandwidth: v.real(align_damping_bandwidth),
+        align_park_emf: v.real(align_park_emf),
+        t_align_extend: v.real(t_align_extend),
+        if_damping: v.real(if_damping),
+        if_damping_speed: v.real(if_damping_speed),
+        if_damping_bandwidth: v.real(if_damping_bandwidth),
+        po_accept: v.real(po_accept),
+        restart_attempts: count(restart_attempts)?,
+        restart_delay: v.real(restart_delay),
+        t_calibrate: v.real(t_calibrate),
+        noise_threshold_i: v.real(noise_threshold_i),
+        noise_threshold_v: v.real(noise_threshold_v),
+        pll_bandwidth_noisy: v.real(pll_bandwidth_noisy),
+        speed_filter_bandwidth_noisy: v.real(speed_filter_bandwidth_noisy),
+        noise_tuning: v.boolean(noise_tuning),
     })
 }
 
@@ -428,11 +469,14 @@ impl Model for ControllerModel {
             (iq_ref, o.iq_ref),
             (i_dc_ref, o.i_dc_ref),
             (R_identified, o.r_identified),
+            (noise_i_measured, o.noise_i_measured),
+            (noise_v_measured, o.noise_v_measured),
         ] {
             v.set_real(var, x);
         }
         v.set_integer(mode, o.mode as i32);
         v.set_integer(fault, o.fault as i32);
+        v.set_integer(restarts, o.restarts as i32);
     }
 
     fn do_step(&mut self, _t: f64, h: f64, values: &Values, log: &mut StepLog) -> Result<(), String> {

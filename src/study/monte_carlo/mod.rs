@@ -69,6 +69,9 @@ impl Record {
     }
 }
 
+/// The controller output that counts its automatic restarts.
+pub const RESTARTS: &str = "restarts";
+
 /// The controller and plant instances (the pair whose startup the figures describe).
 fn pair(models: &[(&str, &ModelDescription)]) -> Option<(String, String)> {
     controller_and_plant(models).map(|(c, p)| (c.to_string(), p.to_string()))
@@ -86,6 +89,14 @@ pub fn quantities(scenario: &Scenario, study: &Study, models: &[(&str, &ModelDes
     if let Some((c, _)) = &pair {
         out.push(Quantity::FinalSpeedError);
         out.push(Quantity::Final(VarRef { instance: c.clone(), variable: "mode".into() }));
+        // the automatic restarts, when the controller counts them ("started after a retry")
+        let counts_restarts = models
+            .iter()
+            .find(|(n, _)| n == c)
+            .is_some_and(|(_, md)| md.variables.iter().any(|v| v.name == RESTARTS && v.causality == "output"));
+        if counts_restarts {
+            out.push(Quantity::Final(VarRef { instance: c.clone(), variable: RESTARTS.into() }));
+        }
     }
     for q in std::iter::once(&study.rank_by).chain(study.pass.iter().map(|c| &c.quantity)) {
         if !out.contains(q) {

@@ -96,7 +96,7 @@ pub fn html(summary: &Summary, source: (&str, &str), worst: &[WorstRun], figures
     h += "</table>\n";
 
     h += "<h2>Quantities</h2>\n<table><tr><th>quantity</th><th>unit</th><th>min</th><th>p5</th><th>p25</th>\
-          <th>median</th><th>p75</th><th>p95</th><th>max</th><th>mean</th><th>n/a</th><th>definition</th></tr>\n";
+          <th>median</th><th>p75</th><th>p95</th><th>p99</th><th>max</th><th>mean</th><th>n/a</th><th>definition</th></tr>\n";
     for q in &s.quantities {
         let p = |want: f64| q.percentiles.iter().find(|(k, _)| *k == want).map(|(_, v)| *v);
         let def = match definition(&q.name) {
@@ -111,7 +111,7 @@ pub fn html(summary: &Summary, source: (&str, &str), worst: &[WorstRun], figures
             h,
             "<tr><td><code>{}</code></td><td>{}</td><td class=\"num\">{}</td><td class=\"num\">{}</td>\
              <td class=\"num\">{}</td><td class=\"num\">{}</td><td class=\"num\">{}</td><td class=\"num\">{}</td>\
-             <td class=\"num\">{}</td><td class=\"num\">{}</td><td class=\"num\">{}</td><td>{}</td></tr>",
+             <td class=\"num\">{}</td><td class=\"num\">{}</td><td class=\"num\">{}</td><td class=\"num\">{}</td><td>{}</td></tr>",
             esc(&q.name),
             esc(&q.unit),
             num(q.min),
@@ -120,6 +120,7 @@ pub fn html(summary: &Summary, source: (&str, &str), worst: &[WorstRun], figures
             num(p(50.0)),
             num(p(75.0)),
             num(p(95.0)),
+            num(p(99.0)),
             num(q.max),
             num(q.mean),
             q.n_a,

@@ -16,7 +16,7 @@ use super::{Execution, Record};
 const Z95: f64 = 1.959_963_984_540_054;
 
 /// The percentiles `summary.json` gives of each quantity.
-pub const PERCENTILES: [f64; 5] = [5.0, 25.0, 50.0, 75.0, 95.0];
+pub const PERCENTILES: [f64; 6] = [5.0, 25.0, 50.0, 75.0, 95.0, 99.0];
 
 /// Wilson score interval (95 %) of a proportion of `k` successes in `n` trials.
 pub fn wilson95(k: usize, n: usize) -> (f64, f64) {
@@ -120,6 +120,10 @@ pub struct Summary {
     pub failed: usize,
     /// Runs the master could not finish.
     pub raised: usize,
+    /// Runs that ended in sensorless control (mode 6) only after one or more automatic
+    /// restarts of the controller (its output `restarts`), whether or not they passed: a
+    /// retry is a safety net, counted on its own.
+    pub started_after_retry: usize,
     /// passed / runs.
     pub pass_rate: f64,
     /// Wilson score 95 % interval of the pass rate.
@@ -247,6 +251,13 @@ pub fn summarize(
     let runs = records.len();
     let passed = records.iter().filter(|r| r.pass).count();
     let raised = records.iter().filter(|r| r.error.is_some()).count();
+    let started_after_retry = match controller_quantities(qs) {
+        Some((mode, restarts)) => records
+            .iter()
+            .filter(|r| r.value(&restarts).is_some_and(|k| k > 0.0) && r.value(&mode) == Some(6.0))
+            .count(),
+        None => 0,
+    };
     let criteria = study
         .pass
         .iter()
@@ -289,6 +300,7 @@ pub fn summarize(
         passed,
         failed: runs - passed,
         raised,
+        started_after_retry,
         pass_rate: if runs > 0 { passed as f64 / runs as f64 } else { 0.0 },
         pass_rate_wilson95: wilson95(passed, runs),
         criteria,
@@ -305,6 +317,18 @@ pub fn summarize(
             run_wall_mean_s: wall_mean,
         },
     }
+}
+
+/// The names of the controller's final `mode` and `restarts` quantities, when the study
+/// records both.
+fn controller_quantities(qs: &[Quantity]) -> Option<(String, String)> {
+    let fin = |var: &str| {
+        qs.iter().find_map(|q| match q {
+            Quantity::Final(r) if r.variable == var => Some(q.name()),
+            _ => None,
+        })
+    };
+    Some((fin("mode")?, fin(super::RESTARTS)?))
 }
 
 fn num(v: Option<f64>) -> String {
@@ -328,6 +352,7 @@ pub fn table(s: &Summary) -> String {
         s.failed,
         if s.raised > 0 { format!(" ({} could not finish)", s.raised) } else { String::new() }
     );
+    out += &format!("started only after an automatic restart: {}\n", s.started_after_retry);
     if !s.criteria.is_empty() {
         let w = s.criteria.iter().map(|c| c.criterion.len()).max().unwrap_or(0).max(9);
         out += &format!("\n{:<w$}  failed\n", "criterion");
@@ -337,19 +362,20 @@ pub fn table(s: &Summary) -> String {
     }
     let w = s.quantities.iter().map(|q| q.name.len()).max().unwrap_or(0).max(8);
     out += &format!(
-        "\n{:<w$}  {:>5}  {:>9}  {:>9}  {:>9}  {:>9}  {:>9}  {:>5}\n",
-        "quantity", "unit", "min", "p5", "median", "p95", "max", "n/a"
+        "\n{:<w$}  {:>5}  {:>9}  {:>9}  {:>9}  {:>9}  {:>9}  {:>9}  {:>5}\n",
+        "quantity", "unit", "min", "p5", "median", "p95", "p99", "max", "n/a"
     );
     for q in &s.quantities {
         let p = |want: f64| q.percentiles.iter().find(|(k, _)| *k == want).map(|(_, v)| *v);
         out += &format!(
-            "{:<w$}  {:>5}  {:>9}  {:>9}  {:>9}  {:>9}  {:>9}  {:>5}\n",
+            "{:<w$}  {:>5}  {:>9}  {:>9}  {:>9}  {:>9}  {:>9}  {:>9}  {:>5}\n",
             q.name,
             q.unit,
             num(q.min),
             num(p(5.0)),
             num(p(50.0)),
             num(p(95.0)),
+            num(p(99.0)),
             num(q.max),
             q.n_a
         );
