@@ -1077,11 +1077,7 @@ impl Controller {
         // Control angle and current reference per mode (DESIGN §4 steps 1–6).
         let p = &self.params;
         let (theta_ctrl, omega_base, iq_fixed) = match self.mode {
-            // the align current ramps after the zero-current calibration
-            Mode::Align => {
-                let ramp = ((tau - p.t_calibrate) / p.t_align_ramp).clamp(0.0, 1.0);
-                (theta_star, 0.0, Some(p.i_start * ramp))
-            }
+            Mode::Align => (theta_star, 0.0, Some(p.i_start * self.align_level(tau))),
             Mode::If | Mode::Compensate => (theta_if, omega_star, Some(p.i_start)),
             Mode::Terminal2 => (theta_est + self.theta_comp, self.omega_f, Some(p.i_start)),
             _ => (theta_est + self.theta_comp, self.omega_f, None),
@@ -1107,7 +1103,8 @@ impl Controller {
             let (i_s, v_s) = (park(i_raw, rot), park(v_raw, rot));
             self.align_vi += a * (v_s.re * i_s.re + v_s.im * i_s.im - self.align_vi);
             self.align_ii += a * (i_s.norm_sqr() - self.align_ii);
-            let i_half = 0.5 * p.i_start;
+            // the damping acts from half of the first step's current, with at most that
+            let i_half = 0.5 * p.align_first_current.min(1.0) * p.i_start;
             let r_hat = if self.align_ii >= i_half * i_half {
                 (self.align_vi / self.align_ii).clamp(p.r_est / p.r_ident_ratio_max, p.r_est * p.r_ident_ratio_max)
             } else {
@@ -1415,6 +1412,10 @@ impl Controller {
             probe_rounds: p.po_probe_rounds,
             settle: p.po_settle_cycles,
             cycles: p.po_cycles,
+            // the probe's observations span whole periods of the 2ω ripple that unequal
+            // sensor gains leave in the control frame (negative sequence): at least one,
+            // π/(|ω̂_e| Ts) samples
+            probe_cycles: p.po_cycles.max(ripple_period_samples(self.omega_f, p.ts)),
             // Second difference of u_q' ≈ ψ_f cos(Δ) at the optimum for probes ±δ.
             curvature: 2.0 * p.psi_f_est * (1.0 - math::cos(p.po_step_min)),
             // Slope of u_d' ≈ ψ_f sin Δ over the probes ±δ.
@@ -1574,6 +1575,21 @@ impl Controller {
         }
     }
 
+    /// The align current at `tau` as a fraction of `i_start` (DESIGN §4.6): it ramps at
+    /// `i_start / t_align_ramp` after the calibration, in two steps to
+    /// `align_first_current` until the vector has turned onto `theta_align` (a rotor far
+    /// from the vector swings less), then on to 1.
+    fn align_level(&self, tau: f64) -> f64 {
+        let p = &self.params;
+        let rise = |from: f64| ((tau - from) / p.t_align_ramp).max(0.0);
+        if p.align_first_offset == 0.0 {
+            return rise(p.t_calibrate).min(1.0);
+        }
+        let turn_end = p.t_align_first + p.t_align_slew;
+        let first = rise(p.t_calibrate).min(p.align_first_current);
+        if tau < turn_end { first } else { (first + rise(turn_end)).min(1.0) }
+    }
+
     /// End of the zero-current calibration (calibrate): take the offsets, and with
     /// `noise_tuning` choose the estimator and the sensorless bandwidths from the noise.
     /// A refused calibration keeps what the last accepted one set.
@@ -1695,6 +1711,13 @@ impl Controller {
         self.out.fault = self.fault;
         self.out.restarts = self.restarts;
     }
+}
+
+/// Samples in one period π/|ω_e| of the ripple at twice the electrical frequency, rounded
+/// (0 at standstill or beyond `u32`).
+fn ripple_period_samples(omega_e: f64, ts: f64) -> u32 {
+    let n = (PI / (omega_e.abs() * ts)).round();
+    if n.is_finite() && n < f64::from(u32::MAX) { n as u32 } else { 0 }
 }
 
 /// The first input that is not finite or outside its range, with its value.

@@ -62,7 +62,7 @@ pub struct ParamRange {
 
 /// Number of numeric parameters (all but `transition`, `computation_delay`, `identify_r`
 /// and `estimator`).
-pub const NUMERIC_PARAMETERS: usize = 86;
+pub const NUMERIC_PARAMETERS: usize = 87;
 
 /// The range of every numeric parameter, in FMU order: every value inside it is
 /// workable on its own (finite results for inputs within their declared ranges); the
@@ -141,6 +141,7 @@ pub const RANGES: [ParamRange; NUMERIC_PARAMETERS] = [
     ParamRange { name: "align_first_offset", min: -PI, max: PI, unit: "rad" },
     ParamRange { name: "t_align_first", min: 0.0, max: 1e4, unit: "s" },
     ParamRange { name: "t_align_slew", min: 0.0, max: 1e4, unit: "s" },
+    ParamRange { name: "align_first_current", min: 0.01, max: 1.0, unit: "" },
     ParamRange { name: "align_damping", min: 0.0, max: 100.0, unit: "A/V" },
     ParamRange { name: "align_damping_bandwidth", min: 1e-3, max: 1e6, unit: "rad/s" },
     ParamRange { name: "align_park_emf", min: 0.0, max: 1e5, unit: "V" },
@@ -338,6 +339,9 @@ pub struct ControllerParams {
     pub t_align_first: f64,
     /// Time over which the align vector turns from the first angle to `theta_align` (s).
     pub t_align_slew: f64,
+    /// Two-step alignment: the align current until the vector has turned, as a fraction of
+    /// `i_start` (–); then it ramps on to `i_start`.
+    pub align_first_current: f64,
     /// Active damping of the rotor's swing in align: d current per volt of EMF across the align vector (A/V).
     pub align_damping: f64,
     /// Low-pass corner of the EMF across the align vector (damping and park check) (rad/s).
@@ -439,7 +443,7 @@ impl Default for ControllerParams {
             los_time: 0.2,
             los_min_speed: 100.0,
             identify_r: true,
-            r_ident_window: 0.2,
+            r_ident_window: 0.1,
             r_ident_ratio_max: 3.0,
             estimator: false,
             est_sigma_i: 0.25,
@@ -453,6 +457,7 @@ impl Default for ControllerParams {
             align_first_offset: FRAC_PI_2,
             t_align_first: 0.15,
             t_align_slew: 0.15,
+            align_first_current: 0.5,
             align_damping: 0.3,
             align_damping_bandwidth: 200.0,
             align_park_emf: 3.0,
@@ -633,6 +638,7 @@ impl ControllerParams {
             ("align_first_offset", self.align_first_offset),
             ("t_align_first", self.t_align_first),
             ("t_align_slew", self.t_align_slew),
+            ("align_first_current", self.align_first_current),
             ("align_damping", self.align_damping),
             ("align_damping_bandwidth", self.align_damping_bandwidth),
             ("align_park_emf", self.align_park_emf),
@@ -687,22 +693,31 @@ impl ControllerParams {
         positive("t_align_ramp", p.t_align_ramp, "the align current ramp time (s)")?;
         // Align (DESIGN §4.6): calibration, current ramp and the turn of the two-step vector
         // end before the resistance fit's window.
+        // (a tolerance of 1e-9 t_align for sums of decimal times)
+        let slack = 1e-9 * p.t_align;
         let ramp_end = p.t_calibrate + p.t_align_ramp;
-        if ramp_end > p.t_align {
+        if ramp_end > p.t_align + slack {
             return bad(
                 "t_align_ramp",
                 format!("t_calibrate + t_align_ramp must not exceed t_align ({} s); got {ramp_end} s", p.t_align),
             );
         }
-        let turn_end = if p.align_first_offset == 0.0 { 0.0 } else { p.t_align_first + p.t_align_slew };
-        if turn_end > p.t_align {
+        let two_step = p.align_first_offset != 0.0;
+        let turn_end = if two_step { p.t_align_first + p.t_align_slew } else { 0.0 };
+        if turn_end > p.t_align + slack {
             return bad(
                 "t_align_slew",
                 format!("t_align_first + t_align_slew must not exceed t_align ({} s); got {turn_end} s", p.t_align),
             );
         }
-        let steady_from = ramp_end.max(turn_end);
-        if p.identify_r && p.r_ident_window > p.t_align - steady_from {
+        // the current reaches i_start at the end of its (second) ramp
+        let steady_from = if two_step {
+            let f = p.align_first_current;
+            (p.t_calibrate + f * p.t_align_ramp).max(turn_end) + (1.0 - f) * p.t_align_ramp
+        } else {
+            ramp_end
+        };
+        if p.identify_r && p.r_ident_window > p.t_align - steady_from + slack {
             return bad(
                 "r_ident_window",
                 format!(

@@ -65,8 +65,10 @@ pub struct PoConfig {
     pub probe_rounds: u32,
     /// Samples waited after the angle reached a new target.
     pub settle: u32,
-    /// Samples averaged per observation.
+    /// Samples averaged per observation of the climb.
     pub cycles: u32,
+    /// Samples averaged per observation of the probe (its final accuracy).
+    pub probe_cycles: u32,
     /// Expected second difference `2u(c) − u(c+δ) − u(c−δ)` at the optimum (model value,
     /// e.g. `2ψ(1 − cos δ)` for `u = ψ cos x`); the measured one is clamped to
     /// `[curvature/2, 2·curvature]` in the fallback parabola. 0 disables the clamp.
@@ -222,7 +224,8 @@ impl PerturbObserve {
         self.acc += u;
         self.acc_g += g;
         self.n += 1;
-        if self.n < cfg.cycles.max(1) {
+        let window = if self.phase == PoPhase::Probe { cfg.probe_cycles } else { cfg.cycles };
+        if self.n < window.max(1) {
             return false;
         }
         let obs = self.acc / self.n as f64;
@@ -366,6 +369,7 @@ mod tests {
             probe_rounds: 4,
             settle: 5,
             cycles: 50,
+            probe_cycles: 50,
             curvature: 2.0 * 0.7 * (1.0 - 1f64.to_radians().cos()),
             slope: 0.7 * 1f64.to_radians().sin() / 1f64.to_radians(),
         }
