@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="CsiFocController" guid="{7d13102e-13e4-a5f6-68d4-ff3d9fe18bb8}" description="Sensorless field-oriented controller of a CSI-fed surface PMSM submersible pump: I-f startup, compensator and three-terminal smooth transition (perturb-and-observe on theta_comp) to back-EMF observer + PLL control, DC-link current regulation, protection." version="0.1.0" generationTool="csifoc 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="CsiFocController" guid="{d8258db4-f48f-b9c3-1733-969281054902}" description="Sensorless field-oriented controller of a CSI-fed surface PMSM submersible pump: I-f startup, compensator and three-terminal smooth transition (perturb-and-observe on theta_comp) to back-EMF observer + PLL control, DC-link current regulation, protection." version="0.1.0" generationTool="csifoc 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="CsiFocController" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="A">
@@ -61,6 +61,9 @@
     <Unit name="V/(A.s)">
       <BaseUnit kg="1" m="2" s="-4" A="-2"/>
     </Unit>
+    <Unit name="A/V">
+      <BaseUnit kg="-1" m="-2" s="3" A="2"/>
+    </Unit>
   </UnitDefinitions>
   <LogCategories>
     <Category name="logEvents" description="Model events: mode changes, guards that hold a switch back, limits reached"/>
@@ -103,7 +106,7 @@
     <ScalarVariable name="t_align" valueReference="10" description="End of the align stage, from enable" causality="parameter" variability="fixed" initial="exact">
       <Real unit="s" start="0.5" min="1e-6" max="10000"/>
     </ScalarVariable>
-    <ScalarVariable name="t_align_ramp" valueReference="11" description="Duration of the align current ramp (&lt;= t_align)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="t_align_ramp" valueReference="11" description="Duration of the align current ramp after the calibration (t_calibrate + t_align_ramp &lt;= t_align)" causality="parameter" variability="fixed" initial="exact">
       <Real unit="s" start="0.2" min="1e-6" max="10000"/>
     </ScalarVariable>
     <ScalarVariable name="theta_align" valueReference="12" description="Electrical angle of the align current; the virtual frame starts 90 deg behind it" causality="parameter" variability="fixed" initial="exact">
@@ -179,7 +182,7 @@
       <Real unit="A" start="10" min="0.001" max="10000"/>
     </ScalarVariable>
     <ScalarVariable name="cos_min" valueReference="36" description="Floor of cos(theta_comp) in iq* = i_T*/cos(theta_comp)" causality="parameter" variability="fixed" initial="exact">
-      <Real start="0.2" min="0.01" max="1"/>
+      <Real start="0.05" min="0.01" max="1"/>
     </ScalarVariable>
     <ScalarVariable name="speed_ref_min" valueReference="37" description="Lowest accepted speed reference (sensorless needs EMF; stop with enable)" causality="parameter" variability="tunable" initial="exact">
       <Real unit="rpm" start="100" min="0.001" max="100000"/>
@@ -326,7 +329,7 @@
       <Boolean start="true"/>
     </ScalarVariable>
     <ScalarVariable name="r_ident_window" valueReference="85" description="Last part of align over which R is fitted (&lt;= t_align - t_align_ramp)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="s" start="0.2" min="0.0001" max="10000"/>
+      <Real unit="s" start="0.1" min="0.0001" max="10000"/>
     </ScalarVariable>
     <ScalarVariable name="r_ident_ratio_max" valueReference="86" description="An identified R is used only within [R_est/ratio, R_est*ratio]" causality="parameter" variability="fixed" initial="exact">
       <Real start="3" min="1" max="1000"/>
@@ -361,6 +364,75 @@
     <ScalarVariable name="speed_filter_bandwidth_sensorless" valueReference="96" description="Speed-estimate filter corner once sensorless (speed_filter_bandwidth before)" causality="parameter" variability="tunable" initial="exact">
       <Real unit="rad/s" start="100" min="0.001" max="1000000"/>
     </ScalarVariable>
+    <ScalarVariable name="align_first_offset" valueReference="97" description="Two-step alignment: the first align vector points at theta_align + this angle (0: one step at theta_align, the paper)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="rad" displayUnit="deg" start="1.5707963267948966" min="-3.141592653589793" max="3.141592653589793"/>
+    </ScalarVariable>
+    <ScalarVariable name="t_align_first" valueReference="98" description="Two-step alignment: end of the first align vector, from enable; the vector then turns to theta_align over t_align_slew" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="s" start="0.15" min="0" max="10000"/>
+    </ScalarVariable>
+    <ScalarVariable name="t_align_slew" valueReference="99" description="Two-step alignment: time over which the align vector turns from the first angle to theta_align" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="s" start="0.15" min="0" max="10000"/>
+    </ScalarVariable>
+    <ScalarVariable name="align_first_current" valueReference="100" description="Two-step alignment: the align current until the vector has turned onto theta_align, as a fraction of i_start; then it ramps on to i_start" causality="parameter" variability="fixed" initial="exact">
+      <Real start="0.5" min="0.01" max="1"/>
+    </ScalarVariable>
+    <ScalarVariable name="align_damping" valueReference="101" description="Align: d-axis current per volt of the EMF across the align vector, which damps the rotor's swing (0: none, the paper)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="A/V" start="0.3" min="0" max="100"/>
+    </ScalarVariable>
+    <ScalarVariable name="align_damping_bandwidth" valueReference="102" description="Align: low-pass corner of the EMF across the align vector (damping and park check)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="rad/s" start="200" min="0.001" max="1000000"/>
+    </ScalarVariable>
+    <ScalarVariable name="align_park_emf" valueReference="103" description="Park check at the end of align: the rotor is at rest when the filtered EMF across the align vector is below this" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="V" start="3" min="0" max="100000"/>
+    </ScalarVariable>
+    <ScalarVariable name="t_align_extend" valueReference="104" description="Park check: align is held up to this long while the rotor still moves (the timeline after it moves with it)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="s" start="0.5" min="0" max="10000"/>
+    </ScalarVariable>
+    <ScalarVariable name="if_damping" valueReference="105" description="I-f stabilizer: the control angle of terminal 1 is moved by -if_damping (w_est - w*), which damps the rotor's hunting (0: plain I-f, the paper)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="s" start="0.03" min="0" max="10"/>
+    </ScalarVariable>
+    <ScalarVariable name="if_damping_speed" valueReference="106" description="I-f stabilizer: commanded speed from which it acts fully; it fades in from half of it (the PLL locks first)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="rpm" start="150" min="0.001" max="100000"/>
+    </ScalarVariable>
+    <ScalarVariable name="if_damping_bandwidth" valueReference="107" description="I-f stabilizer: low-pass corner of the PLL speed it uses" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="rad/s" start="1000" min="0.001" max="1000000"/>
+    </ScalarVariable>
+    <ScalarVariable name="po_accept" valueReference="108" description="Terminal 3 accepts the end of its search only where |u_d'| &lt;= psi_f_est sin(po_accept); elsewhere it searches again from there" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="rad" displayUnit="deg" start="0.08726646259971647" min="1e-6" max="1.5707963267948966"/>
+    </ScalarVariable>
+    <ScalarVariable name="restart_attempts" valueReference="109" description="Automatic restarts after a loss of synchronism or over-current before the fault stays latched (0: none)" causality="parameter" variability="fixed" initial="exact">
+      <Integer start="3" min="0" max="100"/>
+    </ScalarVariable>
+    <ScalarVariable name="restart_delay" valueReference="110" description="Time in the safe state before an automatic restart" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="s" start="1" min="0" max="10000"/>
+    </ScalarVariable>
+    <ScalarVariable name="t_calibrate" valueReference="111" description="Zero-current calibration at the start of align: offsets and noise of every measurement are taken (0: none)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="s" start="0.02" min="0" max="10000"/>
+    </ScalarVariable>
+    <ScalarVariable name="noise_threshold_i" valueReference="112" description="Noise tuning: a measured current noise (standard deviation) above this turns the estimator on; also its floor for est_sigma_i" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="A" start="0.05" min="0" max="1000"/>
+    </ScalarVariable>
+    <ScalarVariable name="noise_threshold_v" valueReference="113" description="Noise tuning: a measured voltage noise above this turns the estimator on; also its floor for est_sigma_v" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="V" start="1" min="0" max="10000"/>
+    </ScalarVariable>
+    <ScalarVariable name="pll_bandwidth_noisy" valueReference="114" description="Noise tuning: PLL natural frequency once sensorless when the sensors are found noisy" causality="parameter" variability="tunable" initial="exact">
+      <Real unit="rad/s" start="15" min="0.001" max="1000000"/>
+    </ScalarVariable>
+    <ScalarVariable name="speed_filter_bandwidth_noisy" valueReference="115" description="Noise tuning: speed-estimate filter corner once sensorless when the sensors are found noisy" causality="parameter" variability="tunable" initial="exact">
+      <Real unit="rad/s" start="30" min="0.001" max="1000000"/>
+    </ScalarVariable>
+    <ScalarVariable name="noise_tuning" valueReference="116" description="Measure the sensor noise in the zero-current calibration and choose estimator, est_sigma_i, est_sigma_v and the sensorless bandwidths from it (they are then ignored); false: use them as set" causality="parameter" variability="fixed" initial="exact">
+      <Boolean start="true"/>
+    </ScalarVariable>
+    <ScalarVariable name="restarts" valueReference="117" description="Automatic restarts since enable went true" causality="output" variability="discrete" initial="calculated">
+      <Integer/>
+    </ScalarVariable>
+    <ScalarVariable name="noise_i_measured" valueReference="118" description="Current-sensor noise measured in the zero-current calibration (standard deviation, largest channel); 0 before" causality="output" variability="discrete" initial="calculated">
+      <Real unit="A"/>
+    </ScalarVariable>
+    <ScalarVariable name="noise_v_measured" valueReference="119" description="Voltage-sensor noise measured in the zero-current calibration (standard deviation, largest channel); 0 before" causality="output" variability="discrete" initial="calculated">
+      <Real unit="V"/>
+    </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
@@ -380,6 +452,9 @@
       <Unknown index="83" dependencies=""/>
       <Unknown index="84" dependencies=""/>
       <Unknown index="88" dependencies=""/>
+      <Unknown index="118" dependencies=""/>
+      <Unknown index="119" dependencies=""/>
+      <Unknown index="120" dependencies=""/>
     </Outputs>
     <InitialUnknowns>
       <Unknown index="70"/>
@@ -398,6 +473,9 @@
       <Unknown index="83"/>
       <Unknown index="84"/>
       <Unknown index="88"/>
+      <Unknown index="118"/>
+      <Unknown index="119"/>
+      <Unknown index="120"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

@@ -73,6 +73,9 @@ pub struct SimConfig {
     /// A drift of the cable resistance: `(t0, t1, R_c at t1)`, linear from the plant's
     /// `R_c` at `t0`, set before every step in between (a cable warming up).
     pub r_c_ramp: Option<(f64, f64, f64)>,
+    /// Breakaway torque steps `(time (s), N·m)` of the tunable `T_break`; the plant's
+    /// value before the first (a rotor held, then freed).
+    pub t_break: Vec<(f64, f64)>,
 }
 
 impl Default for SimConfig {
@@ -89,6 +92,7 @@ impl Default for SimConfig {
             speed_ref: Vec::new(),
             enable: Vec::new(),
             r_c_ramp: None,
+            t_break: Vec::new(),
         }
     }
 }
@@ -287,6 +291,9 @@ pub fn simulate(cfg: &SimConfig) -> Result<Trace, SimError> {
         {
             let f = ((t - t0) / (t1 - t0)).clamp(0.0, 1.0);
             plant.set_cable_resistance(r_c0 + f * (r_c1 - r_c0)).map_err(SimError::Plant)?;
+        }
+        if let Some(&(_, t_break)) = cfg.t_break.iter().find(|(at, _)| (t - at).abs() < 0.5 * h) {
+            plant.set_breakaway_torque(t_break).map_err(SimError::Plant)?;
         }
         let po = plant.outputs();
         let mut inp = ControllerInputs {

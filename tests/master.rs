@@ -145,7 +145,7 @@ fn shipped_scenarios_load() {
         }
     }
     names.sort();
-    assert_eq!(names, ["heavy-load", "monte-carlo", "paper", "speed-steps", "switched"]);
+    assert_eq!(names, ["heavy-load", "monte-carlo", "monte-carlo-demanding", "paper", "speed-steps", "switched"]);
 }
 
 /// scenarios/switched.toml through the FMU master: the startup on the switched, noisy plant

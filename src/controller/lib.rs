@@ -1095,8 +1095,8 @@ impl Controller {
         // (low-passed), is the turning rotor's; a d current −align_damping·e_d brakes it.
         // R is the standstill fit R̂ = ⟨v·i⟩/⟨|i|²⟩ running over the same low-pass (the
         // swing's EMF lies across the current and averages out), so that an error of R_est
-        // does not feed the damping current back on itself; damping starts once the
-        // current is at half of i_start.
+        // does not feed the damping current back on itself; damping acts from half of
+        // the first step's current to the resistance fit's window.
         let mut id_ref = 0.0;
         if self.mode == Mode::Align {
             let (a, p) = (self.derived.align_a, &self.params);
@@ -1112,7 +1112,9 @@ impl Controller {
             };
             let e_d = v_s.re - r_hat * i_s.re;
             self.align_e_d += a * (e_d - self.align_e_d);
-            if p.align_damping > 0.0 && self.align_ii >= i_half * i_half {
+            // (not over the resistance fit's window, whose samples must be v_c = R i_s)
+            let fitting = p.identify_r && tau >= p.t_align - p.r_ident_window;
+            if p.align_damping > 0.0 && self.align_ii >= i_half * i_half && !fitting {
                 id_ref = (-p.align_damping * self.align_e_d).clamp(-i_half, i_half);
             }
         }

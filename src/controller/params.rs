@@ -471,7 +471,7 @@ impl Default for ControllerParams {
             t_calibrate: 0.02,
             noise_threshold_i: 0.05,
             noise_threshold_v: 1.0,
-            pll_bandwidth_noisy: 20.0,
+            pll_bandwidth_noisy: 15.0,
             speed_filter_bandwidth_noisy: 30.0,
             noise_tuning: true,
         }

@@ -290,10 +290,31 @@ fn timeline_of(s: &Scenario, fmus: &[(String, &Fmu)], variant: Option<&str>) -> 
     })
 }
 
+/// How far the run's timeline moved against the parameters' (s): the controller counts
+/// its switch times from the end of align, which a park check's extension or an automatic
+/// restart moves (docs/design.md §4.6, §4.7). From the trace's `mode`: the time of the
+/// last entry into I-f (mode 2) less `t_align`; 0 when there is none or it is on time.
+fn timeline_shift(time: &[f64], mode: &[f64], t_align: f64) -> f64 {
+    let entered_if =
+        (1..mode.len().min(time.len())).rev().find(|&k| mode[k] == 2.0 && mode[k - 1] == 1.0).map(|k| time[k]);
+    match entered_if {
+        // the trace's samples come every output interval: a switch on time shows within one
+        Some(t) if t - t_align > time.get(1).map_or(0.0, |t1| t1 - time[0]) => t - t_align,
+        _ => 0.0,
+    }
+}
+
 fn metrics_of(s: &Scenario, fmus: &[(String, &Fmu)], variant: Option<&str>, trace: &Trace) -> Option<StartupMetrics> {
-    let tl = timeline_of(s, fmus, variant)?;
-    let (ci, _, pi) = controller_and_plant(fmus)?;
+    let mut tl = timeline_of(s, fmus, variant)?;
+    let (ci, cf, pi) = controller_and_plant(fmus)?;
     let col = |n: &str| trace.column(n);
+    if let (Some(time), Some(mode), Some(t_align)) =
+        (col("time"), col(&format!("{ci}.mode")), start_value(s, ci, cf, "t_align", variant))
+    {
+        let shift = timeline_shift(&time, &mode, t_align);
+        tl.t_terminal2 += shift;
+        tl.t_terminal3 += shift;
+    }
     Some(startup_metrics(
         &col("time")?,
         &col(&format!("{pi}.speed"))?,
@@ -779,4 +800,27 @@ pub fn table(results: &[RunResult], span: f64) -> String {
         }
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::timeline_shift;
+
+    #[test]
+    fn the_timeline_moves_with_an_extended_align_or_a_restart_and_not_otherwise() {
+        let time: Vec<f64> = (0..6000).map(|k| k as f64 * 1e-3).collect();
+        let modes = |switches: &[(f64, f64)]| -> Vec<f64> {
+            time.iter().map(|&t| switches.iter().rev().find(|(at, _)| t >= *at).map_or(0.0, |(_, m)| *m)).collect()
+        };
+        // on time: align at 0, I-f at t_align = 0.5 s
+        assert_eq!(timeline_shift(&time, &modes(&[(0.0, 1.0), (0.5, 2.0)]), 0.5), 0.0);
+        // align held 0.12 s longer by the park check
+        let s = timeline_shift(&time, &modes(&[(0.0, 1.0), (0.62, 2.0)]), 0.5);
+        assert!((s - 0.12).abs() < 1e-9, "{s}");
+        // a fault at 1.2 s, the restart at 2.2 s: the last start counts
+        let s = timeline_shift(&time, &modes(&[(0.0, 1.0), (0.5, 2.0), (1.2, 7.0), (2.2, 1.0), (2.7, 2.0)]), 0.5);
+        assert!((s - 2.2).abs() < 1e-9, "{s}");
+        // never reached I-f
+        assert_eq!(timeline_shift(&time, &modes(&[(0.0, 1.0), (0.3, 7.0)]), 0.5), 0.0);
+    }
 }

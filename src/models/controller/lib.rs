@@ -136,7 +136,7 @@ variables! {
         t_calibrate = real_parameter(0.02, "s").min(0.0).max(1e4).describe("Zero-current calibration at the start of align: offsets and noise of every measurement are taken (0: none)"),
         noise_threshold_i = real_parameter(0.05, "A").min(0.0).max(1e3).describe("Noise tuning: a measured current noise (standard deviation) above this turns the estimator on; also its floor for est_sigma_i"),
         noise_threshold_v = real_parameter(1.0, "V").min(0.0).max(1e4).describe("Noise tuning: a measured voltage noise above this turns the estimator on; also its floor for est_sigma_v"),
-        pll_bandwidth_noisy = real_parameter(20.0, "rad/s").min(1e-3).max(1e6).tunable().describe("Noise tuning: PLL natural frequency once sensorless when the sensors are found noisy"),
+        pll_bandwidth_noisy = real_parameter(15.0, "rad/s").min(1e-3).max(1e6).tunable().describe("Noise tuning: PLL natural frequency once sensorless when the sensors are found noisy"),
         speed_filter_bandwidth_noisy = real_parameter(30.0, "rad/s").min(1e-3).max(1e6).tunable().describe("Noise tuning: speed-estimate filter corner once sensorless when the sensors are found noisy"),
         noise_tuning = boolean_parameter(true).describe("Measure the sensor noise in the zero-current calibration and choose estimator, est_sigma_i, est_sigma_v and the sensorless bandwidths from it (they are then ignored); false: use them as set"),
         restarts = integer_output().describe("Automatic restarts since enable went true"),
