@@ -57,8 +57,7 @@ fn cases() -> Vec<(String, SimConfig)> {
     let mut no_restart = held;
     no_restart.controller.restart_attempts = 0;
     v.push(("held then freed, no restarts".into(), no_restart));
-    let mut quiet = SimConfig::default();
-    quiet.stop_time = 0.6;
+    let quiet = SimConfig { stop_time: 0.6, ..SimConfig::default() };
     v.push(("exact sensors, align".into(), quiet.clone()));
     let mut noisy = demanding(quiet);
     noisy.plant.offset_i_a = 0.4;

@@ -76,16 +76,15 @@ impl Calibration {
         }
         let n = f64::from(self.samples);
         let mut cal = Calibrated::default();
-        for k in 0..CHANNELS {
+        for (k, name) in NAMES.iter().enumerate() {
             let mean = self.sum[k] / n;
             // σ² = mean(y²) − mean(y)², never below 0 in floating point
             let sigma = (self.sum_sq[k] / n - mean * mean).max(0.0).sqrt();
             let (limit, unit) = if is_current(k) { (i_limit, "A") } else { (v_limit, "V") };
             if !(mean.abs() <= limit && sigma <= limit) {
                 return CalibrationResult::Rejected(format!(
-                    "channel {} reads mean {mean:.4} {unit}, noise {sigma:.4} {unit} at zero current (limit {limit:.3} \
-                     {unit}): a current flowed or the rotor turned; offsets stay 0",
-                    NAMES[k]
+                    "channel {name} reads mean {mean:.4} {unit}, noise {sigma:.4} {unit} at zero current (limit {limit:.3} \
+                     {unit}): a current flowed or the rotor turned; offsets stay 0"
                 ));
             }
             cal.offsets[k] = mean;
@@ -116,8 +115,8 @@ mod tests {
         let CalibrationResult::Accepted { cal, samples } = c.finish(1.0, 10.0) else { panic!() };
         assert_eq!(samples, 1000);
         let want = [0.1, -0.2, 0.0, 5.0, 0.0, -3.0, 0.3];
-        for k in 0..CHANNELS {
-            assert!((cal.offsets[k] - want[k]).abs() < 1e-12, "{k}: {}", cal.offsets[k]);
+        for (k, (got, want)) in cal.offsets.iter().zip(want).enumerate() {
+            assert!((got - want).abs() < 1e-12, "{k}: {got}");
         }
         assert!((cal.sigma_i - 0.02).abs() < 1e-9, "{}", cal.sigma_i);
         assert!((cal.sigma_v - 2.0).abs() < 1e-9, "{}", cal.sigma_v);

@@ -1522,8 +1522,11 @@ impl Controller {
         self.t_start = tk;
         self.fault = FaultCode::None;
         self.restart_at = None;
-        self.align_base =
-            if self.restarts == 0 { p.theta_align } else { wrap(p.theta_align + f64::from(self.restarts) * RESTART_ALIGN_STEP) };
+        self.align_base = if self.restarts == 0 {
+            p.theta_align
+        } else {
+            wrap(p.theta_align + f64::from(self.restarts) * RESTART_ALIGN_STEP)
+        };
         self.align_e_d = 0.0;
         self.align_vi = 0.0;
         self.align_ii = 0.0;
@@ -1598,7 +1601,8 @@ impl Controller {
     fn finish_calibration(&mut self, tk: f64, ev: &mut Vec<ControllerEvent>) {
         self.calibrating = false;
         let p = &self.params;
-        let (i_limit, v_limit) = (CALIBRATION_LIMIT_FRACTION * p.i_start, CALIBRATION_LIMIT_FRACTION * p.r_est * p.i_start);
+        let (i_limit, v_limit) =
+            (CALIBRATION_LIMIT_FRACTION * p.i_start, CALIBRATION_LIMIT_FRACTION * p.r_est * p.i_start);
         let detail = match self.calibration.finish(i_limit, v_limit) {
             CalibrationResult::Accepted { cal, samples } => {
                 let o = cal.offsets;

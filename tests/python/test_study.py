@@ -466,3 +466,23 @@ def test_the_progress_bar_redraws_one_line_on_a_terminal_and_logs_tenths_elsewhe
     bar.update(failed=True)
     bar.end()
     assert quiet.text == "" and bar.failed == 1
+
+
+DEMANDING = REPO_ROOT / "scenarios" / "monte-carlo-demanding.toml"
+DEMANDING_SLICE = 200
+
+
+def test_the_first_200_installations_of_the_demanding_study_all_start_without_a_retry(external_cluster, tmp_path):
+    """issue 19: the switched, noisy plant with sensor gain and offset errors, every
+    tolerance drawn, the controller's defaults; on the test's external Dask cluster."""
+    out = tmp_path / "demanding"
+    r = run_study(DEMANDING, runs=DEMANDING_SLICE, out=out, fmu_dir=fmu_dir(), progress=False,
+                  scheduler=external_cluster.address)
+    summary = json.loads((out / "summary.json").read_text())
+    failed = [(rec["index"], rec["why"]) for rec in r["records"] if not rec["pass"]]
+    assert summary["passed"] == DEMANDING_SLICE, f"{summary['passed']}/{DEMANDING_SLICE} passed: {failed}"
+    assert summary["started_after_retry"] == 0
+    q = {x["name"]: x for x in summary["quantities"]}
+    assert q["final.controller.restarts"]["max"] == 0.0
+    # achieved on 22 Dec 2026: dn_t23 max 8.4 rpm, angle max 0.92 deg over 1000 draws
+    assert q["dn_t23"]["max"] <= 11.0 and q["angle_err_deg"]["max"] <= 3.0, (q["dn_t23"], q["angle_err_deg"])

@@ -176,6 +176,39 @@ t_compensate), 4 terminal 2 (from t_terminal2), 5 terminal 3 (from t_terminal3: 
 on theta_comp), 6 sensorless, 7 fault. A terminal switch whose precondition does not hold waits and says why in the
 log (category <code>logEvents</code>). <code>transition = 1</code> is the baseline: straight from terminal 1 to closed-loop
 sensorless control at t_terminal2.</p>
+<h2>A start from any standstill (align, I-f stabilizer, restart)</h2>
+<ul>
+<li><b>Calibration</b> (<code>t_calibrate</code>, 20 ms): align begins with no current at all, DC link included; every
+measurement then reads only its sensor's offset and noise. The offsets are subtracted from every later sample; the
+noise sets the estimator (below). The outputs <code>noise_i_measured</code> and <code>noise_v_measured</code> give the
+largest current and voltage noise found, and a <code>logEvents</code> line every offset. A calibration that reads more
+than 20&nbsp;% of <code>i_start</code> on a current channel, or of <code>R_est</code>&middot;<code>i_start</code> on a voltage
+channel, is refused and changes nothing; an automatic restart keeps the first start's.</li>
+<li><b>Two-step alignment</b>: the current ramps (<code>t_align_ramp</code> to full current) to
+<code>align_first_current</code>&middot;<code>i_start</code> at <code>theta_align + align_first_offset</code>; from
+<code>t_align_first</code> the vector turns onto <code>theta_align</code> over <code>t_align_slew</code>, then the current ramps
+on to <code>i_start</code>. No rotor stands opposite both vectors, where a single vector gives no torque.</li>
+<li><b>Align damping</b>: the swinging rotor's EMF lies across the align vector; its low-passed value
+e<sub>d</sub> = v<sub>d</sub> &minus; R&#770;&nbsp;i<sub>d</sub> (R&#770; the running standstill fit of v&middot;i/|i|&sup2;) sets a d
+current &minus;<code>align_damping</code>&middot;e<sub>d</sub> that brakes the swing (until the resistance fit's window).</li>
+<li><b>Park check</b>: at <code>t_align</code> the rotor counts as parked when |e<sub>d</sub>| &lt; <code>align_park_emf</code>; until
+then align is held, up to <code>t_align_extend</code>, and the later timeline moves by the extension (logged).</li>
+<li><b>I-f stabilizer</b>: in I-f and compensate the control angle is &theta;* &minus; <code>if_damping</code>&middot;(&omega;&#770;<sub>e</sub>
+&minus; &omega;*), with the PLL's speed low-passed at <code>if_damping_bandwidth</code>, faded in from half of
+<code>if_damping_speed</code>: it damps the rotor's hunting about the virtual frame, so terminal 2 switches at the mean
+load angle and its fixed current is the torque the rotor needs. <code>if_damping = 0</code> is plain I-f.</li>
+<li><b>Terminal 3 acceptance</b>: a search that ends where |u<sub>d</sub>'| &gt; <code>psi_f_est</code>&middot;sin(<code>po_accept</code>)
+searches again from there (logged); the final probe averages over at least one period of the ripple at twice the
+electrical frequency.</li>
+<li><b>Automatic restart</b>: after fault 1 (loss of synchronism) or 2 (over-current) the safe outputs hold for
+<code>restart_delay</code>, then the controller starts again, aligning 120&deg; further on, up to
+<code>restart_attempts</code> times; the output <code>restarts</code> counts them and each is logged
+(<code>logEvents</code>). A rising edge of <code>enable</code> resets the count.</li>
+</ul>
+<p>The paper's controller: <code>align_first_offset = 0</code>, <code>align_first_current = 1</code>,
+<code>align_damping = 0</code>, <code>t_calibrate = 0</code>, <code>t_align_extend = 0</code>, <code>if_damping = 0</code>,
+<code>cos_min = 0.2</code>, <code>t_align_ramp = 0.2</code>, <code>r_ident_window = 0.2</code>, <code>po_accept</code> = 90&deg;,
+<code>restart_attempts = 0</code>, <code>noise_tuning = false</code>.</p>
 <h2>Resistance identification (output <code>R_identified</code>)</h2>
 <p>During align the rotor stands still and carries a constant current, so the surface voltage is the resistive
 drop of motor and cable alone, v<sub>c</sub> = R i<sub>s</sub>. Over the last <code>r_ident_window</code> seconds of
@@ -188,8 +221,14 @@ back-EMF observer and in u<sub>q</sub>' for the rest of this start, and a <code>
 refused, and <code>R_est</code> stays, when the align current was below half of <code>i_start</code> or R falls outside
 [<code>R_est</code>/<code>r_ident_ratio_max</code>, <code>R_est</code>&middot;<code>r_ident_ratio_max</code>] (the log says
 which). <code>identify_r = false</code> uses <code>R_est</code> throughout.</p>
-<h2>Noisy sensors: the measurement estimator (parameter <code>estimator</code>)</h2>
-<p>With <code>estimator = true</code> a Kalman filter stands between the samples and the control law. The plant
+<h2>Noisy sensors: the measurement estimator (parameters <code>noise_tuning</code>, <code>estimator</code>)</h2>
+<p>With <code>noise_tuning = true</code> (default) the calibration's noise decides: above <code>noise_threshold_i</code> or
+<code>noise_threshold_v</code> the estimator is on, with <code>est_sigma_i</code>, <code>est_sigma_v</code> set to the measured
+noise (floored at the thresholds) and the gains computed at the end of the calibration, and once sensorless the PLL
+and speed filter narrow to <code>pll_bandwidth_noisy</code> and <code>speed_filter_bandwidth_noisy</code>; quiet sensors
+leave it off and the bandwidths at their <code>_sensorless</code> values. With <code>noise_tuning = false</code>,
+<code>estimator</code>, <code>est_sigma_*</code> and the <code>_sensorless</code> bandwidths are used as set. When on, a
+Kalman filter stands between the samples and the control law. The plant
 between two samples is almost deterministic: the controller knows the modulation and the duty it applied and the
 models of the drive, so two filters predict the measurements from those models and correct the prediction with
 the samples by fixed (steady-state) gains. What the control law sees is the model's smooth estimate, pulled to
@@ -216,11 +255,10 @@ and the sampled voltage (its observation windows average the voltage, and the es
 model's offset from a switched inverter, about 0.4&deg; in the angle found). The back-EMF observer and PLL, the
 resistance fit and the over-current check use the samples themselves: the observer filters in its own synchronous
 frame, and the filter's EMF turns at the PLL's own speed, a loop its gains were not computed for.</p>
-<p>Once sensorless, the PLL and the speed filter may narrow (<code>pll_bandwidth_sensorless</code>,
-<code>speed_filter_bandwidth_sensorless</code>; by default the same as before): the transition needs a fast estimate,
-steady running a quiet one. With 0.5&nbsp;% noise on 50&nbsp;A / 1000&nbsp;V sensors, the estimator and 20 / 30 rad/s
-there take the motor-current ripple over [4.5, 5] s from 0.63&nbsp;A to about 0.07&nbsp;A peak to peak
-(<code>scenarios/switched.toml</code>). Off by default: on exact measurements it gains nothing and its model lag
+<p>Once sensorless, the PLL and the speed filter narrow on noisy sensors: the transition needs a fast estimate,
+steady running a quiet one. With 0.5&nbsp;% noise on 50&nbsp;A / 1000&nbsp;V sensors, the estimator and 15 / 30 rad/s
+there take the motor-current ripple over [4.5, 5] s from 0.64&nbsp;A to about 0.07&nbsp;A peak to peak
+(<code>scenarios/switched.toml</code>). On exact measurements it stays off: it gains nothing there and its model lag
 costs a little in the transition.</p>
 <h2>Retuning during a run (tunable parameters)</h2>
 <p>The loop gains and limits a user retunes live are <code>variability="tunable"</code>: the observer, PLL and
@@ -235,8 +273,9 @@ why, and every parameter keeps its value. All other parameters fix the timeline,
 are refused after <code>fmi2ExitInitializationMode</code>.</p>
 <h2>Faults (output <code>fault</code>)</h2>
 {{FAULTS}}
-<p>In fault the outputs go to a safe state: zero modulation, the DC-link current ramped down. The fault stays
-latched until <code>enable</code> goes false; true again starts afresh from standstill. Each fault is logged as a
+<p>In fault the outputs go to a safe state: zero modulation, the DC-link current ramped down. After faults 1 and 2
+the controller restarts by itself (above) while <code>restart_attempts</code> allow; otherwise the fault stays latched
+until <code>enable</code> goes false; true again starts afresh from standstill. Each fault is logged as a
 warning (<code>logStatusWarning</code>, <code>fmi2DoStep</code> returns <code>fmi2Warning</code>). A non-finite value set
 on an input is refused with <code>fmi2Error</code> and drives the controller into fault 3 at its next sample.
 The controller checks its own outputs at every sample: an output that is not finite (an overflow at the edge of
