@@ -62,9 +62,10 @@ enum Cmd {
     /// Benchmark: controller ns per control cycle, plant and closed-loop real-time factors
     /// (Rust master, and fmpy when the test venv .venv exists).
     Bench {
-        /// Instead: the Monte Carlo study scenarios/monte-carlo.toml on the local Dask
-        /// cluster, and one run's cost through the Rust master and fmpy
-        /// (tools/bench_study.py; needs the test venv .venv with the csifoc package).
+        /// Instead: the Monte Carlo studies scenarios/monte-carlo.toml and
+        /// monte-carlo-demanding.toml (10,000 runs) on the local Dask cluster, and one run's
+        /// cost through the Rust master (and fmpy) (tools/bench_study.py; needs the test venv
+        /// .venv with the csifoc package).
         #[arg(long)]
         study: bool,
     },

@@ -7,9 +7,10 @@
   agree.
 * The same with measurement noise of 0.5 % of the ADC full scales (0.25 A on every
   current, 5 V on every voltage) added by the harness to what the controller sees from
-  the reference plant, and the controller set for noisy sensors as in
-  ``scenarios/switched.toml`` (its measurement estimator, the PLL and speed filter
-  narrowed once sensorless): the method reaches the paper's figures, di_osc included,
+  the reference plant, and the controller with its defaults, as in
+  ``scenarios/switched.toml`` (its calibration measures the noise and turns its
+  measurement estimator on, the PLL and speed filter narrowing once sensorless): the
+  method reaches the paper's figures, di_osc included,
   and the aimed dn_t23 and angle error (the FMU's own sensor model runs in the Rust
   tests and the master).
 
@@ -26,8 +27,9 @@ H = cosim.H
 SWITCHED = {"inverter_model": 1, "rectifier_model": 1}
 #: the harness noise: 0.5 % of i_fs = 50 A and of v_fs = 1000 V
 NOISE = {"currents": 0.25, "voltages": 5.0, "i_dc": 0.25, "seed": 7}
-#: the controller for noisy sensors, as in scenarios/switched.toml
-NOISY_SENSORS = {"estimator": True, "pll_bandwidth_sensorless": 20.0, "speed_filter_bandwidth_sensorless": 30.0}
+#: the controller for noisy sensors, as in scenarios/switched.toml: its defaults (the
+#: calibration at the start of align measures the noise and chooses the estimator)
+NOISY_SENSORS: dict = {}
 #: trace agreement over [0, T_AGREE) (align and the I-f ramp), of each signal's range
 #: over the run. Open loop the two switched plants agree within 2.7e-5 of range
 #: (test_switched_reference.py). Later in closed loop the DC-link loop and the P&O

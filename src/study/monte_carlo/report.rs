@@ -75,6 +75,11 @@ pub fn html(summary: &Summary, source: (&str, &str), worst: &[WorstRun], figures
     );
     let _ = writeln!(
         h,
+        "<p>Started only after an automatic restart of the controller (a safety net, counted on its own): {}.</p>",
+        s.started_after_retry
+    );
+    let _ = writeln!(
+        h,
         "<p>File <code>{}</code>, seed {}: run <i>k</i> draws from stream <i>k</i> of ChaCha8 seeded with it, so \
          each run depends only on the seed, its index and the table.</p>",
         esc(&s.file),
