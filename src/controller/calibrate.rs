@@ -43,6 +43,14 @@ pub struct Calibrated {
     pub sigma_v: f64,
 }
 
+impl Calibrated {
+    /// The sensor noise the estimator is tuned for: the measured noise, floored at the
+    /// thresholds (`noise_threshold_i` A, `noise_threshold_v` V) that turn it on.
+    pub fn estimator_sigmas(&self, floor_i: f64, floor_v: f64) -> (f64, f64) {
+        (self.sigma_i.max(floor_i), self.sigma_v.max(floor_v))
+    }
+}
+
 /// The outcome of [`Calibration::finish`].
 #[derive(Clone, Debug, PartialEq)]
 pub enum CalibrationResult {

@@ -537,7 +537,7 @@ impl Derived {
         let (pll_kp_run, pll_ki_run) = Pll::gains(p.pll_bandwidth_sensorless, p.pll_damping);
         let (pll_kp_noisy, pll_ki_noisy) = Pll::gains(p.pll_bandwidth_noisy, p.pll_damping);
         let rpm_per_rad = RPM_PER_RAD_S / p.pole_pairs as f64;
-        // with noise_tuning the calibration decides on the estimator (Controller::tune)
+        // with noise_tuning the calibration decides on the estimator (Controller::finish_calibration)
         let est = if p.estimator && !p.noise_tuning {
             Some(Box::new(estimator_gains(p, p.est_sigma_i, p.est_sigma_v).map_err(|message| ControllerError {
                 parameter: "estimator",
@@ -805,9 +805,8 @@ impl Controller {
             }
         }
         if let Some(g) = &self.tuning.est {
-            let t = &self.tuning;
             let p = &self.params;
-            let (si, sv) = (t.cal.sigma_i.max(p.noise_threshold_i), t.cal.sigma_v.max(p.noise_threshold_v));
+            let (si, sv) = self.tuning.cal.estimator_sigmas(p.noise_threshold_i, p.noise_threshold_v);
             match estimator_gains(p, si, sv) {
                 Ok(want) if want == **g => {}
                 _ => return state("the estimator's gains do not match the measured noise".into()),
@@ -1615,7 +1614,7 @@ impl Controller {
                 if p.noise_tuning {
                     tuning.noisy = cal.sigma_i > p.noise_threshold_i || cal.sigma_v > p.noise_threshold_v;
                     if tuning.noisy {
-                        let (si, sv) = (cal.sigma_i.max(p.noise_threshold_i), cal.sigma_v.max(p.noise_threshold_v));
+                        let (si, sv) = cal.estimator_sigmas(p.noise_threshold_i, p.noise_threshold_v);
                         match estimator_gains(p, si, sv) {
                             Ok(g) => {
                                 tuning.est = Some(Box::new(g));
