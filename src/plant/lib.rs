@@ -4,8 +4,8 @@
 //! load with breakaway (a stick/slip regime), and the sensors of the measured outputs (gain
 //! error and offset, noise, ADC). The averaged CSI is integrated with an exponential RK4 scheme that propagates the
 //! linear filter/cable network exactly, the switched CSI with classic RK4 pieces cut at every
-//! switching-segment boundary; both resolve the stick/slip and diode events inside their
-//! steps.
+//! switching-segment boundary and rectifier kink; both resolve the stick/slip and diode events
+//! inside their steps.
 //!
 //! Owns: the plant physics ([`Plant`], [`PlantParams`], [`PlantInputs`], [`PlantOutputs`],
 //! [`CableModel`], [`PlantError`]), the parameter [`ranges`] and their validation.

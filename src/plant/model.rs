@@ -14,19 +14,21 @@
 //! at the event (bisection on its length to machine precision), the event's variable is set
 //! exactly (ω_m = 0, i_dc = 0) and the regime is decided again there.
 //!
-//! Switched CSI (`inverter_model = 1`, sequence in `switching.rs`): the segment boundaries of
-//! the space-vector sequence are integration events. Each segment, with its switching vector
-//! s held (i_w = s i_dc, v_inv = 1.5 s·v: the averaged equations with m_αβ replaced by s), is
-//! cut into ceil(length/h_sw) equal classic RK4 pieces, h_sw =
-//! [`PlantParams::switched_step_bound`], each cut at its events as above. Segment lengths vary
-//! continuously, which rules out the exponential integrator's cached coefficients; classic
-//! RK4 at 2.5 inverse fastest-mode rates stays stable and, because the filter capacitors take
-//! the current pulses, within 1e-3 of range of much finer pieces (tests).
+//! Switched CSI (`inverter_model = 1`, sequence in `switching.rs`, integration in
+//! `model/switched.rs`): the segment boundaries of the space-vector sequence and, with the
+//! 6-pulse rectifier, the kinks of its envelope are integration events. Each span between
+//! them, with its switching vector s held (i_w = s i_dc, v_inv = 1.5 s·v: the averaged
+//! equations with m_αβ replaced by s), is cut into ceil(length/h_sw) equal classic RK4 pieces,
+//! h_sw = [`PlantParams::switched_step_bound`], each cut at its events as above. Segment
+//! lengths vary continuously, which rules out the exponential integrator's cached
+//! coefficients; classic RK4 at 2.5 inverse fastest-mode rates stays stable and, because the
+//! filter capacitors take the current pulses, within 1e-3 of range of much finer pieces
+//! (tests).
 //!
 //! The 6-pulse rectifier makes the forcing time dependent: u_dc = duty_dc v_rect(τ) is
 //! evaluated at each stage time (ETDRK4: start, middle, end of an internal step; RK4: its
 //! stages) and at the times the diode regime is decided or tested. τ is the time since the
-//! experiment's start, kept in the state.
+//! experiment's start, kept in the state (the sum of the steps).
 //!
 //! Owns: [`Plant`], [`PlantInputs`], [`PlantOutputs`], the regimes and the derivative
 //! functions. Must not touch: FMI (the model bindings call [`Plant::try_step`] and
@@ -36,9 +38,12 @@ use super::network::{Block, EtdCoeffs, network_matrix, network_size};
 use super::params::{CableModel, InverterModel, PlantError, PlantParams, RectifierModel};
 use super::sensors::{Calibration, Channel, gaussian, measure};
 use super::state::{I_DC, IM_A, IM_B, IS_A, IS_B, PSI_A, PSI_B, PlantState, THETA, V_A, V_B, VM_A, VM_B, W_M};
-use super::switching::{Dwell, SEGMENTS, Switching};
+use super::switching::{Dwell, SEGMENTS, Switching, VECTORS, switch_vector};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::{FRAC_PI_3, FRAC_PI_6, PI, SQRT_2, TAU};
+use switched::{VectorCoeffs, integrate_switched};
+
+mod switched;
 
 /// Ideal 6-pulse diode rectifier: v_rect = 1.35 V_grid (3√2/π of the line rms voltage).
 const RECTIFIER_GAIN: f64 = 1.35;
@@ -56,9 +61,21 @@ const MAX_EVENTS_PER_STEP: usize = 64;
 const MAX_BISECTIONS: usize = 64;
 
 /// Fraction of T_sw within which a time counts as a switching-segment boundary: a step that
-/// ends that close to a boundary ends on it, and a period ending that close to a step's start
-/// has ended (communication points computed in floating point rarely hit n·T_sw exactly).
+/// ends that close to a boundary ends on it, a period ending that close to a step's start has
+/// ended, and a shorter segment is skipped (communication points computed in floating point
+/// rarely hit n·T_sw exactly). The plant's elapsed time τ, a sum of its steps, drifts from the
+/// importer's communication points by up to n·ulp(τ)/2 after n steps, more than this after
+/// about 2 s of 100 µs steps; [`boundary_slack`] adds that bound.
 const BOUNDARY_SLACK: f64 = 1e-9;
+
+/// The boundary slack (s) of a step of the switched CSI ending at elapsed time `tau_end`
+/// after `steps` steps: [`BOUNDARY_SLACK`] T_sw plus the bound on the drift of τ, steps·τ·ε
+/// (twice the worst case). Without it, once the drift exceeds the slack a step ending on a
+/// period boundary would end a few picoseconds past it, and the next period would latch the
+/// inputs of the step before its own.
+pub(super) fn boundary_slack(t_sw: f64, tau_end: f64, steps: u64) -> f64 {
+    BOUNDARY_SLACK * t_sw + steps as f64 * tau_end.abs() * f64::EPSILON
+}
 
 /// Relative slack when counting internal steps, so that h = k·h_max computed in floating
 /// point (e.g. 1e-4 / 1e-6 = 100.00000000000001) gives k steps, not k + 1. An internal step
@@ -166,6 +183,27 @@ pub(super) fn modulation(m_a: f64, m_b: f64, m_c: f64) -> (f64, f64, bool) {
     if m_abs > 1.0 / s { (m_alpha / m_abs, m_beta / m_abs, true) } else { (s * m_alpha, s * m_beta, false) }
 }
 
+/// [`modulation`] for the switched CSI, where it only sets the dwell fractions: the divisions
+/// by constants are multiplications, and the square root is taken only when the reference is
+/// limited (the same reference to rounding).
+pub(super) fn switched_modulation(m_a: f64, m_b: f64, m_c: f64) -> (f64, f64, bool) {
+    const THIRD: f64 = 1.0 / 3.0;
+    const INV_SQRT_3: f64 = 1.0 / SQRT_3;
+    if m_a.abs().max(m_b.abs()).max(m_c.abs()) > 1.0 {
+        return modulation(m_a, m_b, m_c); // scaled first, so that nothing overflows
+    }
+    // Clarke of m_abc without its common mode: x_α = (2x_a − x_b − x_c)/3, x_β = (x_b − x_c)/√3
+    let m_alpha = (2.0 * m_a - m_b - m_c) * THIRD;
+    let m_beta = (m_b - m_c) * INV_SQRT_3;
+    let m_square = m_alpha * m_alpha + m_beta * m_beta;
+    if m_square > 1.0 {
+        let m_abs = m_square.sqrt();
+        (m_alpha / m_abs, m_beta / m_abs, true)
+    } else {
+        (m_alpha, m_beta, false)
+    }
+}
+
 /// Coefficients derived from the parameters, computed once per [`Plant::step`].
 #[derive(Clone, Copy, Debug)]
 struct Coeffs {
@@ -185,6 +223,8 @@ struct Coeffs {
     p: f64,
     k_t: f64,
     psi_f: f64,
+    /// 1/ψ_f²
+    inv_psi_f2: f64,
     inv_j: f64,
     b: f64,
     k_pump: f64,
@@ -210,6 +250,7 @@ impl Coeffs {
             p: pole_pairs,
             k_t: POWER_FACTOR * pole_pairs,
             psi_f: p.psi_f,
+            inv_psi_f2: 1.0 / (p.psi_f * p.psi_f),
             inv_j: 1.0 / p.j,
             b: p.b,
             k_pump: p.k_pump,
@@ -269,6 +310,8 @@ trait Layout<const M: usize> {
     /// Positions in the block that the forcing reaches: the filter node (i_w) and the
     /// motor branch (e).
     const FORCED: [usize; 2];
+    /// The entries of the network matrix that may be nonzero ([`network_matrix`]).
+    const PATTERN: [[bool; M]; M];
 }
 
 /// Series cable: z = (v, i_s); the motor current is i_s.
@@ -278,6 +321,7 @@ impl Layout<2> for Series {
     const BETA: [usize; 2] = [V_B, IS_B];
     const I_MOTOR: (usize, usize) = (IS_A, IS_B);
     const FORCED: [usize; 2] = [0, 1];
+    const PATTERN: [[bool; 2]; 2] = [[false, true], [true, true]];
 }
 
 /// π cable: z = (v, i_s, v_m, i_m); the motor current is i_m.
@@ -287,6 +331,12 @@ impl Layout<4> for Pi {
     const BETA: [usize; 4] = [V_B, IS_B, VM_B, IM_B];
     const I_MOTOR: (usize, usize) = (IM_A, IM_B);
     const FORCED: [usize; 2] = [0, 3];
+    const PATTERN: [[bool; 4]; 4] = [
+        [false, true, false, false],
+        [true, true, true, false],
+        [false, true, false, true],
+        [false, false, true, true],
+    ];
 }
 
 /// v_inv = 1.5 (m_α v_α + m_β v_β).
@@ -546,7 +596,13 @@ fn steps_of(params: &PlantParams, bound: f64, switched: f64, h: f64) -> u64 {
     match params.inverter_model {
         InverterModel::Averaged => substeps(h, bound),
         InverterModel::Switched => {
-            substeps(h, switched).saturating_add((SEGMENTS as u64).saturating_mul(substeps(h, params.t_sw) + 1))
+            let boundaries = (SEGMENTS as u64).saturating_mul(substeps(h, params.t_sw) + 1);
+            // the 6-pulse rectifier's kinks, 6 per grid period
+            let kinks = match params.rectifier_model {
+                RectifierModel::Constant => 0,
+                RectifierModel::SixPulse => substeps(h * (6.0 * params.f_grid), 1.0) + 1,
+            };
+            substeps(h, switched).saturating_add(boundaries).saturating_add(kinks)
         }
     }
 }
@@ -593,7 +649,8 @@ fn six_pulse_voltage(c: &Coeffs, tau: f64) -> f64 {
 fn floor_non_negative(y: f64) -> f64 {
     const TWO_52: f64 = 4_503_599_627_370_496.0;
     let r = (y + TWO_52) - TWO_52;
-    if r > y { r - 1.0 } else { r }
+    // r − 1 when r > y, without a branch (which would be taken at random)
+    r - f64::from(u8::from(r > y))
 }
 
 /// cos ψ for |ψ| ≤ π/6 (a little beyond is harmless): Σ (−ψ²)ᵏ/(2k)! for k ≤ 5, whose first
@@ -749,6 +806,8 @@ struct DerivedData {
     switched_step: f64,
     etd: [Option<(u64, EtdCoeffs)>; 2],
     next: usize,
+    /// The switched CSI's kernel terms of each switching vector.
+    vectors: [VectorCoeffs; VECTORS],
 }
 
 impl PartialEq for Derived {
@@ -761,8 +820,10 @@ impl Derived {
     /// The derived data (computed on first use).
     fn data(&mut self, params: &PlantParams) -> &mut DerivedData {
         self.0.get_or_insert_with(|| {
+            let c = Coeffs::new(params);
             Box::new(DerivedData {
-                c: Coeffs::new(params),
+                vectors: VectorCoeffs::all(&c),
+                c,
                 a: network_matrix(params),
                 event_step: params.event_step(),
                 step_bound: params.internal_step_bound(),
@@ -825,63 +886,6 @@ fn integrate<const N: usize, const M: usize, L: Layout<M>>(
         st.internal_step(x, tau0 + k as f64 * dt, dt, e);
         renormalize_flux(st.c, x);
     }
-}
-
-/// The switched CSI over one communication step [τ₀, τ₀ + h] (module doc of `switching.rs`
-/// for the sequence): the step is cut at every segment boundary, a period that starts inside
-/// the step latches its dwell fractions from the reference `m` (the inputs held over this
-/// step), and each segment is integrated with the switching vector s held (i_w = s i_dc,
-/// v_inv = 1.5 s·v) in ceil(length/`piece`) equal classic RK4 pieces, cut at events.
-/// `on_piece(τ, length, s)` sees every piece (tests check that none crosses a boundary).
-/// Returns the switching vector of the segment the step ended in.
-#[allow(clippy::too_many_arguments)] // the step's data: stepper, state, latch, reference, times, observer
-fn integrate_switched<const N: usize, const M: usize, L: Layout<M>>(
-    st: &mut Stepper<'_, M, L>,
-    x: &mut [f64; N],
-    sw: &mut Switching,
-    m: (f64, f64),
-    (tau0, h): (f64, f64),
-    t_sw: f64,
-    piece: f64,
-    mut on_piece: impl FnMut(f64, f64, (f64, f64)),
-) -> (f64, f64) {
-    let slack = BOUNDARY_SLACK * t_sw;
-    let tau_end = tau0 + h;
-    let mut tau = tau0;
-    let mut last = (st.d.m_alpha, st.d.m_beta);
-    while tau_end - tau > slack {
-        let start = sw.period as f64 * t_sw;
-        // A period ends: latch the next one from the inputs held now.
-        if !sw.latched || tau >= start + t_sw - slack {
-            sw.period = if sw.latched { sw.period + 1 } else { ((tau + slack) / t_sw).floor() as u64 };
-            sw.dwell = Dwell::of(m.0, m.1);
-            sw.latched = true;
-            continue;
-        }
-        // The segment τ is in (zero-length segments are skipped).
-        let ends = sw.dwell.boundaries();
-        let segments = sw.dwell.segments();
-        let Some(j) = ends.iter().position(|&f| start + f * t_sw > tau + slack) else {
-            unreachable!("τ is before the period's end, the last boundary")
-        };
-        let seg_end = if j == SEGMENTS - 1 { start + t_sw } else { start + ends[j] * t_sw };
-        let stop = if seg_end < tau_end - slack { seg_end } else { tau_end };
-        let s = segments[j].1;
-        (st.d.m_alpha, st.d.m_beta) = s;
-        let len = stop - tau;
-        let n = substeps(len, piece);
-        let dt = len / n as f64;
-        let mut events = 0;
-        for k in 0..n {
-            let at = tau + k as f64 * dt;
-            on_piece(at, dt, s);
-            st.rk4_span(x, at, dt, &mut events);
-            renormalize_flux(st.c, x);
-        }
-        tau = stop;
-        last = s;
-    }
-    last
 }
 
 /// The CSI-fed PMSM drive with its parameters and state.
@@ -998,7 +1002,8 @@ impl Plant {
     /// bounded number of short pieces.
     ///
     /// With the switched CSI: ceil(h / [`PlantParams::switched_step_bound`]) RK4 pieces plus
-    /// one per segment boundary, 7 per switching period the step touches.
+    /// one per segment boundary, 7 per switching period the step touches, and with the 6-pulse
+    /// rectifier one per kink of its envelope, 6 per grid period the step touches.
     pub fn internal_steps(&self, h: f64) -> u64 {
         match &self.derived.0 {
             Some(data) => steps_of(&self.params, data.step_bound, data.switched_step, h),
@@ -1038,6 +1043,7 @@ impl Plant {
     }
 
     /// The averaged CSI: n equal exponential-RK4 internal steps (module doc).
+    #[inline(never)] // like the switched CSI's: each path compiles best on its own
     fn step_averaged(&mut self, inputs: &PlantInputs, h: f64) {
         let n = substeps(h, self.derived.data(&self.params).step_bound);
         let dt = h / n as f64;
@@ -1071,39 +1077,45 @@ impl Plant {
 
     /// The switched CSI: [`integrate_switched`] on the state vector of the cable model;
     /// `on_piece` sees every RK4 piece (start, length, switching vector).
+    #[inline(never)] // its own function: inlined into the averaged path's caller it compiles worse
     fn step_switched(&mut self, inputs: &PlantInputs, h: f64, on_piece: impl FnMut(f64, f64, (f64, f64))) {
-        let c = self.derived.data(&self.params).c;
-        let (d, limited) = self.drive(inputs, &c);
+        let (m_alpha, m_beta, limited) = switched_modulation(inputs.m_a, inputs.m_b, inputs.m_c);
         if limited {
             self.limit_count += 1;
         }
         let data = self.derived.data(&self.params);
         let (c, a, event_step, piece) = (&data.c, &data.a, data.event_step, data.switched_step);
-        let m = (d.m_alpha, d.m_beta);
+        let vectors = &data.vectors;
+        let duty = inputs.duty_dc.clamp(-1.0, 1.0);
         // The vector the previous step ended on, until a segment is integrated.
-        let d = Drive { m_alpha: self.state.m_alpha, m_beta: self.state.m_beta, ..d };
-        let span = (self.state.time, h);
-        let (t_sw, mut sw) = (self.params.t_sw, self.state.switching);
+        let (s_alpha, s_beta) = (self.state.m_alpha, self.state.m_beta);
+        let d =
+            Drive { m_alpha: s_alpha, m_beta: s_beta, u_dc: duty * c.v_rect, duty, load_torque: inputs.load_torque };
+        let state = &mut self.state;
+        let span = (state.time, h);
+        let (t_sw, mut sw) = (self.params.t_sw, state.switching);
+        let slack = boundary_slack(t_sw, state.time + h, state.sample + 1);
         let sw = &mut sw;
+        let m = (m_alpha, m_beta);
         let s = match self.params.cable_model {
             CableModel::Series => {
-                let mut st = Stepper::<2, Series> { c, d, layout: std::marker::PhantomData, a, event_step };
-                let mut x = self.state.series_vector();
-                let s = integrate_switched(&mut st, &mut x, sw, m, span, t_sw, piece, on_piece);
-                self.state.load_series(&x);
+                let st = Stepper::<2, Series> { c, d, layout: std::marker::PhantomData, a, event_step };
+                let mut x = state.series_vector();
+                let s = integrate_switched(&st, vectors, &mut x, sw, m, span, (t_sw, slack), piece, on_piece);
+                state.load_series(&x);
                 s
             }
             CableModel::Pi => {
-                let mut st = Stepper::<4, Pi> { c, d, layout: std::marker::PhantomData, a, event_step };
-                let mut x = self.state.pi_vector();
-                let s = integrate_switched(&mut st, &mut x, sw, m, span, t_sw, piece, on_piece);
-                self.state.load_pi(&x);
+                let st = Stepper::<4, Pi> { c, d, layout: std::marker::PhantomData, a, event_step };
+                let mut x = state.pi_vector();
+                let s = integrate_switched(&st, vectors, &mut x, sw, m, span, (t_sw, slack), piece, on_piece);
+                state.load_pi(&x);
                 s
             }
         };
-        self.state.switching = *sw;
-        (self.state.m_alpha, self.state.m_beta) = s;
-        self.state.m_limited = limited;
+        state.switching = *sw;
+        (state.m_alpha, state.m_beta) = s;
+        state.m_limited = limited;
     }
 
     /// The rectifier voltage v_rect (V) at elapsed time τ (for the tests).
@@ -1133,6 +1145,9 @@ impl Plant {
     pub fn outputs(&self) -> PlantOutputs {
         let o = self.ideal_outputs();
         let p = &self.params;
+        if p.ideal_sensors() {
+            return o; // what the sensors give then, bit for bit
+        }
         let (seed, sample, bits) = (p.noise_seed, self.state.sample, p.adc_bits);
         let cal = |gain_error, offset| Calibration { gain_error, offset };
         // y = ADC((1 + g)·x + o + σ·n)

@@ -110,8 +110,9 @@ const EVENT_STEP_RATE: f64 = 0.25;
 /// Switched-mode RK4 pieces: at most this many inverse fastest-mode rates, below classic
 /// RK4's stability limits (2.78 on the real axis, 2√2 on the imaginary one); the rate is a
 /// Gershgorin bound (the π cable's true fastest mode is about 7.6e4 rad/s against the bound's
-/// 8.8e4, so ω h ≈ 2.2). One 100 µs period is then 7 pieces with either cable and the
-/// defaults; the open-loop error against 1 µs pieces is ≤ 2.6e-4 of range (π cable, torque).
+/// 8.8e4, so ω h ≈ 2.2). One 100 µs period is then 7 pieces with the series cable and 7 or
+/// 8 with the π cable and the defaults; the open-loop error against 1 µs pieces is ≤ 2.6e-4
+/// of range (π cable, torque: the cable's fast mode, which RK4 damps at this ω h).
 const SWITCHED_STEP_RATE: f64 = 2.5;
 
 /// Cable representation between the output filter and the motor (DESIGN `cable_model`).
@@ -730,6 +731,28 @@ impl PlantParams {
             });
         }
         Ok(())
+    }
+
+    /// Whether every sensor is ideal: no gain error, offset or noise on any channel and no
+    /// ADC, so that each measurement is its true value (`sensors.rs` leaves its bits alone).
+    pub(super) fn ideal_sensors(&self) -> bool {
+        let errors = [
+            self.gain_error_i_a,
+            self.gain_error_i_b,
+            self.gain_error_i_c,
+            self.gain_error_v_a,
+            self.gain_error_v_b,
+            self.gain_error_v_c,
+            self.gain_error_i_dc,
+            self.offset_i_a,
+            self.offset_i_b,
+            self.offset_i_c,
+            self.offset_v_a,
+            self.offset_v_b,
+            self.offset_v_c,
+            self.offset_i_dc,
+        ];
+        self.adc_bits == 0 && self.noise_i <= 0.0 && self.noise_v <= 0.0 && errors.iter().all(|&e| e == 0.0)
     }
 
     /// Longest internal step the plant takes (s): `h_max`, or 3/2 of a period of the fastest

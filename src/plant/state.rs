@@ -105,14 +105,14 @@ pub(super) const N_PI: usize = 13;
 
 impl PlantState {
     /// The integrated quantities of the series-cable model.
-    pub(super) fn series_vector(self) -> [f64; N_SERIES] {
+    pub(super) fn series_vector(&self) -> [f64; N_SERIES] {
         let mut x = [0.0; N_SERIES];
         self.write_common(&mut x);
         x
     }
 
     /// The integrated quantities of the π-cable model.
-    pub(super) fn pi_vector(self) -> [f64; N_PI] {
+    pub(super) fn pi_vector(&self) -> [f64; N_PI] {
         let mut x = [0.0; N_PI];
         self.write_common(&mut x);
         x[VM_A] = self.v_m_alpha;

@@ -15,7 +15,6 @@
 //! equations (`model.rs` integrates each segment), FMI.
 
 use serde::{Deserialize, Serialize};
-use std::f64::consts::{FRAC_PI_3, FRAC_PI_6, TAU};
 
 /// 1/√3 and 2/√3.
 const INV_SQRT_3: f64 = 0.577_350_269_189_625_8;
@@ -43,6 +42,18 @@ pub(super) const ACTIVE: [(f64, f64); SECTORS] = [
 /// The zero (bypass) vector.
 const ZERO: (f64, f64) = (0.0, 0.0);
 
+/// Number of switching vectors: the zero vector and the six active ones.
+pub(super) const VECTORS: usize = SECTORS + 1;
+
+/// The switching vectors by index ([`Dwell::vectors`]): the zero vector, then I_0 … I_5.
+const BY_INDEX: [(f64, f64); VECTORS] = [ZERO, ACTIVE[0], ACTIVE[1], ACTIVE[2], ACTIVE[3], ACTIVE[4], ACTIVE[5]];
+
+/// The switching vector of index `k` ([`Dwell::vectors`]): the zero vector for 0, I_{k−1} else.
+#[inline(always)]
+pub(super) fn switch_vector(k: usize) -> (f64, f64) {
+    BY_INDEX[k]
+}
+
 /// Sector and dwell fractions of one switching period (latched at its start).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub(super) struct Dwell {
@@ -63,12 +74,25 @@ impl Dwell {
         if m_alpha == 0.0 && m_beta == 0.0 {
             return Dwell::IDLE;
         }
-        // φ in [−30°, 330°), sector k = ⌊(φ + 30°)/60°⌋
-        let mut phi = csifoc_math::atan2(m_beta, m_alpha);
-        if phi < -FRAC_PI_6 {
-            phi += TAU;
-        }
-        let k = (((phi + FRAC_PI_6) / FRAC_PI_3).floor().max(0.0) as usize).min(SECTORS - 1);
+        // Sector k holds φ in [k·60° − 30°, k·60° + 30°): which side of the lines at 30°/210°
+        // (g30), 90°/270° (m_α) and 150°/330° (g150) m is on, no angle needed. (A reference
+        // that rounding puts on the other side of a boundary gives the same sequence: there
+        // the first or the second dwell fraction is 0.)
+        let g30 = COS_30 * m_beta - SIN_30 * m_alpha; // > 0: φ in (30°, 210°)
+        let g150 = COS_30 * m_beta + SIN_30 * m_alpha; // > 0: φ in (−30°, 150°)
+        let k = if g30 >= 0.0 && m_alpha > 0.0 {
+            1
+        } else if m_alpha <= 0.0 && g150 > 0.0 {
+            2
+        } else if g150 <= 0.0 && g30 > 0.0 {
+            3
+        } else if g30 <= 0.0 && m_alpha < 0.0 {
+            4
+        } else if m_alpha >= 0.0 && g150 < 0.0 {
+            5
+        } else {
+            0
+        };
         // m rotated by −(k·60° − 30°) onto I_k's direction u: (|m| cos θ_s, |m| sin θ_s)
         let (u_alpha, u_beta) = (ACTIVE[k].0 * COS_30, ACTIVE[k].1 * COS_30);
         let along = m_alpha * u_alpha + m_beta * u_beta;
@@ -96,6 +120,14 @@ impl Dwell {
             (a_half, first),
             (z_quarter, ZERO),
         ]
+    }
+
+    /// The switching vector of each segment as an index: 0 for the zero vector, 1 + k for I_k
+    /// ([`switch_vector`]).
+    pub(super) fn vectors(&self) -> [usize; SEGMENTS] {
+        let k = usize::from(self.sector) % SECTORS;
+        let (first, second) = (1 + k, 1 + (k + 1) % SECTORS);
+        [0, first, second, 0, second, first, 0]
     }
 
     /// End of each segment as a fraction of T_sw (the last is exactly 1).

@@ -1059,6 +1059,64 @@ fn no_switched_piece_crosses_a_segment_boundary_and_each_uses_its_segments_vecto
     }
 }
 
+/// With the 6-pulse rectifier the pieces are cut at the kinks of its envelope too (at
+/// ω_grid τ + π/6 = j π/3): no piece has a kink inside. And a step never takes more pieces
+/// than [`Plant::internal_steps`] counts, for aligned and unaligned steps.
+#[test]
+fn switched_pieces_are_cut_at_the_rectifier_kinks_and_counted_by_internal_steps() {
+    for model in [CableModel::Series, CableModel::Pi] {
+        let p = PlantParams { rectifier_model: RectifierModel::SixPulse, ..switched(model) };
+        let omega = TAU * p.f_grid;
+        let mut plant = Plant::new(p).unwrap();
+        // the window (between two kinks) of a time
+        let window = |tau: f64| ((omega * tau + PI / 6.0) / (PI / 3.0)).floor();
+        let (mut kinks, mut tau) = (0, 0.0);
+        for (n, h) in [(3000, 1e-4), (4000, 37e-6), (300, 1e-3)] {
+            for k in 0..n {
+                let inputs = inputs_at(0.7, 0.05 * k as f64, 0.25, 0.0);
+                let allowed = plant.internal_steps(h);
+                let pieces = plant.step_switched_pieces(&inputs, h);
+                assert!(pieces.len() as u64 <= allowed, "{model:?}: {} pieces, {allowed} counted", pieces.len());
+                for &(at, len, _) in &pieces {
+                    let tol = 1e-12; // above the boundary slack and the drift of τ here
+                    assert_eq!(window(at + tol), window(at + len - tol), "{model:?}: piece {at}+{len} crosses a kink");
+                    if window(at + tol) != window(at - tol) {
+                        kinks += 1;
+                    }
+                }
+                tau += h;
+            }
+        }
+        // a kink every 1/(6 f_grid) = 2.8 ms
+        assert!(kinks as f64 >= (tau * 6.0 * 60.0).floor() - 1.0, "{model:?}: {kinks} pieces start at a kink");
+    }
+}
+
+/// The plant's elapsed time is a sum of its steps: after 2.1 s of 100 µs steps it is a
+/// picosecond off the communication points n·T_sw. A step ending on a period boundary still
+/// ends there (no sliver of the next period, latched with the inputs of the step before it):
+/// each period latches the inputs of its own step, and each step is its period's 7 segments
+/// (plus a piece at a kink of the rectifier).
+#[test]
+fn each_period_latches_its_own_steps_inputs_however_far_the_elapsed_time_drifts() {
+    let p = PlantParams { rectifier_model: RectifierModel::SixPulse, ..switched(CableModel::Series) };
+    let t_sw = p.t_sw;
+    let mut plant = Plant::new(p).unwrap();
+    let steps = 25_000;
+    for k in 0..steps {
+        // a reference that differs at every step
+        let inputs = inputs_at(0.5 + 0.3 * (0.01 * k as f64).sin(), 0.013 * k as f64, 0.25, 0.0);
+        let (ma, mb, _) = super::model::switched_modulation(inputs.m_a, inputs.m_b, inputs.m_c);
+        let pieces = plant.step_switched_pieces(&inputs, t_sw);
+        let sw = plant.state.switching;
+        assert_eq!(sw.period, k as u64, "step {k}");
+        assert_eq!(sw.dwell, Dwell::of(ma, mb), "step {k}: the period latched another step's inputs");
+        assert!(pieces.len() <= 8, "step {k}: {} pieces", pieces.len());
+    }
+    let drift = plant.state.time - steps as f64 * t_sw;
+    assert!(drift.abs() > 1e-13, "the elapsed time should have drifted: {drift:e}");
+}
+
 /// The open-loop drag of [`drag_run`] for `duration`, the outputs after every step.
 fn drag_trace(p: PlantParams, h: f64, duration: f64) -> Vec<PlantOutputs> {
     let mut plant = Plant::new(p).unwrap();

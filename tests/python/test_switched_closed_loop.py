@@ -28,15 +28,12 @@ SWITCHED = {"inverter_model": 1, "rectifier_model": 1}
 NOISE = {"currents": 0.25, "voltages": 5.0, "i_dc": 0.25, "seed": 7}
 #: the controller for noisy sensors, as in scenarios/switched.toml
 NOISY_SENSORS = {"estimator": True, "pll_bandwidth_sensorless": 20.0, "speed_filter_bandwidth_sensorless": 30.0}
-#: trace agreement over [0, T_AGREE) (align and the I-f ramp), of each signal's range
-#: over the run. Open loop the two switched plants agree within 2.7e-5 of range
-#: (test_switched_reference.py). Later in closed loop the DC-link loop and the P&O
-#: amplify their differences locally: measured (15 Dec) up to 3.7e-2 of range in i_dc
-#: and i_q around 2.15 s, just after the ramp, and 7.5e-2 in duty_dc during the P&O
-#: search, with the mode switches on the same samples and the figures within 0.04 rpm:
-#: an open finding (docs/demanding-plant.md), printed but not asserted after T_AGREE.
+#: trace agreement over the whole run, of each signal's range. Measured: within 2.4e-7
+#: (i_q). Until the plant FMU kept its step ends on the switching periods' boundaries as
+#: its elapsed time drifted (docs/performance.md), from 2.15 s on each period latched the
+#: modulation of the step before its own, and the traces parted by up to 7.5e-2 of range
+#: (duty_dc during the P&O search); only [0, 2 s) was asserted then.
 TRACE_TOL_OF_RANGE = 1e-3
-T_AGREE = 2.0
 COMPARED = ("speed", "i_d", "i_q", "i_dc", "theta_e", "theta_ctrl", "m_a", "duty_dc")
 
 
@@ -62,18 +59,15 @@ def test_switched_plant_fmu_in_closed_loop_agrees_with_the_reference_plant(switc
     assert mode_switches(fmu) == mode_switches(ref), f"{mode_switches(fmu)} vs {mode_switches(ref)}"
     assert mode_switches(fmu)[-1][0] == 6, "the startup must end in sensorless"
     bad = []
-    early = np.asarray(fmu["time"]) < T_AGREE
     for name in COMPARED:
         d = np.asarray(fmu[name], float) - np.asarray(ref[name], float)
         rng = 2 * np.pi if name.startswith("theta") else float(np.ptp(ref[name]))
         if name.startswith("theta"):
             d = wrap(d)
         k = int(np.argmax(np.abs(d)))
-        j = int(np.argmax(np.abs(np.where(early, d, 0.0))))
-        print(f"  {name:>10}: before {T_AGREE} s max |diff| {abs(d[j]):.3e} ({abs(d[j]) / rng:.2e} of range); "
-              f"whole run {abs(d[k]):.3e} at t = {fmu['time'][k]:.4f} s ({abs(d[k]) / rng:.2e})")
-        if abs(d[j]) > TRACE_TOL_OF_RANGE * rng:
-            bad.append(f"{name}: {abs(d[j]):.3g} at {fmu['time'][j]:.4f} s > {TRACE_TOL_OF_RANGE:g} x range {rng:.4g}")
+        print(f"  {name:>10}: max |diff| {abs(d[k]):.3e} at t = {fmu['time'][k]:.4f} s ({abs(d[k]) / rng:.2e} of range)")
+        if abs(d[k]) > TRACE_TOL_OF_RANGE * rng:
+            bad.append(f"{name}: {abs(d[k]):.3g} at {fmu['time'][k]:.4f} s > {TRACE_TOL_OF_RANGE:g} x range {rng:.4g}")
     assert not bad, "; ".join(bad)
     f, r = rows["plant FMU, switched"], rows["reference plant, switched"]
     for name, tol in (("dn_t23", 0.1), ("dn_switch", 0.1), ("di_osc", 0.01), ("angle_err", 0.01),

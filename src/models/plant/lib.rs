@@ -152,8 +152,10 @@ times the period latched.</li>
 <li>During a segment with switching vector s: i<sub>w</sub> = s&middot;i_dc into the filter capacitors (current pulses) and
 v<sub>inv</sub> = 1.5 (s<sub>&alpha;</sub> v<sub>&alpha;</sub> + s<sub>&beta;</sub> v<sub>&beta;</sub>) on the DC side
 (for I<sub>0</sub>: v<sub>a</sub> &minus; v<sub>b</sub>).</li>
-<li>Integration: segment boundaries are integration events (no internal step crosses one; a communication point within
-10<sup>&minus;9</sup> T_sw of a boundary counts as on it). Each segment is integrated by classic RK4 in equal pieces of at most
+<li>Integration: segment boundaries, and with rectifier_model = 1 the kinks of the rectifier's envelope, are integration
+events (no internal step crosses one). A communication point within 10<sup>&minus;9</sup> T_sw of a boundary, plus the bound
+on the rounding drift of the elapsed time (a sum of the steps: n&middot;t&middot;&epsilon; after n steps), counts as on it,
+and a shorter segment is skipped. Each span is integrated by classic RK4 in equal pieces of at most
 min(h_int, 2.5/&omega;<sub>fast</sub>) (1e-4 s for cable_model = 0, 2.8e-5 s for cable_model = 1 with the defaults), cut at
 stick/slip and diode events as above.</li>
 <li>Outputs are the state at the communication point: with a communication step equal to T_sw and aligned periods that is
