@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="CsiFocController" guid="{d8258db4-f48f-b9c3-1733-969281054902}" description="Sensorless field-oriented controller of a CSI-fed surface PMSM submersible pump: I-f startup, compensator and three-terminal smooth transition (perturb-and-observe on theta_comp) to back-EMF observer + PLL control, DC-link current regulation, protection." version="0.1.0" generationTool="csifoc 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="CsiFocController" guid="{0d9d4aef-7522-0a14-7189-01279de0fc8f}" description="Sensorless field-oriented controller of a CSI-fed surface PMSM submersible pump: I-f startup, compensator and three-terminal smooth transition (perturb-and-observe on theta_comp) to back-EMF observer + PLL control, DC-link current regulation, protection." version="0.1.0" generationTool="csifoc 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="CsiFocController" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="A">
@@ -397,40 +397,46 @@
     <ScalarVariable name="if_damping_bandwidth" valueReference="107" description="I-f stabilizer: low-pass corner of the PLL speed it uses" causality="parameter" variability="fixed" initial="exact">
       <Real unit="rad/s" start="1000" min="0.001" max="1000000"/>
     </ScalarVariable>
-    <ScalarVariable name="po_accept" valueReference="108" description="Terminal 3 accepts the end of its search only where |u_d'| &lt;= psi_f_est sin(po_accept); elsewhere it searches again from there" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="terminal2_speed_kp" valueReference="108" description="Terminal 2: q current per rpm of the observer's speed below the virtual one, divided by cos(theta_comp) (0: the paper's fixed iq* = i_start)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="A/rpm" start="0.03" min="0" max="1000"/>
+    </ScalarVariable>
+    <ScalarVariable name="po_accept" valueReference="109" description="Terminal 3 accepts the end of its search only where |u_d'| &lt;= psi_f_est sin(po_accept); elsewhere it searches again from there" causality="parameter" variability="fixed" initial="exact">
       <Real unit="rad" displayUnit="deg" start="0.08726646259971647" min="1e-6" max="1.5707963267948966"/>
     </ScalarVariable>
-    <ScalarVariable name="restart_attempts" valueReference="109" description="Automatic restarts after a loss of synchronism or over-current before the fault stays latched (0: none)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="po_guide" valueReference="110" description="Terminal 3: while u_d' says the angle is more than this far off, the search walks against its sign instead of climbing on u_q' (0: the paper's plain climb)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="rad" displayUnit="deg" start="0.17453292519943295" min="0" max="1.5707963267948966"/>
+    </ScalarVariable>
+    <ScalarVariable name="restart_attempts" valueReference="111" description="Automatic restarts after a loss of synchronism or over-current before the fault stays latched (0: none)" causality="parameter" variability="fixed" initial="exact">
       <Integer start="3" min="0" max="100"/>
     </ScalarVariable>
-    <ScalarVariable name="restart_delay" valueReference="110" description="Time in the safe state before an automatic restart" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="restart_delay" valueReference="112" description="Time in the safe state before an automatic restart" causality="parameter" variability="fixed" initial="exact">
       <Real unit="s" start="1" min="0" max="10000"/>
     </ScalarVariable>
-    <ScalarVariable name="t_calibrate" valueReference="111" description="Zero-current calibration at the start of align: offsets and noise of every measurement are taken (0: none)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="t_calibrate" valueReference="113" description="Zero-current calibration at the start of align: offsets and noise of every measurement are taken (0: none)" causality="parameter" variability="fixed" initial="exact">
       <Real unit="s" start="0.02" min="0" max="10000"/>
     </ScalarVariable>
-    <ScalarVariable name="noise_threshold_i" valueReference="112" description="Noise tuning: a measured current noise (standard deviation) above this turns the estimator on; also its floor for est_sigma_i" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="noise_threshold_i" valueReference="114" description="Noise tuning: a measured current noise (standard deviation) above this turns the estimator on; also its floor for est_sigma_i" causality="parameter" variability="fixed" initial="exact">
       <Real unit="A" start="0.05" min="0" max="1000"/>
     </ScalarVariable>
-    <ScalarVariable name="noise_threshold_v" valueReference="113" description="Noise tuning: a measured voltage noise above this turns the estimator on; also its floor for est_sigma_v" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="noise_threshold_v" valueReference="115" description="Noise tuning: a measured voltage noise above this turns the estimator on; also its floor for est_sigma_v" causality="parameter" variability="fixed" initial="exact">
       <Real unit="V" start="1" min="0" max="10000"/>
     </ScalarVariable>
-    <ScalarVariable name="pll_bandwidth_noisy" valueReference="114" description="Noise tuning: PLL natural frequency once sensorless when the sensors are found noisy" causality="parameter" variability="tunable" initial="exact">
+    <ScalarVariable name="pll_bandwidth_noisy" valueReference="116" description="Noise tuning: PLL natural frequency once sensorless when the sensors are found noisy" causality="parameter" variability="tunable" initial="exact">
       <Real unit="rad/s" start="15" min="0.001" max="1000000"/>
     </ScalarVariable>
-    <ScalarVariable name="speed_filter_bandwidth_noisy" valueReference="115" description="Noise tuning: speed-estimate filter corner once sensorless when the sensors are found noisy" causality="parameter" variability="tunable" initial="exact">
+    <ScalarVariable name="speed_filter_bandwidth_noisy" valueReference="117" description="Noise tuning: speed-estimate filter corner once sensorless when the sensors are found noisy" causality="parameter" variability="tunable" initial="exact">
       <Real unit="rad/s" start="30" min="0.001" max="1000000"/>
     </ScalarVariable>
-    <ScalarVariable name="noise_tuning" valueReference="116" description="Measure the sensor noise in the zero-current calibration and choose estimator, est_sigma_i, est_sigma_v and the sensorless bandwidths from it (they are then ignored); false: use them as set" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="noise_tuning" valueReference="118" description="Measure the sensor noise in the zero-current calibration and choose estimator, est_sigma_i, est_sigma_v and the sensorless bandwidths from it (they are then ignored); false: use them as set" causality="parameter" variability="fixed" initial="exact">
       <Boolean start="true"/>
     </ScalarVariable>
-    <ScalarVariable name="restarts" valueReference="117" description="Automatic restarts since enable went true" causality="output" variability="discrete" initial="calculated">
+    <ScalarVariable name="restarts" valueReference="119" description="Automatic restarts since enable went true" causality="output" variability="discrete" initial="calculated">
       <Integer/>
     </ScalarVariable>
-    <ScalarVariable name="noise_i_measured" valueReference="118" description="Current-sensor noise measured in the zero-current calibration (standard deviation, largest channel); 0 before" causality="output" variability="discrete" initial="calculated">
+    <ScalarVariable name="noise_i_measured" valueReference="120" description="Current-sensor noise measured in the zero-current calibration (standard deviation, largest channel); 0 before" causality="output" variability="discrete" initial="calculated">
       <Real unit="A"/>
     </ScalarVariable>
-    <ScalarVariable name="noise_v_measured" valueReference="119" description="Voltage-sensor noise measured in the zero-current calibration (standard deviation, largest channel); 0 before" causality="output" variability="discrete" initial="calculated">
+    <ScalarVariable name="noise_v_measured" valueReference="121" description="Voltage-sensor noise measured in the zero-current calibration (standard deviation, largest channel); 0 before" causality="output" variability="discrete" initial="calculated">
       <Real unit="V"/>
     </ScalarVariable>
   </ModelVariables>
@@ -452,9 +458,9 @@
       <Unknown index="83" dependencies=""/>
       <Unknown index="84" dependencies=""/>
       <Unknown index="88" dependencies=""/>
-      <Unknown index="118" dependencies=""/>
-      <Unknown index="119" dependencies=""/>
       <Unknown index="120" dependencies=""/>
+      <Unknown index="121" dependencies=""/>
+      <Unknown index="122" dependencies=""/>
     </Outputs>
     <InitialUnknowns>
       <Unknown index="70"/>
@@ -473,9 +479,9 @@
       <Unknown index="83"/>
       <Unknown index="84"/>
       <Unknown index="88"/>
-      <Unknown index="118"/>
-      <Unknown index="119"/>
       <Unknown index="120"/>
+      <Unknown index="121"/>
+      <Unknown index="122"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

@@ -219,6 +219,24 @@ fn paper_scenario_beats_the_paper_figures() {
     assert!(t_conv <= 0.7, "t_conv = {t_conv} s (paper 0.7)");
 }
 
+/// Issue 19's no-regression figures with the controller's defaults (robust startup on):
+/// the paper scenario dn_t23 <= 0.35 rpm, t_conv <= 0.30 s, angle <= 0.01 deg, and the
+/// switched noisy plant (noise seed 0) dn_t23 <= 1.3 rpm, di_osc <= 0.06 A, t_conv <=
+/// 0.36 s; the bounds sit near what the runs achieve (22 Dec 2026, in the messages).
+#[test]
+fn the_nominal_figures_hold_with_the_robust_startup_defaults() {
+    let m = &run("paper").m;
+    println!("paper: {m:?}");
+    assert!(m.dn_t23 <= 0.35, "paper dn_t23 = {} rpm (achieved 0.33)", m.dn_t23);
+    assert!(m.t_conv.unwrap() <= 0.15, "paper t_conv = {:?} s (achieved 0.111)", m.t_conv);
+    assert!(m.angle_err_deg <= 0.01, "paper angle_err = {} deg (achieved 0.0064)", m.angle_err_deg);
+    let m = &run("demanding").m;
+    println!("demanding: {m:?}");
+    assert!(m.dn_t23 <= 1.0, "demanding dn_t23 = {} rpm (achieved 0.70)", m.dn_t23);
+    assert!(m.di_osc <= 0.06, "demanding di_osc = {} A (achieved 0.048)", m.di_osc);
+    assert!(m.t_conv.unwrap() <= 0.2, "demanding t_conv = {:?} s (achieved 0.150)", m.t_conv);
+}
+
 #[test]
 fn paper_scenario_reaches_the_aimed_figures() {
     let m = &run("paper").m;

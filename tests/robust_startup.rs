@@ -57,6 +57,33 @@ fn cases() -> Vec<(String, SimConfig)> {
     let mut no_restart = held;
     no_restart.controller.restart_attempts = 0;
     v.push(("held then freed, no restarts".into(), no_restart));
+    // Run 6154 of the demanding study (tests/data/monte-carlo-demanding-failed/): a heavy
+    // rotor (J ×2.6) with twice the breakaway torque, 151° from the first align vector,
+    // that has not reached it when the vector would turn; without the first step's park
+    // check it stops opposite theta_align and faults in I-f.
+    for (extend, name) in [
+        (None, "heavy rotor far from the first vector"),
+        (Some(0.0), "heavy rotor far from the first vector, no park checks"),
+    ] {
+        let mut c = demanding(SimConfig::default());
+        let p = &mut c.plant;
+        (p.r_c, p.l_c, p.c_c, p.psi_f) =
+            (17.486344293260284, 0.010632444335097805, 1.1643619141475142e-7, 0.7158722150015845);
+        (p.j, p.k_pump, p.t_break) = (0.19662676383241615, 0.016199455823686194, 4.129491998724275);
+        (p.theta0, p.v_grid, p.noise_seed) = (-2.0720531523577734, 499.504991273547, 1944666811);
+        (p.gain_error_i_a, p.gain_error_i_b, p.gain_error_i_c) =
+            (0.007401421125226345, -0.01704399375264841, -0.011447859985395619);
+        (p.gain_error_v_a, p.gain_error_v_b, p.gain_error_v_c) =
+            (0.010506823644970895, 0.01639310757441471, 0.006658650534376056);
+        (p.offset_i_a, p.offset_i_b, p.offset_i_c) = (-0.09066445481499064, -0.40478211086064286, 0.2527433850567151);
+        (p.offset_v_a, p.offset_v_b, p.offset_v_c) = (-0.5195911933105446, -4.6220685708191445, -3.883781120672447);
+        (p.gain_error_i_dc, p.offset_i_dc) = (-0.005940562306749744, -0.4252365614060927);
+        c.load_torque = vec![(0.0, 0.25184533992939384)];
+        if let Some(t) = extend {
+            c.controller.t_align_extend = t;
+        }
+        v.push((name.into(), c));
+    }
     let quiet = SimConfig { stop_time: 0.6, ..SimConfig::default() };
     v.push(("exact sensors, align".into(), quiet.clone()));
     let mut noisy = demanding(quiet);
@@ -131,12 +158,15 @@ fn the_rotor_parks_at_the_align_angle_before_i_f_starts() {
         let tr = &r.trace;
         // at the end of align (0.5 s) the rotor is at rest at theta_align = 0, within the
         // angle at which the align torque falls below T_break (2.9° at i_start)
-        let k = tr.time.iter().position(|&t| t >= 0.499).unwrap();
+        // (t_align = 0.5 s, later by the time the park checks held align; achieved: at
+        // most 0.051 s, the first step's wait for a J ×3 rotor that was still swinging)
+        let seq = tr.mode_sequence();
+        assert_eq!(seq[1].1, Mode::If, "{}: {seq:?}", r.name);
+        assert!((0.5 - 1e-3..0.575).contains(&seq[1].0), "{}: I-f started at {} s: {seq:?}", r.name, seq[1].0);
+        let k = tr.time.iter().position(|&t| t >= seq[1].0 - 1e-3).unwrap();
         let (n, theta) = (tr.speed[k], tr.theta_e[k].to_degrees());
         assert!(n.abs() < 0.5, "{}: {n} rpm at the end of align", r.name);
         assert!(theta.abs() < 4.0, "{}: parked at {theta} deg, not at theta_align", r.name);
-        let seq = tr.mode_sequence();
-        assert_eq!((seq[1].1, (seq[1].0 - 0.5).abs() < 1e-3), (Mode::If, true), "{}: {seq:?}", r.name);
     }
 }
 
@@ -159,7 +189,9 @@ fn a_held_rotor_faults_restarts_after_the_delay_from_another_angle_and_starts_on
     let text = rs[0].to_string();
     assert!(text.contains("automatic restart 1 of 3 after fault 1"), "{text}");
     // the restart aligned 120° further on: the virtual frame starts 90° behind that
-    let k = tr.time.iter().position(|&t| t >= t_restart + 0.49).unwrap();
+    let t_if =
+        tr.mode_sequence().iter().find(|&&(t, m)| t > t_restart && m == Mode::If).expect("I-f after the restart").0;
+    let k = tr.time.iter().position(|&t| t >= t_if - 1e-3).unwrap();
     let align = (tr.theta_e[k].to_degrees() - 120.0 + 180.0).rem_euclid(360.0) - 180.0;
     assert!(align.abs() < 4.0, "parked {align} deg from 120 deg after the restart");
     assert_eq!(last_mode(tr), Mode::Sensorless, "{:?}", tr.mode_sequence());
@@ -203,15 +235,14 @@ fn the_calibration_measures_the_offsets_and_the_noise_and_turns_the_estimator_on
     assert!((sigma_i - 0.25).abs() < 0.05, "current noise {sigma_i} A, true 0.25 A");
 }
 
-/// The draws of scenarios/monte-carlo.toml that failed before issue 19 (97.1 %), as the
-/// study wrote them: the five worst (faults, the rotor within 0.05 rad of ±π) and the
-/// four worst by dn_t23 that reached sensorless (heavy rotor, light pump; 26–55 rpm).
-#[test]
-fn the_draws_the_1000_pump_study_failed_before_now_pass_through_the_fmus() {
-    let dir = packager::repo_root().join("tests/data/monte-carlo-failed");
+/// Runs every scenario file of `tests/data/<folder>` through the FMUs (as the study wrote
+/// them) and checks each ends sensorless without a restart, within the given bounds;
+/// `achieved` (the figures of 22 Dec 2026) goes into the messages.
+fn run_failed_draws(folder: &str, count: usize, dn_t23_max: f64, angle_max: f64, achieved: &str) {
+    let dir = packager::repo_root().join("tests/data").join(folder);
     let mut files: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().path()).collect();
     files.sort();
-    assert_eq!(files.len(), 9, "{files:?}");
+    assert_eq!(files.len(), count, "{files:?}");
     for f in files {
         let sc = Scenario::load(&f).unwrap_or_else(|e| panic!("{e}"));
         let runs = study::run(&sc, &packager::fmu_dir(), &mut |_, _| {}).unwrap();
@@ -221,8 +252,41 @@ fn the_draws_the_1000_pump_study_failed_before_now_pass_through_the_fmus() {
         let restarts = *r.trace.column("controller.restarts").unwrap().last().unwrap();
         let name = f.file_name().unwrap().to_string_lossy();
         assert_eq!((mode, restarts), (6.0, 0.0), "{name}: mode and restarts at 5 s");
-        // achieved: dn_t23 at most 0.48 rpm, angle at most 0.50° (22 Dec 2026)
-        assert!(m.dn_t23 <= 1.0, "{name}: dn_t23 {} rpm (was 26–300; achieved <= 0.5)", m.dn_t23);
-        assert!(m.angle_err_deg <= 0.75, "{name}: angle {} deg (achieved <= 0.50)", m.angle_err_deg);
+        assert!(m.dn_t23 <= dn_t23_max, "{name}: dn_t23 {} rpm (achieved: {achieved})", m.dn_t23);
+        assert!(m.angle_err_deg <= angle_max, "{name}: angle {} deg (achieved: {achieved})", m.angle_err_deg);
     }
+}
+
+/// The draws of scenarios/monte-carlo.toml that failed before issue 19 (97.1 %), as the
+/// study wrote them: the five worst (faults, the rotor within 0.05 rad of ±π) and the
+/// four worst by dn_t23 that reached sensorless (heavy rotor, light pump; 26–55 rpm).
+#[test]
+fn the_draws_the_1000_pump_study_failed_before_now_pass_through_the_fmus() {
+    run_failed_draws("monte-carlo-failed", 9, 1.0, 0.75, "dn_t23 <= 0.48 rpm, angle <= 0.50 deg");
+}
+
+/// The draws of scenarios/monte-carlo-demanding.toml that failed on the way (the study's
+/// `worst/` files): light rotors on light pumps that drifted 17–21 rpm in terminal 2 with
+/// its fixed current (`drift-*`), terminal-3 searches that ended 4.5–8° off after the
+/// plain climb from a light pump's 80° (`angle-*`), and heavy rotors with a large
+/// breakaway torque that stopped on their way to the first align vector, ended opposite
+/// the second and faulted (`fault-*`).
+#[test]
+fn the_draws_the_demanding_study_failed_now_pass_through_the_fmus() {
+    run_failed_draws("monte-carlo-demanding-failed", 8, 5.0, 1.0, "dn_t23 <= 3.79 rpm, angle <= 0.75 deg");
+}
+
+#[test]
+fn the_second_align_step_waits_until_the_rotor_has_parked_at_the_first() {
+    let held = run("heavy rotor far from the first vector");
+    let tr = &held.trace;
+    let waited = tr.events.iter().any(|e| {
+        matches!(e, ControllerEvent::GuardWaiting { what, .. } if what.contains("rotor not parked at the first align vector"))
+    });
+    assert!(waited, "no wait at the first vector: {:#?}", tr.events);
+    assert!(faults(tr).is_empty() && restarts(tr).is_empty(), "{:#?}", tr.events);
+    assert_eq!(last_mode(tr), Mode::Sensorless, "{:?}", tr.mode_sequence());
+    // and without the park checks the same rotor faults (the check is what starts it)
+    let unchecked = &run("heavy rotor far from the first vector, no park checks").trace;
+    assert!(!faults(unchecked).is_empty(), "{:?}", unchecked.mode_sequence());
 }

@@ -116,6 +116,10 @@ const RESTART_ALIGN_STEP: f64 = 2.0 * PI / 3.0;
 /// (`po_accept`).
 const PO_RETRIES_MAX: u32 = 2;
 
+/// The first align step's park check uses this fraction of `align_park_emf` (DESIGN §4.6):
+/// far from the vector only part of the turning rotor's EMF lies across it.
+const FIRST_PARK_FRACTION: f64 = 0.5;
+
 /// Seconds per minute over one revolution in radians: rpm = rad/s · 60/(2π).
 const RPM_PER_RAD_S: f64 = 60.0 / (2.0 * PI);
 
@@ -669,6 +673,8 @@ pub struct Controller {
     align_base: f64,
     /// Low-passed EMF across the align vector: the d-axis voltage less `R i_d` (V).
     align_e_d: f64,
+    /// Time the first align step has been held for a rotor still moving (s).
+    align_held: f64,
     /// The same low-pass of `v·i` (W) and `|i|²` (A²) in align: the running fit of R.
     align_vi: f64,
     align_ii: f64,
@@ -737,6 +743,7 @@ impl Controller {
             r_identified: None,
             align_base: params.theta_align,
             align_e_d: 0.0,
+            align_held: 0.0,
             align_vi: 0.0,
             align_ii: 0.0,
             calibration: Calibration::default(),
@@ -780,6 +787,7 @@ impl Controller {
             ("pending_m", self.pending_m.im),
             ("align_base", self.align_base),
             ("align_e_d", self.align_e_d),
+            ("align_held", self.align_held),
             ("align_vi", self.align_vi),
             ("align_ii", self.align_ii),
             ("restart_at", self.restart_at.unwrap_or(0.0)),
@@ -1078,7 +1086,7 @@ impl Controller {
         let (theta_ctrl, omega_base, iq_fixed) = match self.mode {
             Mode::Align => (theta_star, 0.0, Some(p.i_start * self.align_level(tau))),
             Mode::If | Mode::Compensate => (theta_if, omega_star, Some(p.i_start)),
-            Mode::Terminal2 => (theta_est + self.theta_comp, self.omega_f, Some(p.i_start)),
+            Mode::Terminal2 => (theta_est + self.theta_comp, self.omega_f, Some(self.terminal2_iq(omega_star, n_est))),
             _ => (theta_est + self.theta_comp, self.omega_f, None),
         };
         // e^{j·theta_ctrl}: from the PLL's e^{j·theta_est} rotated by theta_comp where the
@@ -1214,7 +1222,36 @@ impl Controller {
             (p.transition, p.e_min_switch, p.comp_tol, p.i_start, p.cos_min, p.po_timeout);
         let emf_ok = e_mag >= e_min;
         let emf_msg = move || format!("estimated EMF {e_mag:.1} V below e_min_switch {e_min} V");
+        let (t_first, ts) = (p.t_align_first, p.ts);
         match self.mode {
+            Mode::Align if p.align_first_offset != 0.0 && tau >= t_first && tau < t_first + ts => {
+                // Park check of the first step (DESIGN §4.6): the vector turns onto
+                // theta_align only once the rotor has come to rest at the first vector (a
+                // heavy rotor with a large breakaway torque is still on its way); the
+                // timeline waits with it, up to t_align_extend. Only the EMF across the
+                // vector is seen (the running R̂ absorbs the part along the current), and
+                // far from the vector that is a fraction of it: half the threshold.
+                let (e_d, e_park, extend_max) =
+                    (self.align_e_d.abs(), FIRST_PARK_FRACTION * p.align_park_emf, p.t_align_extend);
+                if e_d >= e_park && self.align_held < extend_max {
+                    self.t_start += ts;
+                    self.align_held += ts;
+                    let what = move || {
+                        format!(
+                            "rotor not parked at the first align vector: EMF {e_d:.2} V >= align_park_emf {e_park} V"
+                        )
+                    };
+                    self.wait(tk, what, ev);
+                } else if self.waiting {
+                    self.waiting = false;
+                    let (held, how) = (self.align_held, if e_d < e_park { "parked" } else { "still moving" });
+                    let what = format!(
+                        "rotor {how} at the first align vector after {held:.4} s: the vector turns onto theta_align, \
+                         timeline moved by {held:.4} s"
+                    );
+                    ev.push(ControllerEvent::GuardWaiting { time: tk, mode: self.mode, what });
+                }
+            }
             Mode::Align if tau >= t_align => {
                 // Park check (DESIGN §4.6): the rotor is at rest when the EMF across the
                 // align vector has died away; align is held up to t_align_extend for it.
@@ -1288,7 +1325,8 @@ impl Controller {
             }
             Mode::Terminal2 if tau >= t_terminal3 => {
                 if emf_ok {
-                    let i_t = i_start * math::cos(self.theta_comp).max(cos_min);
+                    // bumpless: the speed PI's torque current is terminal 2's last iq*
+                    let i_t = self.out.iq_ref * math::cos(self.theta_comp).max(cos_min);
                     self.enter_closed_loop(n_est, i_t, Transition::Smooth);
                     let why = "t_terminal3 reached: speed loop closed, P&O on theta_comp starts".into();
                     self.change_mode(tk, Mode::Terminal3, why, ev);
@@ -1358,6 +1396,19 @@ impl Controller {
         }
     }
 
+    /// Terminal 2's current (DESIGN §4.4): `iq* = i_start + terminal2_speed_kp (n* − n̂)/cos θ_comp`,
+    /// the fixed start current plus a proportional speed feedback toward the virtual speed,
+    /// divided by `cos θ_comp` like the speed PI's torque current.
+    fn terminal2_iq(&self, omega_star: f64, n_est: f64) -> f64 {
+        let p = &self.params;
+        if p.terminal2_speed_kp == 0.0 {
+            return p.i_start;
+        }
+        let n_star = omega_star * self.derived.rpm_per_rad;
+        let cos_comp = math::cos(self.theta_comp).max(p.cos_min);
+        (p.i_start + p.terminal2_speed_kp * (n_star - n_est) / cos_comp).clamp(-p.iq_max, p.iq_max)
+    }
+
     /// Speed PI (DESIGN §4, §7): torque current from the speed error, divided by
     /// `cos(theta_comp)` because the control frame leads the rotor by `theta_comp`.
     fn speed_cycle(&mut self, speed_ref: f64, n_est: f64) -> f64 {
@@ -1411,6 +1462,7 @@ impl Controller {
             shrink: p.po_shrink,
             tol: p.po_tol,
             probe_rounds: p.po_probe_rounds,
+            guide: p.po_guide,
             settle: p.po_settle_cycles,
             cycles: p.po_cycles,
             // the probe's observations span whole periods of the 2ω ripple that unequal
@@ -1527,6 +1579,7 @@ impl Controller {
             wrap(p.theta_align + f64::from(self.restarts) * RESTART_ALIGN_STEP)
         };
         self.align_e_d = 0.0;
+        self.align_held = 0.0;
         self.align_vi = 0.0;
         self.align_ii = 0.0;
         self.calibration = Calibration::default();

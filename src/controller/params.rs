@@ -62,7 +62,7 @@ pub struct ParamRange {
 
 /// Number of numeric parameters (all but `transition`, `computation_delay`, `identify_r`
 /// and `estimator`).
-pub const NUMERIC_PARAMETERS: usize = 87;
+pub const NUMERIC_PARAMETERS: usize = 89;
 
 /// The range of every numeric parameter, in FMU order: every value inside it is
 /// workable on its own (finite results for inputs within their declared ranges); the
@@ -149,7 +149,9 @@ pub const RANGES: [ParamRange; NUMERIC_PARAMETERS] = [
     ParamRange { name: "if_damping", min: 0.0, max: 10.0, unit: "s" },
     ParamRange { name: "if_damping_speed", min: 1e-3, max: 1e5, unit: "rpm" },
     ParamRange { name: "if_damping_bandwidth", min: 1e-3, max: 1e6, unit: "rad/s" },
+    ParamRange { name: "terminal2_speed_kp", min: 0.0, max: 1e3, unit: "A/rpm" },
     ParamRange { name: "po_accept", min: 1e-6, max: FRAC_PI_2, unit: "rad" },
+    ParamRange { name: "po_guide", min: 0.0, max: FRAC_PI_2, unit: "rad" },
     ParamRange { name: "restart_attempts", min: 0.0, max: 100.0, unit: "" },
     ParamRange { name: "restart_delay", min: 0.0, max: 1e4, unit: "s" },
     ParamRange { name: "t_calibrate", min: 0.0, max: 1e4, unit: "s" },
@@ -356,9 +358,15 @@ pub struct ControllerParams {
     pub if_damping_speed: f64,
     /// Low-pass corner of the PLL speed the I-f stabilizer uses (rad/s).
     pub if_damping_bandwidth: f64,
+    /// Terminal 2's speed feedback: `iq* = i_start + terminal2_speed_kp (n* − n̂)/cos θ_comp`
+    /// (A/rpm); 0 is the paper's fixed `iq* = i_start`.
+    pub terminal2_speed_kp: f64,
     /// Terminal 3 accepts its search's end only where `|u_d'| ≤ ψ_f_est sin(po_accept)`;
     /// elsewhere it searches again from there (rad).
     pub po_accept: f64,
+    /// Terminal 3's climb follows the slope `u_d'` while it says the angle is more than
+    /// this far off (rad); 0 is the paper's plain climb on `u_q'`.
+    pub po_guide: f64,
     /// Automatic restarts after a startup fault (loss of synchronism or over-current) before the fault stays latched.
     pub restart_attempts: u32,
     /// Time in the safe state before an automatic restart (s).
@@ -465,7 +473,9 @@ impl Default for ControllerParams {
             if_damping: 0.03,
             if_damping_speed: 150.0,
             if_damping_bandwidth: 1000.0,
+            terminal2_speed_kp: 0.03,
             po_accept: 5f64.to_radians(),
+            po_guide: 10f64.to_radians(),
             restart_attempts: 3,
             restart_delay: 1.0,
             t_calibrate: 0.02,
@@ -646,7 +656,9 @@ impl ControllerParams {
             ("if_damping", self.if_damping),
             ("if_damping_speed", self.if_damping_speed),
             ("if_damping_bandwidth", self.if_damping_bandwidth),
+            ("terminal2_speed_kp", self.terminal2_speed_kp),
             ("po_accept", self.po_accept),
+            ("po_guide", self.po_guide),
             ("restart_attempts", f64::from(self.restart_attempts)),
             ("restart_delay", self.restart_delay),
             ("t_calibrate", self.t_calibrate),

@@ -20,6 +20,12 @@
 //!   worse observation the direction flips and the step is multiplied by `shrink`
 //!   (halved by default), never below `step_min`. Each observation is compared with the
 //!   previous one (classic P&O).
+//! - **Guided while far off.** Where the averaged slope `g ≈ ψ sin(x − x*)` says the
+//!   point is more than `guide` from the optimum (`|g| > slope · sin(guide)`), the climb
+//!   walks against the sign of `g` (growing steps, at most the offset `g` gives, no
+//!   reversal on `u`): far from the optimum `g` is first order and its sign certain,
+//!   while `u`'s differences are small against the noise. Where the walk brought it
+//!   within `guide`, the symmetric probe starts there. `guide = 0` is the plain climb.
 //! - **Symmetric probe.** A reversal at `step_min` ends the climb. The search then probes
 //!   symmetrically around the better of the last two points `c`: observations at `c`,
 //!   `c + δ`, `c − δ` (`δ = step_min`). Near the optimum `u ≈ ψ cos(x − x*)` is flat:
@@ -40,6 +46,7 @@
 //!   start). Done when the move is below `tol` or after `probe_rounds`
 //!   rounds; the final target is the last centre.
 
+use csifoc_math as math;
 use serde::{Deserialize, Serialize};
 
 /// Factor within which a fitted slope or curvature must agree with its model value to be
@@ -63,6 +70,9 @@ pub struct PoConfig {
     pub tol: f64,
     /// Largest number of probe rounds.
     pub probe_rounds: u32,
+    /// Offset from the optimum beyond which the climb follows the slope `g` (rad);
+    /// 0 disables it.
+    pub guide: f64,
     /// Samples waited after the angle reached a new target.
     pub settle: u32,
     /// Samples averaged per observation of the climb.
@@ -110,6 +120,7 @@ pub struct PerturbObserve {
     step: f64,
     dir: f64,
     reversed: bool,
+    guided: bool,
     last: Option<f64>,
     last_x: f64,
     best_x: f64,
@@ -237,18 +248,39 @@ impl PerturbObserve {
         self.observations += 1;
         let old = self.target;
         match self.phase {
-            PoPhase::Climb => self.climb(obs, cfg),
+            PoPhase::Climb => self.climb(obs, obs_g, cfg),
             PoPhase::Probe => self.probe(obs, obs_g, cfg),
             _ => {}
         }
         self.target != old
     }
 
-    /// Hill-climb step on a new observation at the current target.
-    fn climb(&mut self, u: f64, cfg: &PoConfig) {
+    /// Hill-climb step on a new observation `(u, g)` at the current target.
+    fn climb(&mut self, u: f64, g: f64, cfg: &PoConfig) {
         if self.best_u.is_none_or(|b| u > b) {
             self.best_u = Some(u);
             self.best_x = self.target;
+        }
+        // Guided walk (module doc): far off, the slope's sign says where the optimum is.
+        if cfg.guide > 0.0 && cfg.slope > 0.0 && g.abs() > cfg.slope * math::sin(cfg.guide) {
+            let dir = -g.signum();
+            if self.last.is_some() && dir == self.dir {
+                self.step = (self.step * cfg.grow).min(cfg.step_max);
+            }
+            self.dir = dir;
+            // no further than the offset g gives, so the walk does not overshoot
+            let s_off = (g.abs() / cfg.slope).min(1.0);
+            let off = math::atan2(s_off, (1.0 - s_off * s_off).sqrt());
+            self.last = Some(u);
+            self.last_x = self.target;
+            self.target += self.dir * self.step.min(off);
+            self.guided = true;
+            return;
+        }
+        if self.guided {
+            // the walk ended within `guide` of the optimum: probe from here
+            self.start_probe(self.target, cfg);
+            return;
         }
         let Some(last) = self.last else {
             self.last = Some(u);
@@ -267,19 +299,24 @@ impl PerturbObserve {
         } else if self.reversed && self.step <= cfg.step_min {
             // Reversal at the smallest step: the optimum is bracketed; probe around the
             // better of the last two points (fresher than the best seen during the walk).
-            self.phase = PoPhase::Probe;
-            self.centre = prev_x;
-            self.stage = ProbeStage::Centre;
-            self.rounds = 0;
-            self.probe_lim = cfg.step_max;
-            self.last_shift = 0.0;
-            self.target = self.centre;
+            self.start_probe(prev_x, cfg);
         } else {
             self.dir = -self.dir;
             self.reversed = true;
             self.step = (self.step * cfg.shrink).max(cfg.step_min);
             self.target += self.dir * self.step;
         }
+    }
+
+    /// Enters the symmetric probe around `centre`.
+    fn start_probe(&mut self, centre: f64, cfg: &PoConfig) {
+        self.phase = PoPhase::Probe;
+        self.centre = centre;
+        self.stage = ProbeStage::Centre;
+        self.rounds = 0;
+        self.probe_lim = cfg.step_max;
+        self.last_shift = 0.0;
+        self.target = centre;
     }
 
     /// Probe step on a new observation `(u, g)` at the current target.
@@ -367,6 +404,7 @@ mod tests {
             shrink: 0.5,
             tol: 0.2f64.to_radians(),
             probe_rounds: 4,
+            guide: 0.0,
             settle: 5,
             cycles: 50,
             probe_cycles: 50,
@@ -378,7 +416,12 @@ mod tests {
     /// Runs the search on `u = ψ cos(x − x_opt)`, `g = slope_gain·ψ sin(x − x_opt)`, both
     /// with Gaussian noise `sigma` per sample, the angle slewing 0.2° per sample.
     fn search(x0: f64, x_opt: f64, sigma: f64, slope_gain: f64, seed: u64) -> (f64, u32) {
-        let c = cfg();
+        search_with(&cfg(), x0, x_opt, sigma, slope_gain, seed)
+    }
+
+    /// [`search`] with the configuration `c`.
+    fn search_with(c: &PoConfig, x0: f64, x_opt: f64, sigma: f64, slope_gain: f64, seed: u64) -> (f64, u32) {
+        let c = *c;
         let mut po = PerturbObserve::default();
         po.start(x0, -x0.signum(), &c);
         let (mut x, slew) = (x0, 0.2f64.to_radians());
@@ -429,5 +472,29 @@ mod tests {
     fn po_reverses_when_first_direction_is_wrong() {
         let (x, _) = search(0.5, 0.8, 0.0, 1.0, 3);
         assert!((x - 0.8).abs() < 0.05f64.to_radians(), "ended {x}");
+    }
+
+    #[test]
+    fn po_guided_walk_converges_from_far_off_in_fewer_observations_under_noise() {
+        // 80° off (a light pump's load angle), per-sample noise 1.2 % of the peak: the walk
+        // on the slope's sign reaches the optimum without the climb's noisy reversals.
+        let guided = PoConfig { guide: 10f64.to_radians(), ..cfg() };
+        let (mut n_plain, mut n_guided) = (0, 0);
+        for seed in 0..10 {
+            let x_opt = 0.02;
+            let (x, n) = search_with(&guided, -80f64.to_radians(), x_opt, 0.0085, 1.0, seed);
+            assert!((x - x_opt).abs() < 0.5f64.to_radians(), "seed {seed}: ended {} deg off", (x - x_opt).to_degrees());
+            n_guided += n;
+            n_plain += search(-80f64.to_radians(), x_opt, 0.0085, 1.0, seed).1;
+        }
+        // measured: 145 guided against 236 plain observations over the ten seeds (0.61)
+        assert!(n_guided * 3 < n_plain * 2, "guided {n_guided} vs plain {n_plain} observations");
+    }
+
+    #[test]
+    fn po_guided_walk_turns_when_first_direction_is_wrong() {
+        let guided = PoConfig { guide: 10f64.to_radians(), ..cfg() };
+        let (x, _) = search_with(&guided, 0.5, 1.4, 0.0, 1.0, 3);
+        assert!((x - 1.4).abs() < 0.05f64.to_radians(), "ended {x}");
     }
 }

@@ -130,7 +130,9 @@ variables! {
         if_damping = real_parameter(0.03, "s").min(0.0).max(10.0).describe("I-f stabilizer: the control angle of terminal 1 is moved by -if_damping (w_est - w*), which damps the rotor's hunting (0: plain I-f, the paper)"),
         if_damping_speed = real_parameter(150.0, "rpm").min(1e-3).max(1e5).describe("I-f stabilizer: commanded speed from which it acts fully; it fades in from half of it (the PLL locks first)"),
         if_damping_bandwidth = real_parameter(1000.0, "rad/s").min(1e-3).max(1e6).describe("I-f stabilizer: low-pass corner of the PLL speed it uses"),
+        terminal2_speed_kp = real_parameter(0.03, "A/rpm").min(0.0).max(1e3).describe("Terminal 2: q current per rpm of the observer's speed below the virtual one, divided by cos(theta_comp) (0: the paper's fixed iq* = i_start)"),
         po_accept = real_parameter(5f64.to_radians(), "rad").min(1e-6).max(FRAC_PI_2).display("deg").describe("Terminal 3 accepts the end of its search only where |u_d'| <= psi_f_est sin(po_accept); elsewhere it searches again from there"),
+        po_guide = real_parameter(10f64.to_radians(), "rad").min(0.0).max(FRAC_PI_2).display("deg").describe("Terminal 3: while u_d' says the angle is more than this far off, the search walks against its sign instead of climbing on u_q' (0: the paper's plain climb)"),
         restart_attempts = integer_parameter(3).min(0.0).max(100.0).describe("Automatic restarts after a loss of synchronism or over-current before the fault stays latched (0: none)"),
         restart_delay = real_parameter(1.0, "s").min(0.0).max(1e4).describe("Time in the safe state before an automatic restart"),
         t_calibrate = real_parameter(0.02, "s").min(0.0).max(1e4).describe("Zero-current calibration at the start of align: offsets and noise of every measurement are taken (0: none)"),
@@ -192,11 +194,17 @@ on to <code>i_start</code>. No rotor stands opposite both vectors, where a singl
 e<sub>d</sub> = v<sub>d</sub> &minus; R&#770;&nbsp;i<sub>d</sub> (R&#770; the running standstill fit of v&middot;i/|i|&sup2;) sets a d
 current &minus;<code>align_damping</code>&middot;e<sub>d</sub> that brakes the swing (until the resistance fit's window).</li>
 <li><b>Park check</b>: at <code>t_align</code> the rotor counts as parked when |e<sub>d</sub>| &lt; <code>align_park_emf</code>; until
-then align is held, up to <code>t_align_extend</code>, and the later timeline moves by the extension (logged).</li>
+then align is held, up to <code>t_align_extend</code>, and the later timeline moves by the extension (logged). The same
+check at <code>t_align_first</code> holds the first vector until the rotor has come to rest there, before the vector
+turns.</li>
 <li><b>I-f stabilizer</b>: in I-f and compensate the control angle is &theta;* &minus; <code>if_damping</code>&middot;(&omega;&#770;<sub>e</sub>
 &minus; &omega;*), with the PLL's speed low-passed at <code>if_damping_bandwidth</code>, faded in from half of
 <code>if_damping_speed</code>: it damps the rotor's hunting about the virtual frame, so terminal 2 switches at the mean
 load angle and its fixed current is the torque the rotor needs. <code>if_damping = 0</code> is plain I-f.</li>
+<li><b>Terminal 2 speed feedback</b>: iq* = <code>i_start</code> + <code>terminal2_speed_kp</code>&middot;(n* &minus; n&#770;)/cos
+&theta;<sub>comp</sub>, so a rotor still hunting at the switch does not drift; 0 is the paper's fixed iq*.</li>
+<li><b>Guided search</b>: while u<sub>d</sub>' says the angle is more than <code>po_guide</code> off, terminal 3 walks against
+its sign instead of climbing on u<sub>q</sub>', then probes; 0 is the paper's plain climb.</li>
 <li><b>Terminal 3 acceptance</b>: a search that ends where |u<sub>d</sub>'| &gt; <code>psi_f_est</code>&middot;sin(<code>po_accept</code>)
 searches again from there (logged); the final probe averages over at least one period of the ripple at twice the
 electrical frequency.</li>
@@ -207,7 +215,7 @@ electrical frequency.</li>
 </ul>
 <p>The paper's controller: <code>align_first_offset = 0</code>, <code>align_first_current = 1</code>,
 <code>align_damping = 0</code>, <code>t_calibrate = 0</code>, <code>t_align_extend = 0</code>, <code>if_damping = 0</code>,
-<code>cos_min = 0.2</code>, <code>t_align_ramp = 0.2</code>, <code>r_ident_window = 0.2</code>, <code>po_accept</code> = 90&deg;,
+<code>terminal2_speed_kp = 0</code>, <code>cos_min = 0.2</code>, <code>t_align_ramp = 0.2</code>, <code>r_ident_window = 0.2</code>, <code>po_accept</code> = 90&deg;, <code>po_guide = 0</code>,
 <code>restart_attempts = 0</code>, <code>noise_tuning = false</code>.</p>
 <h2>Resistance identification (output <code>R_identified</code>)</h2>
 <p>During align the rotor stands still and carries a constant current, so the surface voltage is the resistive
@@ -412,7 +420,9 @@ fn params(v: &Values) -> Result<ControllerParams, String> {
         if_damping: v.real(if_damping),
         if_damping_speed: v.real(if_damping_speed),
         if_damping_bandwidth: v.real(if_damping_bandwidth),
+        terminal2_speed_kp: v.real(terminal2_speed_kp),
         po_accept: v.real(po_accept),
+        po_guide: v.real(po_guide),
         restart_attempts: count(restart_attempts)?,
         restart_delay: v.real(restart_delay),
         t_calibrate: v.real(t_calibrate),
