@@ -9,7 +9,9 @@
 //!    (ns per control cycle: set + step, the sets alone, and the step = the difference);
 //! 4. the same closed loop in fmpy (`tools/bench_fmpy.py`), when the test venv `.venv`
 //!    exists, and the ratio of the two masters;
-//! 5. heap allocations per communication step on the master side, from the counting
+//! 5. the cost of `fmi2Instantiate` (with its `fmi2FreeInstance`) and of an
+//!    initialization-mode `fmi2GetReal` of an output, for each FMU (µs per call);
+//! 6. heap allocations per communication step on the master side, from the counting
 //!    allocator this library installs ([`CountingAlloc`]): the difference between a run of the
 //!    whole scenario and one of half its length, over the difference in steps (the FMUs are
 //!    separate libraries with their own allocator; `tests/no_alloc.rs` covers them).
@@ -33,6 +35,7 @@ use crate::fmi2::Status;
 use crate::fmi2::abi::{CountingAlloc, counted_allocations};
 use crate::master::Fmu;
 use crate::master::cosim::{CoSim, Trace, VarRef};
+use crate::master::fmu::ScalarType;
 use crate::master::scenario::Scenario;
 use crate::packager;
 use crate::study;
@@ -224,6 +227,39 @@ fn replay(
     Ok(())
 }
 
+/// Calls per sample of the per-call workloads (`fmi2Instantiate`, initialization-mode gets).
+const CALLS: u32 = 20;
+
+/// `fmi2Instantiate` and `fmi2FreeInstance` of one instance, [`CALLS`] times (through the
+/// importer, as the master instantiates).
+fn instantiate_free(fmu: &Fmu) -> Result<(), BenchError> {
+    for _ in 0..CALLS {
+        drop(fmu.instantiate("bench", false, false).map_err(err)?);
+    }
+    Ok(())
+}
+
+/// An instance in initialization mode and a workload of [`CALLS`] `fmi2GetReal` of its
+/// first output.
+fn init_mode_gets(fmu: &Fmu) -> Result<Workload<'static>, BenchError> {
+    let out = fmu.md.variables.iter().find(|v| v.causality == "output" && v.ty == ScalarType::Real);
+    let vr = [out.ok_or_else(|| BenchError(format!("{} has no Real output", fmu.md.model_name)))?.vr];
+    let mut s = fmu.instantiate("bench-init", false, false).map_err(err)?;
+    s.setup_experiment(None, 0.0, None);
+    if s.enter_initialization_mode() > Status::Warning {
+        return Err(BenchError(format!("fmi2EnterInitializationMode failed: {}", s.log().text())));
+    }
+    Ok(Box::new(move || {
+        let mut y = [0.0];
+        for _ in 0..CALLS {
+            if s.get_real(&vr, &mut y) > Status::Warning {
+                return Err(BenchError(format!("fmi2GetReal in initialization mode failed: {}", s.log().text())));
+            }
+        }
+        Ok(())
+    }))
+}
+
 // ------------------------------------------------------------------ the table
 
 fn rtf(span: f64, t: f64) -> f64 {
@@ -316,10 +352,15 @@ pub fn run() -> Result<String, BenchError> {
         Box::new(|| replay(&plant, &PLANT_INPUTS, &SWITCHED[1], &p_rows, sc.step, true)),
         Box::new(|| replay(&ctrl, &CONTROLLER_INPUTS, &[], &c_rows, sc.step, true)),
         Box::new(|| replay(&ctrl, &CONTROLLER_INPUTS, &[], &c_rows, sc.step, false)),
+        Box::new(|| instantiate_free(&plant)),
+        Box::new(|| instantiate_free(&ctrl)),
+        init_mode_gets(&plant)?,
+        init_mode_gets(&ctrl)?,
     ];
     let stats = rounds(&mut work)?;
     drop(work);
-    let [master, plant0, plant1, switched0, switched1, with_sets, sets_only] = stats[..] else {
+    let [master, plant0, plant1, switched0, switched1, with_sets, sets_only, inst_p, inst_c, get_p, get_c] = stats[..]
+    else {
         return Err(BenchError("the rounds lost a workload".into()));
     };
     let plants = [(0, plant0), (1, plant1)];
@@ -398,6 +439,16 @@ pub fn run() -> Result<String, BenchError> {
         per_cycle(step_only),
         &format!("<= 200 ns: {}", verdict(c <= 200.0)),
     );
+    let us = |t: Timing| cpu_or_wall(t) / f64::from(CALLS) * 1e6;
+    let per_call = |t: Stats| (format!("{:.2} us/call", us(t.best)), format!("({:.2})", us(t.median)));
+    for (what, t) in [
+        ("plant FMU: fmi2Instantiate + fmi2FreeInstance", inst_p),
+        ("controller FMU: fmi2Instantiate + fmi2FreeInstance", inst_c),
+        ("plant FMU: fmi2GetReal(output) in initialization mode", get_p),
+        ("controller FMU: fmi2GetReal(output) in initialization mode", get_c),
+    ] {
+        line(&mut out, what, t, per_call(t), "");
+    }
     match &fmpy {
         Some(Ok(t)) => {
             line(
