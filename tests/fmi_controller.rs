@@ -8,7 +8,7 @@ mod common;
 
 use common::*;
 use csifoc::fmi2::Status;
-use csifoc::fmi2_import::Slave;
+use csifoc::fmi2_import::Fmu2Instance;
 use csifoc::master::Fmu;
 
 const TS: f64 = 1e-4;
@@ -17,8 +17,8 @@ const MODULATION: [&str; 4] = ["m_a", "m_b", "m_c", "duty_dc"];
 const WATCHED: [&str; 8] = ["m_a", "m_b", "duty_dc", "theta_ctrl", "theta_est", "speed_est", "iq_ref", "i_dc_ref"];
 
 struct Loop {
-    ctrl: Slave,
-    plant: Slave,
+    ctrl: Fmu2Instance,
+    plant: Fmu2Instance,
     measured: (Vec<u32>, Vec<u32>),
     modulation: (Vec<u32>, Vec<u32>),
     t: f64,
@@ -65,7 +65,7 @@ impl Loop {
     }
 }
 
-fn watched(s: &mut Slave, fmu: &Fmu) -> Vec<u64> {
+fn watched(s: &mut Fmu2Instance, fmu: &Fmu) -> Vec<u64> {
     bits(&get_reals(s, &vrs(fmu, &WATCHED)))
 }
 

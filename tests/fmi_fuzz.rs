@@ -1,6 +1,7 @@
 //! A stateful fuzzer of both FMUs through the C ABI: random call sequences checked against
-//! an oracle built from the FMI 2.0 Co-Simulation state table (as `src/fmi2/instance.rs`
-//! implements it) and the FMUs' variable tables. See docs/fuzzing.md.
+//! an oracle built from the FMI 2.0 Co-Simulation state table (transcribed from the
+//! standard, §4.2.4: [`STANDARD_TABLE`]), the calling-sequence rule of docs/robustness.md
+//! and the FMUs' variable tables. See docs/fuzzing.md.
 //!
 //! Environment: `CSIFOC_FUZZ_SEED` (default [`DEFAULT_SEED`]), `CSIFOC_FUZZ_SEQUENCES`
 //! (default [`DEFAULT_SEQUENCES`]), `CSIFOC_FUZZ_SECONDS` (run until that many seconds have
@@ -9,6 +10,10 @@
 //! limit per call, default 2000), `CSIFOC_FUZZ_TOLERATE` (finding classes to count instead of
 //! failing on, comma-separated), `CSIFOC_FUZZ_HEAVY=1` (legal steps up to the FMUs' own work
 //! bound).
+
+// A test of the FMUs through their C ABI: it calls the raw `fmi2*` functions (with bad
+// arguments on purpose), which is `unsafe` by nature; each block says what it passes.
+#![allow(unsafe_code)]
 
 mod common;
 
@@ -21,7 +26,7 @@ use std::time::{Duration, Instant};
 
 use common::{CONTROLLER_FMU, PLANT_FMU, fmu_path};
 use csifoc::fmi2::{Causality, VarDecl, VarType, Variability};
-use csifoc::fmi2_import::{Functions, Slave, status_name};
+use csifoc::fmi2_import::{Fmu2Instance, Functions, status_name};
 use csifoc::master::Fmu;
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
@@ -68,36 +73,113 @@ fn allowed_text(a: u8) -> String {
 
 // ------------------------------------------------------------------ the state table
 
-/// The FMI 2.0 CS states an instance of these FMUs can be in (no asynchronous steps, so
-/// no stepInProgress or stepCanceled; fmi2Fatal is never legal).
+/// The phases an instance of these FMUs can be in, numbered as the FMU serializes them
+/// (`csifoc_fmi2::Phase`, the first payload byte of a serialized state). They are the
+/// standard's Co-Simulation states the FMUs enter; how they map onto the standard's is
+/// [`Fsm::standard`], and docs/robustness.md states the rule.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Fsm {
     Instantiated = 0,
     Init = 1,
     StepComplete = 2,
-    StepFailed = 3,
-    Terminated = 4,
-    Error = 5,
+    Terminated = 3,
+    Error = 4,
 }
 
-const FSM_ALL: [Fsm; 6] =
-    [Fsm::Instantiated, Fsm::Init, Fsm::StepComplete, Fsm::StepFailed, Fsm::Terminated, Fsm::Error];
+const FSM_ALL: [Fsm; 5] = [Fsm::Instantiated, Fsm::Init, Fsm::StepComplete, Fsm::Terminated, Fsm::Error];
+
+/// The states of the FMI 2.0 Co-Simulation state machine, the columns of the standard's
+/// table in its order (fatal, from which nothing may be called, left out).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[allow(dead_code)] // the states these FMUs never enter are columns all the same
+enum Standard {
+    Instantiated = 0,
+    InitializationMode = 1,
+    StepComplete = 2,
+    StepInProgress = 3,
+    StepFailed = 4,
+    StepCanceled = 5,
+    Terminated = 6,
+    Error = 7,
+}
 
 impl Fsm {
-    fn bit(self) -> u8 {
-        1 << (self as u8)
+    /// The standard's state this phase is. The rule of docs/robustness.md: a step discarded
+    /// by the work bound (fmi2Discard, nothing computed) leaves the FMU in stepComplete
+    /// rather than stepFailed — legal because stepFailed allows a subset of stepComplete's
+    /// calls ([`discard_staying_in_step_complete_only_allows_more`]); there are no
+    /// asynchronous steps (no stepInProgress, stepCanceled); a refused call changes no
+    /// state; a failed computation is the standard's error.
+    fn standard(self) -> Standard {
+        match self {
+            Fsm::Instantiated => Standard::Instantiated,
+            Fsm::Init => Standard::InitializationMode,
+            Fsm::StepComplete => Standard::StepComplete,
+            Fsm::Terminated => Standard::Terminated,
+            Fsm::Error => Standard::Error,
+        }
     }
 }
 
-const S_INST: u8 = 1;
-const S_INIT: u8 = 2;
-const S_STEP: u8 = 4;
-const S_FAILED: u8 = 8;
-const S_TERM: u8 = 16;
-const S_ERR: u8 = 32;
-const S_ANY: u8 = 63;
+const X: bool = true;
+const O: bool = false;
 
-/// Function groups of the state table.
+/// FMI 2.0 (document version 2.0.4), §4.2.4 "State Machine of Calling Sequence from
+/// Master to Slave": the table of which Co-Simulation function may be called in which state
+/// (`X`), transcribed from the standard for this oracle — deliberately not derived from the
+/// FMU's own table (`csifoc_fmi2`'s `Call::allowed`), so that a misreading of the standard
+/// in the FMU shows as a finding. The footnotes restrict some cells to some variables
+/// (fmi2Set*: in instantiated only variables with initial exact/approx, in initialization
+/// mode also inputs, in stepComplete only tunable parameters and inputs; fmi2Get* in
+/// initialization mode only outputs and the like, values in stepCanceled and error "for
+/// debugging only"); the FMUs' variable tables decide those, and the oracle predicts them
+/// from the tables (`World::set_values`).
+#[rustfmt::skip]
+const STANDARD_TABLE: [(&str, [bool; 8]); 34] = [
+    //                                inst init cmpl prog fail canc term err
+    ("fmi2GetTypesPlatform",         [X,   X,   X,   X,   X,   X,   X,   X]),
+    ("fmi2GetVersion",               [X,   X,   X,   X,   X,   X,   X,   X]),
+    ("fmi2SetDebugLogging",          [X,   X,   X,   X,   X,   X,   X,   X]),
+    ("fmi2Instantiate",              [O,   O,   O,   O,   O,   O,   O,   O]), // from the start state only
+    ("fmi2FreeInstance",             [X,   X,   X,   O,   X,   X,   X,   X]),
+    ("fmi2SetupExperiment",          [X,   O,   O,   O,   O,   O,   O,   O]),
+    ("fmi2EnterInitializationMode",  [X,   O,   O,   O,   O,   O,   O,   O]),
+    ("fmi2ExitInitializationMode",   [O,   X,   O,   O,   O,   O,   O,   O]),
+    ("fmi2Terminate",                [O,   O,   X,   O,   X,   O,   O,   O]),
+    ("fmi2Reset",                    [X,   X,   X,   O,   X,   X,   X,   X]),
+    ("fmi2GetReal",                  [O,   X,   X,   O,   X,   X,   X,   X]),
+    ("fmi2GetInteger",               [O,   X,   X,   O,   X,   X,   X,   X]),
+    ("fmi2GetBoolean",               [O,   X,   X,   O,   X,   X,   X,   X]),
+    ("fmi2GetString",                [O,   X,   X,   O,   X,   X,   X,   X]),
+    ("fmi2SetReal",                  [X,   X,   X,   O,   O,   O,   O,   O]),
+    ("fmi2SetInteger",               [X,   X,   X,   O,   O,   O,   O,   O]),
+    ("fmi2SetBoolean",               [X,   X,   X,   O,   O,   O,   O,   O]),
+    ("fmi2SetString",                [X,   X,   X,   O,   O,   O,   O,   O]),
+    ("fmi2GetFMUstate",              [X,   X,   X,   O,   X,   X,   X,   X]),
+    ("fmi2SetFMUstate",              [X,   X,   X,   O,   X,   X,   X,   X]),
+    ("fmi2FreeFMUstate",             [X,   X,   X,   O,   X,   X,   X,   X]),
+    ("fmi2SerializedFMUstateSize",   [X,   X,   X,   O,   X,   X,   X,   X]),
+    ("fmi2SerializeFMUstate",        [X,   X,   X,   O,   X,   X,   X,   X]),
+    ("fmi2DeSerializeFMUstate",      [X,   X,   X,   O,   X,   X,   X,   X]),
+    ("fmi2GetDirectionalDerivative", [O,   X,   X,   O,   X,   X,   X,   X]),
+    ("fmi2SetRealInputDerivatives",  [X,   X,   X,   O,   O,   O,   O,   O]),
+    ("fmi2GetRealOutputDerivatives", [O,   O,   X,   O,   X,   X,   X,   X]),
+    ("fmi2DoStep",                   [O,   O,   X,   O,   O,   O,   O,   O]),
+    ("fmi2CancelStep",               [O,   O,   O,   X,   O,   O,   O,   O]),
+    ("fmi2GetStatus",                [O,   O,   X,   X,   X,   O,   X,   O]),
+    ("fmi2GetRealStatus",            [O,   O,   X,   X,   X,   O,   X,   O]),
+    ("fmi2GetIntegerStatus",         [O,   O,   X,   X,   X,   O,   X,   O]),
+    ("fmi2GetBooleanStatus",         [O,   O,   X,   X,   X,   O,   X,   O]),
+    ("fmi2GetStringStatus",          [O,   O,   X,   X,   X,   O,   X,   O]),
+];
+
+/// Whether the standard allows `function` in state `s` ([`STANDARD_TABLE`]).
+fn allowed_by_standard(function: &str, s: Standard) -> bool {
+    let row = STANDARD_TABLE.iter().find(|(f, _)| *f == function);
+    row.unwrap_or_else(|| panic!("{function} is not in the table")).1[s as usize]
+}
+
+/// Function groups the generator calls, each by the function of the table it stands for.
 #[derive(Clone, Copy, Debug)]
 enum Group {
     DebugLogging,
@@ -114,20 +196,94 @@ enum Group {
     Status,
 }
 
-/// Whether a function of group `g` may be called in state `s` (FMI 2.0 §4.2.4).
+impl Group {
+    /// The functions of the group (their rows agree; checked by a test).
+    fn functions(self) -> &'static [&'static str] {
+        match self {
+            Group::DebugLogging => &["fmi2SetDebugLogging"],
+            Group::Setup => &["fmi2SetupExperiment"],
+            Group::Enter => &["fmi2EnterInitializationMode"],
+            Group::Exit => &["fmi2ExitInitializationMode"],
+            Group::Terminate => &["fmi2Terminate"],
+            Group::Reset => &["fmi2Reset"],
+            Group::Get => &["fmi2GetReal", "fmi2GetInteger", "fmi2GetBoolean", "fmi2GetString"],
+            Group::Set => &["fmi2SetReal", "fmi2SetInteger", "fmi2SetBoolean", "fmi2SetString"],
+            Group::State => &[
+                "fmi2GetFMUstate",
+                "fmi2SetFMUstate",
+                "fmi2FreeFMUstate",
+                "fmi2SerializedFMUstateSize",
+                "fmi2SerializeFMUstate",
+                "fmi2DeSerializeFMUstate",
+            ],
+            Group::DoStep => &["fmi2DoStep"],
+            Group::Cancel => &["fmi2CancelStep"],
+            Group::Status => &[
+                "fmi2GetStatus",
+                "fmi2GetRealStatus",
+                "fmi2GetIntegerStatus",
+                "fmi2GetBooleanStatus",
+                "fmi2GetStringStatus",
+            ],
+        }
+    }
+}
+
+const GROUPS: [Group; 12] = [
+    Group::DebugLogging,
+    Group::Setup,
+    Group::Enter,
+    Group::Exit,
+    Group::Terminate,
+    Group::Reset,
+    Group::Get,
+    Group::Set,
+    Group::State,
+    Group::DoStep,
+    Group::Cancel,
+    Group::Status,
+];
+
+/// Whether a function of group `g` may be called in phase `s`: the standard's table.
 fn legal(g: Group, s: Fsm) -> bool {
-    let mask = match g {
-        Group::DebugLogging | Group::Reset | Group::State => S_ANY,
-        Group::Setup | Group::Enter => S_INST,
-        Group::Exit => S_INIT,
-        Group::Terminate => S_STEP | S_FAILED,
-        Group::Get => S_INIT | S_STEP | S_FAILED | S_TERM | S_ERR,
-        Group::Set => S_INST | S_INIT | S_STEP,
-        Group::DoStep => S_STEP,
-        Group::Cancel => 0, // stepInProgress only, which these FMUs never enter
-        Group::Status => S_STEP | S_FAILED | S_TERM,
-    };
-    mask & s.bit() != 0
+    allowed_by_standard(g.functions()[0], s.standard())
+}
+
+#[test]
+fn the_oracle_table_is_the_standards_table_of_fmi2_4_2_4() {
+    // each function once, in the standard's order of the API
+    let mut names: Vec<&str> = STANDARD_TABLE.iter().map(|r| r.0).collect();
+    names.sort_unstable();
+    names.dedup();
+    assert_eq!(names.len(), 34, "the 34 Co-Simulation functions, each once");
+    // the functions of a group share their row, so one stands for all
+    for g in GROUPS {
+        let first = STANDARD_TABLE.iter().find(|r| r.0 == g.functions()[0]).unwrap().1;
+        for f in g.functions() {
+            assert_eq!(STANDARD_TABLE.iter().find(|r| r.0 == *f).unwrap().1, first, "{f} vs {g:?}");
+        }
+    }
+    // cells the standard's text states outright (§4.2.4)
+    use Standard as S;
+    assert!(allowed_by_standard("fmi2DoStep", S::StepComplete));
+    assert!(!allowed_by_standard("fmi2DoStep", S::StepFailed), "a failed step is not stepped again");
+    assert!(allowed_by_standard("fmi2CancelStep", S::StepInProgress));
+    assert!(allowed_by_standard("fmi2Reset", S::Error), "fmi2Error: reset or free the instance");
+    assert!(allowed_by_standard("fmi2SetFMUstate", S::Error), "fmi2Error: restore a formerly stored state");
+    assert!(!allowed_by_standard("fmi2Terminate", S::Error));
+    assert!(!allowed_by_standard("fmi2GetReal", S::Instantiated), "nothing is computed before initialization");
+}
+
+#[test]
+fn discard_staying_in_step_complete_only_allows_more() {
+    // The FMU answers a discarded step (nothing computed) by staying in stepComplete instead
+    // of entering stepFailed: every call the standard allows in stepFailed must be allowed
+    // in stepComplete, so a master that follows the standard's stepFailed branch works.
+    for (f, row) in STANDARD_TABLE {
+        if row[Standard::StepFailed as usize] {
+            assert!(row[Standard::StepComplete as usize], "{f} is allowed in stepFailed but not in stepComplete");
+        }
+    }
 }
 
 // ------------------------------------------------------------------ the FMUs
@@ -235,7 +391,7 @@ impl Meta {
 struct Inst {
     id: usize,
     which: Which,
-    slave: Slave,
+    slave: Fmu2Instance,
     m: Meta,
     /// Whether logStatusError is on (then every fmi2Error must log a reason).
     err_log: bool,
@@ -262,7 +418,7 @@ struct Stats {
     sequences: u64,
     calls: u64,
     statuses: [u64; 4],
-    by_state: [u64; 6],
+    by_state: [u64; 5],
     max_call: Duration,
     max_call_what: String,
     step_errors: u64,
@@ -641,11 +797,11 @@ impl<'a> World<'a> {
         let tag = self.tag(k);
         let mut s: *mut c_void = ptr::null_mut();
         // SAFETY: a live component and a writable NULL slot.
-        let st = self.timed(format!("{tag} fmi2GetFMUstate(new) [probe]"), |_| unsafe { (f.get_fmu_state)(c, &mut s) });
+        let st = self.timed(format!("{tag} fmi2GetFMUstate(new) [probe]"), |_| unsafe { f.get_fmu_state(c, &mut s) });
         self.check(Some(k), st, OK, "fmi2GetFMUstate [probe]");
         let bytes = self.serialize_handle(k, s as usize, "[probe]");
         // SAFETY: the state was just made by this instance and is freed once.
-        let st = self.timed(format!("{tag} fmi2FreeFMUstate [probe]"), |_| unsafe { (f.free_fmu_state)(c, &mut s) });
+        let st = self.timed(format!("{tag} fmi2FreeFMUstate [probe]"), |_| unsafe { f.free_fmu_state(c, &mut s) });
         self.check(Some(k), st, OK, "fmi2FreeFMUstate [probe]");
         bytes
     }
@@ -657,13 +813,13 @@ impl<'a> World<'a> {
         let mut size = 0usize;
         // SAFETY: a live component; `h` is a live state of this FMU; `size` is writable.
         let st = self.timed(format!("{tag} fmi2SerializedFMUstateSize({h:#x}) {why}"), |_| unsafe {
-            (f.serialized_fmu_state_size)(c, h as *mut c_void, &mut size)
+            f.serialized_fmu_state_size(c, h as *mut c_void, &mut size)
         });
         self.check(Some(k), st, OK, "fmi2SerializedFMUstateSize");
         let mut buf = vec![0u8; size];
         // SAFETY: `buf` holds `size` bytes.
         let st = self.timed(format!("{tag} fmi2SerializeFMUstate({h:#x}, {size}) {why}"), |_| unsafe {
-            (f.serialize_fmu_state)(c, h as *mut c_void, buf.as_mut_ptr() as *mut c_char, size)
+            f.serialize_fmu_state(c, h as *mut c_void, buf.as_mut_ptr() as *mut c_char, size)
         });
         self.check(Some(k), st, OK, "fmi2SerializeFMUstate");
         buf
@@ -789,7 +945,7 @@ impl<'a> World<'a> {
             let n = pick(&mut self.rng, &[2usize, 1 << 40]);
             // SAFETY: bad arguments on purpose: NULL categories with n > 0 (must not be read).
             let st = self.timed(format!("{tag} fmi2SetDebugLogging(categories=NULL, n={n})"), |_| unsafe {
-                (f.set_debug_logging)(c, 1, n, ptr::null())
+                f.set_debug_logging(c, 1, n, ptr::null())
             });
             self.check(Some(k), st, ERROR, "fmi2SetDebugLogging(NULL, n > 0)");
             return;
@@ -840,12 +996,10 @@ impl<'a> World<'a> {
             let null = self.rng.random_bool(0.5) || n < 1000;
             // SAFETY: bad arguments on purpose: NULL arrays with nvr > 0, or a huge nvr with
             // one-element arrays; the FMU must refuse them before reading or writing.
-            self.timed(format!("{tag} fmi2GetReal(NULL arrays? {null}, nvr={n})"), |_| unsafe {
-                if null {
-                    (f.get_real)(c, ptr::null(), n, ptr::null_mut())
-                } else {
-                    (f.get_real)(c, one.as_ptr(), n, out.as_mut_ptr())
-                }
+            self.timed(format!("{tag} fmi2GetReal(NULL arrays? {null}, nvr={n})"), |_| {
+                let (vr, v) = if null { (ptr::null(), ptr::null_mut()) } else { (one.as_ptr(), out.as_mut_ptr()) };
+                // SAFETY: as said above.
+                unsafe { f.get_real(c, vr, n, v) }
             })
         } else {
             let mut vals = vec![0f64; vrs.len()];
@@ -972,7 +1126,7 @@ impl<'a> World<'a> {
                     // raw ints (2, -1, ...), to test that fmi2Boolean values are normalized
                     let raw: Vec<c_int> = values.iter().map(|&v| v as c_int).collect();
                     // SAFETY: `vrs` and `raw` hold vrs.len() elements; a live component.
-                    unsafe { (f.set_boolean)(s.component(), vrs.as_ptr(), vrs.len(), raw.as_ptr()) }
+                    unsafe { f.set_boolean(s.component(), vrs.as_ptr(), vrs.len(), raw.as_ptr()) }
                 }
             }
         });
@@ -1033,7 +1187,7 @@ impl<'a> World<'a> {
         let tag = self.tag(k);
         let what = format!("{tag} fmi2DoStep(t={t:e}, h={h:e}, noSetPrior={no_prior}) [now {now:e}]");
         // SAFETY: plain values on a live component.
-        let st = self.timed(what, |_| unsafe { (f.do_step)(c, t, h, no_prior) });
+        let st = self.timed(what, |_| unsafe { f.do_step(c, t, h, no_prior) });
         if st == 3 && expected & OK != 0 && m.certain {
             let lines = self.insts[k].slave.log().lines();
             let why = lines.iter().rev().find(|l| l.status == 3).map(|l| l.message.clone());
@@ -1172,16 +1326,19 @@ impl<'a> World<'a> {
             "fmi2GetBooleanStatus",
             "fmi2GetStringStatus",
         ];
-        // SAFETY: valid out-pointers, or NULL on purpose (refused, or not written when the
+        // valid out-pointers, or NULL on purpose (refused, or not written when the
         // kind is not available).
-        let st = self.timed(format!("{tag} {}(kind={kind}, value NULL? {null})", names[which]), |_| unsafe {
-            match which {
-                0 => (f.get_status)(c, kind, if null { ptr::null_mut() } else { &mut int }),
-                1 => (f.get_real_status)(c, kind, if null { ptr::null_mut() } else { &mut real }),
-                2 => (f.get_integer_status)(c, kind, if null { ptr::null_mut() } else { &mut int }),
-                3 => (f.get_boolean_status)(c, kind, if null { ptr::null_mut() } else { &mut int }),
-                _ => (f.get_string_status)(c, kind, if null { ptr::null_mut() } else { &mut s }),
-            }
+        let st = self.timed(format!("{tag} {}(kind={kind}, value NULL? {null})", names[which]), |_| match which {
+            // SAFETY: a valid out-pointer, or NULL on purpose.
+            0 => unsafe { f.get_status(c, kind, if null { ptr::null_mut() } else { &mut int }) },
+            // SAFETY: a valid out-pointer, or NULL on purpose.
+            1 => unsafe { f.get_real_status(c, kind, if null { ptr::null_mut() } else { &mut real }) },
+            // SAFETY: a valid out-pointer, or NULL on purpose.
+            2 => unsafe { f.get_integer_status(c, kind, if null { ptr::null_mut() } else { &mut int }) },
+            // SAFETY: a valid out-pointer, or NULL on purpose.
+            3 => unsafe { f.get_boolean_status(c, kind, if null { ptr::null_mut() } else { &mut int }) },
+            // SAFETY: a valid out-pointer, or NULL on purpose.
+            _ => unsafe { f.get_string_status(c, kind, if null { ptr::null_mut() } else { &mut s }) },
         });
         // fmi2DoStepStatus and fmi2PendingStatus exist only after fmi2Pending (never here):
         // fmi2Error; a kind not defined for the function: fmi2Discard (in the legal states)
@@ -1217,14 +1374,18 @@ impl<'a> World<'a> {
             "fmi2SetRealInputDerivatives",
             "fmi2GetRealOutputDerivatives",
         ];
-        // SAFETY: one-element arrays with n = 1.
-        let st = self.timed(format!("{tag} {}", names[which]), |_| unsafe {
-            match which {
-                0 => (f.cancel_step)(c),
-                1 => (f.get_directional_derivative)(c, vr.as_ptr(), 1, vr.as_ptr(), 1, out.as_ptr(), out.as_mut_ptr()),
-                2 => (f.set_real_input_derivatives)(c, vr.as_ptr(), 1, order.as_ptr(), out.as_ptr()),
-                _ => (f.get_real_output_derivatives)(c, vr.as_ptr(), 1, order.as_ptr(), out.as_mut_ptr()),
-            }
+        // one-element arrays with n = 1.
+        let st = self.timed(format!("{tag} {}", names[which]), |_| match which {
+            // SAFETY: one-element arrays with n = 1.
+            0 => unsafe { f.cancel_step(c) },
+            // SAFETY: one-element arrays with n = 1.
+            1 => unsafe {
+                f.get_directional_derivative(c, vr.as_ptr(), 1, vr.as_ptr(), 1, out.as_ptr(), out.as_mut_ptr())
+            },
+            // SAFETY: one-element arrays with n = 1.
+            2 => unsafe { f.set_real_input_derivatives(c, vr.as_ptr(), 1, order.as_ptr(), out.as_ptr()) },
+            // SAFETY: one-element arrays with n = 1.
+            _ => unsafe { f.get_real_output_derivatives(c, vr.as_ptr(), 1, order.as_ptr(), out.as_mut_ptr()) },
         });
         // fmi2CancelStep is legal in no state of these FMUs; the derivative functions belong
         // to capabilities they do not declare
@@ -1235,23 +1396,36 @@ impl<'a> World<'a> {
     // -------------------------------------------------------------- FMU states
 
     /// A state handle to pass: (token, index into `held` if a live state of this FMU, what).
-    fn pick_state(&mut self, w: Which) -> (usize, Option<usize>, &'static str) {
-        let own: Vec<usize> = (0..self.held.len()).filter(|&i| self.held[i].which == w).collect();
+    /// A state handle to pass to instance `k`: a live state it made (`Some(index)` in
+    /// `held`), or one it must refuse — a live state of another instance of the same FMU
+    /// (states belong to the instance that made them), a freed one, another FMU's, a
+    /// component, garbage.
+    fn pick_state(&mut self, k: usize) -> (usize, Option<usize>, &'static str) {
+        let w = self.insts[k].which;
+        let me = self.comp(k) as usize;
+        let own: Vec<usize> =
+            (0..self.held.len()).filter(|&i| self.held[i].which == w && self.held[i].owner == me).collect();
+        let sibling: Vec<usize> =
+            (0..self.held.len()).filter(|&i| self.held[i].which == w && self.held[i].owner != me).collect();
         let foreign: Vec<usize> = (0..self.held.len()).filter(|&i| self.held[i].which != w).collect();
         let stale: Vec<usize> = self.stale_states.iter().filter(|s| s.0 == w).map(|s| s.1).collect();
-        let r = self.rng.random_range(0..20);
+        let r = self.rng.random_range(0..22);
         if r < 14 && !own.is_empty() {
             let i = pick(&mut self.rng, &own);
             return (self.held[i].handle, Some(i), "live");
         }
-        if r < 16 && !stale.is_empty() {
+        if r < 16 && !sibling.is_empty() {
+            let i = pick(&mut self.rng, &sibling);
+            return (self.held[i].handle, None, "another instance's");
+        }
+        if r < 18 && !stale.is_empty() {
             return (pick(&mut self.rng, &stale), None, "freed");
         }
-        if r < 18 && !foreign.is_empty() {
+        if r < 20 && !foreign.is_empty() {
             let i = pick(&mut self.rng, &foreign);
             return (self.held[i].handle, None, "other FMU's");
         }
-        if r == 18 && !self.insts.is_empty() {
+        if r == 20 && !self.insts.is_empty() {
             let j = self.rng.random_range(0..self.insts.len());
             return (self.comp(j) as usize, None, "a component");
         }
@@ -1267,19 +1441,18 @@ impl<'a> World<'a> {
         if self.rng.random_bool(0.03) {
             // SAFETY: the FMUstate pointer itself NULL, on purpose; the FMU must refuse it.
             let st = self.timed(format!("{tag} fmi2GetFMUstate(FMUstate=NULL)"), |_| unsafe {
-                (f.get_fmu_state)(c, ptr::null_mut())
+                f.get_fmu_state(c, ptr::null_mut())
             });
             self.check(Some(k), st, ERROR, "fmi2GetFMUstate(NULL)");
             return;
         }
-        let (slot, target, what) = if self.rng.random_bool(0.6) { (0usize, None, "NULL") } else { self.pick_state(w) };
+        let (slot, target, what) = if self.rng.random_bool(0.6) { (0usize, None, "NULL") } else { self.pick_state(k) };
         let vars = self.read_vars(k);
         let mut s = slot as *mut c_void;
         // SAFETY: a writable slot holding NULL or a handle to overwrite (invalid on purpose
         // at times: the FMU's registry refuses it without dereferencing it).
-        let st = self.timed(format!("{tag} fmi2GetFMUstate(*slot={slot:#x} {what})"), |_| unsafe {
-            (f.get_fmu_state)(c, &mut s)
-        });
+        let st = self
+            .timed(format!("{tag} fmi2GetFMUstate(*slot={slot:#x} {what})"), |_| unsafe { f.get_fmu_state(c, &mut s) });
         let valid = (slot == 0 || target.is_some()) && legal(Group::State, m.fsm);
         self.check(Some(k), st, if valid { OK } else { ERROR }, "fmi2GetFMUstate");
         if st != 0 {
@@ -1305,12 +1478,12 @@ impl<'a> World<'a> {
         let f = self.def(w).f();
         let c = self.comp(k);
         let tag = self.tag(k);
-        let (h, target, what) = self.pick_state(w);
+        let (h, target, what) = self.pick_state(k);
         let before = if target.is_none() { self.maybe_observe(k, 0.3) } else { None };
         // SAFETY: `h` is a live state of this FMU or an invalid handle on purpose (refused by
         // the FMU's registry without being dereferenced).
         let st = self.timed(format!("{tag} fmi2SetFMUstate({h:#x} {what})"), |_| unsafe {
-            (f.set_fmu_state)(c, h as *mut c_void)
+            f.set_fmu_state(c, h as *mut c_void)
         });
         self.check(Some(k), st, if target.is_some() { OK } else { ERROR }, "fmi2SetFMUstate");
         if let Some(b) = before {
@@ -1349,16 +1522,15 @@ impl<'a> World<'a> {
         if self.rng.random_bool(0.05) {
             // SAFETY: a NULL pointer on purpose; the FMU must refuse it.
             let st = self
-                .timed(format!("{tag} fmi2FreeFMUstate(NULL)"), |_| unsafe { (f.free_fmu_state)(c, ptr::null_mut()) });
+                .timed(format!("{tag} fmi2FreeFMUstate(NULL)"), |_| unsafe { f.free_fmu_state(c, ptr::null_mut()) });
             self.check(Some(k), st, ERROR, "fmi2FreeFMUstate(NULL)");
             return;
         }
-        let (h, target, what) = if self.rng.random_bool(0.1) { (0, None, "NULL") } else { self.pick_state(w) };
+        let (h, target, what) = if self.rng.random_bool(0.1) { (0, None, "NULL") } else { self.pick_state(k) };
         let mut s = h as *mut c_void;
         // SAFETY: a writable slot with a live state, NULL, or an invalid handle on purpose.
-        let st = self.timed(format!("{tag} fmi2FreeFMUstate(*slot={h:#x} {what})"), |_| unsafe {
-            (f.free_fmu_state)(c, &mut s)
-        });
+        let st = self
+            .timed(format!("{tag} fmi2FreeFMUstate(*slot={h:#x} {what})"), |_| unsafe { f.free_fmu_state(c, &mut s) });
         let ok = target.is_some() || h == 0;
         self.check(Some(k), st, if ok { OK } else { ERROR }, "fmi2FreeFMUstate");
         if let Some(i) = target
@@ -1377,11 +1549,11 @@ impl<'a> World<'a> {
         let f = self.def(w).f();
         let c = self.comp(k);
         let tag = self.tag(k);
-        let (h, target, what) = self.pick_state(w);
+        let (h, target, what) = self.pick_state(k);
         let mut size = 0usize;
         // SAFETY: a writable size; `h` live or invalid on purpose.
         let st = self.timed(format!("{tag} fmi2SerializedFMUstateSize({h:#x} {what})"), |_| unsafe {
-            (f.serialized_fmu_state_size)(c, h as *mut c_void, &mut size)
+            f.serialized_fmu_state_size(c, h as *mut c_void, &mut size)
         });
         self.check(Some(k), st, if target.is_some() { OK } else { ERROR }, "fmi2SerializedFMUstateSize");
         let Some(i) = target else { return };
@@ -1396,7 +1568,7 @@ impl<'a> World<'a> {
         // SAFETY: `buf` holds `cap` bytes (or NULL on purpose, which the FMU must refuse).
         let st = self.timed(format!("{tag} fmi2SerializeFMUstate({h:#x}, size={cap}, NULL? {null})"), |_| unsafe {
             let p = if null { ptr::null_mut() } else { buf.as_mut_ptr() as *mut c_char };
-            (f.serialize_fmu_state)(c, h as *mut c_void, p, cap)
+            f.serialize_fmu_state(c, h as *mut c_void, p, cap)
         });
         self.check(Some(k), st, if cap >= size && !null { OK } else { ERROR }, "fmi2SerializeFMUstate");
         if st == 0 {
@@ -1477,7 +1649,7 @@ impl<'a> World<'a> {
                 let what = format!("FSM state byte set to {v}, resealed");
                 let Some(&fsm) = FSM_ALL.get(v as usize) else { return (b, None, false, what) };
                 let consistent = match fsm {
-                    Fsm::StepComplete | Fsm::StepFailed | Fsm::Terminated => meta.has_model,
+                    Fsm::StepComplete | Fsm::Terminated => meta.has_model,
                     Fsm::Instantiated | Fsm::Init => !meta.has_model,
                     Fsm::Error => true,
                 };
@@ -1555,7 +1727,7 @@ impl<'a> World<'a> {
         let tag = self.tag(k);
         let (bytes, verdict, either, what) = self.forge(w);
         let (slot, target, slot_what) =
-            if self.rng.random_bool(0.7) { (0usize, None, "NULL") } else { self.pick_state(w) };
+            if self.rng.random_bool(0.7) { (0usize, None, "NULL") } else { self.pick_state(k) };
         let null_bytes = self.rng.random_bool(0.03);
         let slot_ok = slot == 0 || target.is_some();
         let before = self.maybe_observe(k, 0.2);
@@ -1568,7 +1740,7 @@ impl<'a> World<'a> {
         // SAFETY: `bytes` is readable for its length (or NULL on purpose); a writable slot.
         let st = self.timed(call, |_| unsafe {
             let p = if null_bytes { ptr::null() } else { bytes.as_ptr() as *const c_char };
-            (f.deserialize_fmu_state)(c, p, bytes.len(), &mut s)
+            f.deserialize_fmu_state(c, p, bytes.len(), &mut s)
         });
         let expected = if (null_bytes && !bytes.is_empty()) || !slot_ok {
             ERROR
@@ -1667,8 +1839,7 @@ impl<'a> World<'a> {
         let tag = self.tag(k);
         let mut s: *mut c_void = ptr::null_mut();
         // SAFETY: a live component, a NULL slot.
-        let st =
-            self.timed(format!("{tag} fmi2GetFMUstate(new) [replay]"), |_| unsafe { (f.get_fmu_state)(c, &mut s) });
+        let st = self.timed(format!("{tag} fmi2GetFMUstate(new) [replay]"), |_| unsafe { f.get_fmu_state(c, &mut s) });
         self.check(Some(k), st, OK, "fmi2GetFMUstate [replay]");
         let meta0 = self.insts[k].m.clone();
         let n = self.rng.random_range(1..6);
@@ -1703,7 +1874,7 @@ impl<'a> World<'a> {
             let bytes = self.serialize_handle(k, s as usize, "[replay]");
             // SAFETY: the bytes just serialized; a NULL slot.
             let st = self.timed(format!("{tag} fmi2DeSerializeFMUstate(genuine bytes) [replay]"), |_| unsafe {
-                (f.deserialize_fmu_state)(c, bytes.as_ptr() as *const c_char, bytes.len(), &mut s2)
+                f.deserialize_fmu_state(c, bytes.as_ptr() as *const c_char, bytes.len(), &mut s2)
             });
             self.check(Some(k), st, OK | ERROR, "fmi2DeSerializeFMUstate [replay]");
             if st != 0 {
@@ -1721,7 +1892,7 @@ impl<'a> World<'a> {
             s
         };
         // SAFETY: a live state of this FMU.
-        let st = self.timed(format!("{tag} fmi2SetFMUstate [replay]"), |_| unsafe { (f.set_fmu_state)(c, h) });
+        let st = self.timed(format!("{tag} fmi2SetFMUstate [replay]"), |_| unsafe { f.set_fmu_state(c, h) });
         self.check(Some(k), st, OK, "fmi2SetFMUstate [replay]");
         self.insts[k].m = meta0;
         let second = run(self);
@@ -1737,8 +1908,8 @@ impl<'a> World<'a> {
         for mut p in [s, s2] {
             if !p.is_null() {
                 // SAFETY: states made above, each freed once.
-                let st = self
-                    .timed(format!("{tag} fmi2FreeFMUstate [replay]"), |_| unsafe { (f.free_fmu_state)(c, &mut p) });
+                let st =
+                    self.timed(format!("{tag} fmi2FreeFMUstate [replay]"), |_| unsafe { f.free_fmu_state(c, &mut p) });
                 self.check(Some(k), st, OK, "fmi2FreeFMUstate [replay]");
             }
         }
@@ -1817,22 +1988,28 @@ impl<'a> World<'a> {
         let vr = [0u32];
         let mut s: *mut c_void = ptr::null_mut();
         let cp = c as *mut c_void;
-        // SAFETY: the component handle is invalid on purpose; the FMU's registry refuses it
+        // the component handle is invalid on purpose; the FMU's registry refuses it
         // without dereferencing it; all other arguments are valid.
-        let st = self.timed(format!("function {which} with component {c:#x} ({what})"), |_| unsafe {
-            match which {
-                0 => (f.do_step)(cp, 0.0, 1e-4, 1),
-                1 => (f.reset)(cp),
-                2 => (f.get_real)(cp, vr.as_ptr(), 1, v.as_mut_ptr()),
-                3 => (f.set_real)(cp, vr.as_ptr(), 1, v.as_ptr()),
-                4 => (f.get_fmu_state)(cp, &mut s),
-                5 => (f.terminate)(cp),
-                6 => (f.setup_experiment)(cp, 0, 0.0, 0.0, 0, 0.0),
-                _ => {
-                    (f.free_instance)(cp); // must be ignored
-                    3
-                }
-            }
+        let st = self.timed(format!("function {which} with component {c:#x} ({what})"), |_| match which {
+            // SAFETY: the component is invalid on purpose (refused without being dereferenced).
+            0 => unsafe { f.do_step(cp, 0.0, 1e-4, 1) },
+            // SAFETY: the component is invalid on purpose (refused without being dereferenced).
+            1 => unsafe { f.reset(cp) },
+            // SAFETY: the component is invalid on purpose (refused without being dereferenced).
+            2 => unsafe { f.get_real(cp, vr.as_ptr(), 1, v.as_mut_ptr()) },
+            // SAFETY: the component is invalid on purpose (refused without being dereferenced).
+            3 => unsafe { f.set_real(cp, vr.as_ptr(), 1, v.as_ptr()) },
+            // SAFETY: the component is invalid on purpose (refused without being dereferenced).
+            4 => unsafe { f.get_fmu_state(cp, &mut s) },
+            // SAFETY: the component is invalid on purpose (refused without being dereferenced).
+            5 => unsafe { f.terminate(cp) },
+            // SAFETY: the component is invalid on purpose (refused without being dereferenced).
+            6 => unsafe { f.setup_experiment(cp, 0, 0.0, 0.0, 0, 0.0) },
+            // SAFETY: the component is invalid on purpose (refused without being dereferenced).
+            _ => unsafe {
+                f.free_instance(cp); // must be ignored
+                3
+            },
         });
         self.check(None, st, ERROR, "a call with an invalid component");
         if !s.is_null() {
@@ -1904,18 +2081,17 @@ impl<'a> World<'a> {
         for _ in 0..n {
             self.action();
         }
-        // free every live state through an instance of its FMU, then the instances
+        // free every live state through the instance that made it, then the instances
         while let Some(h) = self.held.pop() {
-            let k = match self.insts.iter().position(|i| i.which == h.which) {
-                Some(k) => k,
-                None => self.add_instance(h.which),
+            let Some(k) = (0..self.insts.len()).find(|&k| self.comp(k) as usize == h.owner) else {
+                self.fail(&format!("the state {:#x} outlived the instance that made it", h.handle));
             };
             let f = self.def(h.which).f();
             let c = self.comp(k);
             let mut s = h.handle as *mut c_void;
-            // SAFETY: a live state of this FMU, freed once.
+            // SAFETY: a live state of this instance, freed once.
             let st = self.timed(format!("{} fmi2FreeFMUstate({:#x}) [end]", self.tag(k), h.handle), |_| unsafe {
-                (f.free_fmu_state)(c, &mut s)
+                f.free_fmu_state(c, &mut s)
             });
             self.check(Some(k), st, OK, "fmi2FreeFMUstate [end]");
         }

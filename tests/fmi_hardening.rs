@@ -3,6 +3,10 @@
 //! log line, changes nothing it should not, never hangs, panics or aborts the process.
 //! Loads the built FMUs (`cargo run --release -- build`) as an importer would.
 
+// A test of the FMUs through their C ABI: it calls the raw `fmi2*` functions (with bad
+// arguments on purpose), which is `unsafe` by nature; each block says what it passes.
+#![allow(unsafe_code)]
+
 mod common;
 
 use std::ffi::{c_char, c_int, c_void};
@@ -11,7 +15,7 @@ use std::time::{Duration, Instant};
 
 use common::*;
 use csifoc::fmi2::Status;
-use csifoc::fmi2_import::{Slave, status};
+use csifoc::fmi2_import::{Fmu2Instance, status};
 use csifoc::master::Fmu;
 
 const TS: f64 = 1e-4;
@@ -37,7 +41,7 @@ fn vrs(fmu: &Fmu, names: &[&str]) -> Vec<u32> {
 }
 
 /// A controller instance in StepComplete at `t0` (no stop time).
-fn controller_at(fmu: &Fmu, t0: f64) -> Slave {
+fn controller_at(fmu: &Fmu, t0: f64) -> Fmu2Instance {
     let mut s = instantiate(fmu, "controller");
     let st = s.setup_experiment(None, t0, None);
     assert_ok(&s, st, "fmi2SetupExperiment");
@@ -49,7 +53,7 @@ fn controller_at(fmu: &Fmu, t0: f64) -> Slave {
 }
 
 /// The serialized bytes of the instance's present state.
-fn state_bytes(s: &mut Slave) -> Vec<u8> {
+fn state_bytes(s: &mut Fmu2Instance) -> Vec<u8> {
     let st = s.get_state().unwrap();
     let bytes = s.serialize_state(&st).unwrap();
     let r = s.free_state(st);
@@ -130,7 +134,7 @@ fn a_do_step_beyond_the_work_bound_is_discarded_at_once_and_leaves_the_instance_
     assert_ok(&p, st, "plant fmi2DoStep");
 }
 
-fn initialize_without_setup(s: &mut Slave) {
+fn initialize_without_setup(s: &mut Fmu2Instance) {
     let st = s.enter_initialization_mode();
     assert_ok(s, st, "fmi2EnterInitializationMode");
     let st = s.exit_initialization_mode();
@@ -362,40 +366,40 @@ fn each_fmu_refuses_the_other_fmus_components_and_states() {
     assert_ok(&ctrl, st, "controller fmi2DoStep");
     // SAFETY: both components are live; each is handed to the other FMU's functions on
     // purpose, which must refuse them without touching them.
-    let st = status(unsafe { (fp.reset)(ctrl.component()) });
+    let st = status(unsafe { fp.reset(ctrl.component()) });
     assert_eq!(st, Status::Error, "the plant's fmi2Reset on a controller component");
     // SAFETY: as above.
-    let st = status(unsafe { (fp.do_step)(ctrl.component(), TS, TS, 1) });
+    let st = status(unsafe { fp.do_step(ctrl.component(), TS, TS, 1) });
     assert_eq!(st, Status::Error, "the plant's fmi2DoStep on a controller component");
     // SAFETY: as above; fmi2FreeInstance of a foreign component must be ignored.
-    unsafe { (fc.free_instance)(plant.component()) };
+    unsafe { fc.free_instance(plant.component()) };
     let st = ctrl.do_step(TS, TS);
     assert_ok(&ctrl, st, "the controller was neither reset nor stepped by the plant");
     run(&mut plant, 0.0, TS, 2, |_, _| {}, |_, _| {});
 
     let (mut cstate, mut pstate): (*mut c_void, *mut c_void) = (ptr::null_mut(), ptr::null_mut());
     // SAFETY: live instances; NULL slots for new states.
-    assert_ok(&ctrl, status(unsafe { (fc.get_fmu_state)(ctrl.component(), &mut cstate) }), "fmi2GetFMUstate");
+    assert_ok(&ctrl, status(unsafe { fc.get_fmu_state(ctrl.component(), &mut cstate) }), "fmi2GetFMUstate");
     // SAFETY: as above.
-    assert_ok(&plant, status(unsafe { (fp.get_fmu_state)(plant.component(), &mut pstate) }), "fmi2GetFMUstate");
+    assert_ok(&plant, status(unsafe { fp.get_fmu_state(plant.component(), &mut pstate) }), "fmi2GetFMUstate");
     take_log(&plant);
     // SAFETY: a controller state handed to the plant on purpose.
-    let st = status(unsafe { (fp.set_fmu_state)(plant.component(), cstate) });
+    let st = status(unsafe { fp.set_fmu_state(plant.component(), cstate) });
     expect_error(&plant, st, &["fmi2SetFMUstate", "not a state of this FMU"], "a controller state on the plant");
     take_log(&ctrl);
     // SAFETY: a plant state handed to the controller on purpose.
-    let st = status(unsafe { (fc.set_fmu_state)(ctrl.component(), pstate) });
+    let st = status(unsafe { fc.set_fmu_state(ctrl.component(), pstate) });
     expect_error(&ctrl, st, &["fmi2SetFMUstate", "not a state of this FMU"], "a plant state on the controller");
     let mut foreign = pstate;
     // SAFETY: as above, for fmi2FreeFMUstate.
-    let st = status(unsafe { (fc.free_fmu_state)(ctrl.component(), &mut foreign) });
+    let st = status(unsafe { fc.free_fmu_state(ctrl.component(), &mut foreign) });
     expect_error(&ctrl, st, &["fmi2FreeFMUstate"], "freeing a plant state through the controller");
     // SAFETY: each FMU's own state.
-    assert_ok(&ctrl, status(unsafe { (fc.set_fmu_state)(ctrl.component(), cstate) }), "own state");
+    assert_ok(&ctrl, status(unsafe { fc.set_fmu_state(ctrl.component(), cstate) }), "own state");
     // SAFETY: freed once each, by their own FMU.
-    assert_ok(&ctrl, status(unsafe { (fc.free_fmu_state)(ctrl.component(), &mut cstate) }), "fmi2FreeFMUstate");
+    assert_ok(&ctrl, status(unsafe { fc.free_fmu_state(ctrl.component(), &mut cstate) }), "fmi2FreeFMUstate");
     // SAFETY: as above.
-    assert_ok(&plant, status(unsafe { (fp.free_fmu_state)(plant.component(), &mut pstate) }), "fmi2FreeFMUstate");
+    assert_ok(&plant, status(unsafe { fp.free_fmu_state(plant.component(), &mut pstate) }), "fmi2FreeFMUstate");
 }
 
 // ------------------------------------------------------------------ 10. huge array lengths
@@ -414,26 +418,26 @@ fn a_huge_nvr_with_short_arrays_is_refused_before_anything_is_read_or_allocated(
     for (what, vr) in [("unknown vr", &unknown), ("known vr", &known)] {
         // SAFETY: the arrays hold one element while nvr says 2^40, on purpose: the FMU must
         // refuse the length before it reads or writes beyond the first element.
-        let st = status(unsafe { (f.get_real)(c, vr.as_ptr(), huge, real.as_mut_ptr()) });
+        let st = status(unsafe { f.get_real(c, vr.as_ptr(), huge, real.as_mut_ptr()) });
         expect_error(&s, st, &["fmi2GetReal", "nvr = 1099511627776"], &format!("fmi2GetReal, {what}"));
         // SAFETY: as above.
-        let st = status(unsafe { (f.set_real)(c, vr.as_ptr(), huge, real.as_ptr()) });
+        let st = status(unsafe { f.set_real(c, vr.as_ptr(), huge, real.as_ptr()) });
         expect_error(&s, st, &["fmi2SetReal", "nvr"], &format!("fmi2SetReal, {what}"));
         // SAFETY: as above.
-        let st = status(unsafe { (f.get_integer)(c, vr.as_ptr(), huge, int.as_mut_ptr()) });
+        let st = status(unsafe { f.get_integer(c, vr.as_ptr(), huge, int.as_mut_ptr()) });
         expect_error(&s, st, &["fmi2GetInteger", "nvr"], &format!("fmi2GetInteger, {what}"));
         // SAFETY: as above.
-        let st = status(unsafe { (f.set_boolean)(c, vr.as_ptr(), huge, int.as_ptr()) });
+        let st = status(unsafe { f.set_boolean(c, vr.as_ptr(), huge, int.as_ptr()) });
         expect_error(&s, st, &["fmi2SetBoolean", "nvr"], &format!("fmi2SetBoolean, {what}"));
         let mut strings: [*const c_char; 1] = [ptr::null()];
         // SAFETY: as above.
-        let st = status(unsafe { (f.get_string)(c, vr.as_ptr(), huge, strings.as_mut_ptr()) });
+        let st = status(unsafe { f.get_string(c, vr.as_ptr(), huge, strings.as_mut_ptr()) });
         expect_error(&s, st, &["fmi2GetString", "nvr"], &format!("fmi2GetString, {what}"));
     }
     let cat = c"logCalls";
     let cats = [cat.as_ptr()];
     // SAFETY: one category name while nCategories says 2^40, on purpose.
-    let st = status(unsafe { (f.set_debug_logging)(c, 1, huge, cats.as_ptr()) });
+    let st = status(unsafe { f.set_debug_logging(c, 1, huge, cats.as_ptr()) });
     expect_error(&s, st, &["fmi2SetDebugLogging", "nCategories"], "fmi2SetDebugLogging(n = 2^40)");
     assert!(real[0] == 0.0 && int[0] == 0, "nothing was written");
     // the instance is unharmed
@@ -452,30 +456,30 @@ fn a_freed_fmu_state_handle_is_refused_even_when_a_new_state_is_made_after_it() 
     let c = s.component();
     let mut a: *mut c_void = ptr::null_mut();
     // SAFETY: live instance; `a` is a writable NULL slot.
-    assert_ok(&s, status(unsafe { (f.get_fmu_state)(c, &mut a) }), "fmi2GetFMUstate");
+    assert_ok(&s, status(unsafe { f.get_fmu_state(c, &mut a) }), "fmi2GetFMUstate");
     let stale = a;
     // SAFETY: `a` was made by this instance and is freed once.
-    assert_ok(&s, status(unsafe { (f.free_fmu_state)(c, &mut a) }), "fmi2FreeFMUstate");
+    assert_ok(&s, status(unsafe { f.free_fmu_state(c, &mut a) }), "fmi2FreeFMUstate");
     let mut b: *mut c_void = ptr::null_mut();
     // SAFETY: a new state in a NULL slot (the allocator may well reuse the freed memory).
-    assert_ok(&s, status(unsafe { (f.get_fmu_state)(c, &mut b) }), "fmi2GetFMUstate");
+    assert_ok(&s, status(unsafe { f.get_fmu_state(c, &mut b) }), "fmi2GetFMUstate");
     assert_ne!(b, stale, "a handle must not be handed out twice");
     take_log(&s);
     // SAFETY: the stale handle is passed on purpose; the FMU must not dereference it.
-    let st = status(unsafe { (f.set_fmu_state)(c, stale) });
+    let st = status(unsafe { f.set_fmu_state(c, stale) });
     expect_error(&s, st, &["fmi2SetFMUstate", "freed"], "fmi2SetFMUstate(freed state)");
     let mut again = stale;
     // SAFETY: as above.
-    let st = status(unsafe { (f.free_fmu_state)(c, &mut again) });
+    let st = status(unsafe { f.free_fmu_state(c, &mut again) });
     expect_error(&s, st, &["fmi2FreeFMUstate"], "a second fmi2FreeFMUstate");
     let mut buf = [0u8; 16];
     // SAFETY: as above.
-    let st = status(unsafe { (f.serialize_fmu_state)(c, stale, buf.as_mut_ptr() as *mut c_char, buf.len()) });
+    let st = status(unsafe { f.serialize_fmu_state(c, stale, buf.as_mut_ptr() as *mut c_char, buf.len()) });
     expect_error(&s, st, &["fmi2SerializeFMUstate"], "fmi2SerializeFMUstate(freed state)");
     // SAFETY: the live state made above.
-    assert_ok(&s, status(unsafe { (f.set_fmu_state)(c, b) }), "fmi2SetFMUstate(live state)");
+    assert_ok(&s, status(unsafe { f.set_fmu_state(c, b) }), "fmi2SetFMUstate(live state)");
     // SAFETY: freed once.
-    assert_ok(&s, status(unsafe { (f.free_fmu_state)(c, &mut b) }), "fmi2FreeFMUstate");
+    assert_ok(&s, status(unsafe { f.free_fmu_state(c, &mut b) }), "fmi2FreeFMUstate");
 }
 
 // ------------------------------------------------------------------ 12. log text
@@ -483,7 +487,7 @@ fn a_freed_fmu_state_handle_is_refused_even_when_a_new_state_is_made_after_it() 
 #[test]
 fn log_lines_write_arguments_as_the_c_api_names_them() {
     let fmu = open(CONTROLLER_FMU);
-    let mut s = Slave::instantiate(fmu.library(), "traced", &fmu.md.guid, None, true, echo_log()).unwrap();
+    let mut s = Fmu2Instance::instantiate(fmu.library(), "traced", &fmu.md.guid, None, true, echo_log()).unwrap();
     let st = s.setup_experiment(None, 0.0, Some(5.0));
     assert_ok(&s, st, "fmi2SetupExperiment");
     initialize_without_setup(&mut s);

@@ -6,6 +6,10 @@
 //!
 //! Needs target/fmu/CsiPmsmPlant.fmu (`cargo run --release -- build`).
 
+// A test of the FMUs through their C ABI: it calls the raw `fmi2*` functions (with bad
+// arguments on purpose), which is `unsafe` by nature; each block says what it passes.
+#![allow(unsafe_code)]
+
 mod common;
 
 use std::ffi::{c_char, c_int, c_void};
@@ -13,7 +17,7 @@ use std::ptr;
 
 use common::*;
 use csifoc::fmi2::Status;
-use csifoc::fmi2_import::{Slave, status};
+use csifoc::fmi2_import::{Fmu2Instance, status};
 use csifoc::master::Fmu;
 
 const H: f64 = 1e-4;
@@ -22,14 +26,14 @@ const DO_STEP_STATUS: c_int = 0;
 
 /// Drive used where the inputs just have to move the plant: a rotating modulation vector
 /// (|m| = 0.8 at 5 Hz electrical) and duty_dc = 0.2.
-fn drive(inputs: Inputs) -> impl FnMut(&mut Slave, f64) {
-    move |s: &mut Slave, t: f64| inputs.set(s, rotating_m(t, 0.8, 5.0), 0.2)
+fn drive(inputs: Inputs) -> impl FnMut(&mut Fmu2Instance, f64) {
+    move |s: &mut Fmu2Instance, t: f64| inputs.set(s, rotating_m(t, 0.8, 5.0), 0.2)
 }
 
-fn nothing(_: &mut Slave, _: f64) {}
+fn nothing(_: &mut Fmu2Instance, _: f64) {}
 
 /// The real outputs after `n` steps of `H` with [`drive`], from a ready instance.
-fn outputs_after(fmu: &Fmu, s: &mut Slave, n: usize) -> Vec<f64> {
+fn outputs_after(fmu: &Fmu, s: &mut Fmu2Instance, n: usize) -> Vec<f64> {
     let inputs = Inputs::of(fmu);
     run(s, 0.0, H, n, drive(inputs), nothing);
     get_reals(s, &output_vrs(fmu))
@@ -62,7 +66,7 @@ fn instantiate_refuses_wrong_guid_model_exchange_non_file_uri_and_empty_name_wit
     ];
     for (what, name, ty, g, uri, reason) in cases {
         // loggingOn = false: the reason must be logged all the same
-        match Slave::instantiate_as(lib, name, ty, g, uri, false, echo_log()) {
+        match Fmu2Instance::instantiate_as(lib, name, ty, g, uri, false, echo_log()) {
             Ok(_) => panic!("{what}: fmi2Instantiate returned an instance"),
             Err(log) => assert!(log.contains(reason), "{what}: the log does not say \"{reason}\":\n{log}"),
         }
@@ -72,7 +76,7 @@ fn instantiate_refuses_wrong_guid_model_exchange_non_file_uri_and_empty_name_wit
 #[test]
 fn instantiate_accepts_a_null_resource_location_and_the_instance_runs() {
     let fmu = open_plant();
-    let mut s = Slave::instantiate_as(fmu.library(), "no-resources", 1, &fmu.md.guid, None, false, echo_log())
+    let mut s = Fmu2Instance::instantiate_as(fmu.library(), "no-resources", 1, &fmu.md.guid, None, false, echo_log())
         .unwrap_or_else(|log| panic!("fmi2Instantiate with fmuResourceLocation = NULL returned NULL:\n{log}"));
     initialize(&mut s);
     let out = outputs_after(&fmu, &mut s, 10);
@@ -244,7 +248,7 @@ fn the_breakaway_torque_is_tunable_and_a_held_rotor_breaks_away_from_the_next_st
     let q = 0.3 + FRAC_PI_2;
     let m = [0.8 * q.cos(), 0.8 * (q - TAU / 3.0).cos(), 0.8 * (q + TAU / 3.0).cos()];
     let inputs = Inputs::of(&fmu);
-    let hold = |s: &mut Slave, _: f64| inputs.set(s, m, 0.2);
+    let hold = |s: &mut Fmu2Instance, _: f64| inputs.set(s, m, 0.2);
     let t = run(&mut s, 0.0, H, 2000, hold, |s, t| {
         assert_eq!((get_real(s, speed), get_real(s, theta)), (0.0, 0.3), "t = {t}: T_break = 200 N·m let go");
     });
@@ -433,19 +437,19 @@ fn unsupported_capabilities_return_error_with_a_log_line() {
 
     // SAFETY: `c` is a live instance of this library; every pointer refers to a local
     // array of the length passed (1) or to a local scalar, valid for the call.
-    let st = status(unsafe { (f.get_directional_derivative)(c, &speed, 1, &m_a, 1, dv.as_ptr(), dz.as_mut_ptr()) });
+    let st = status(unsafe { f.get_directional_derivative(c, &speed, 1, &m_a, 1, dv.as_ptr(), dz.as_mut_ptr()) });
     expect_error(&s, st, &["fmi2GetDirectionalDerivative"], "fmi2GetDirectionalDerivative");
     // SAFETY: as above.
-    let st = status(unsafe { (f.set_real_input_derivatives)(c, &m_a, 1, order.as_ptr(), dv.as_ptr()) });
+    let st = status(unsafe { f.set_real_input_derivatives(c, &m_a, 1, order.as_ptr(), dv.as_ptr()) });
     expect_error(&s, st, &["fmi2SetRealInputDerivatives"], "fmi2SetRealInputDerivatives");
     // SAFETY: as above.
-    let st = status(unsafe { (f.get_real_output_derivatives)(c, &speed, 1, order.as_ptr(), dz.as_mut_ptr()) });
+    let st = status(unsafe { f.get_real_output_derivatives(c, &speed, 1, order.as_ptr(), dz.as_mut_ptr()) });
     expect_error(&s, st, &["fmi2GetRealOutputDerivatives"], "fmi2GetRealOutputDerivatives");
     // SAFETY: as above.
-    let st = status(unsafe { (f.cancel_step)(c) });
+    let st = status(unsafe { f.cancel_step(c) });
     expect_error(&s, st, &["fmi2CancelStep"], "fmi2CancelStep");
     // SAFETY: as above.
-    let st = status(unsafe { (f.get_status)(c, DO_STEP_STATUS, &mut value) });
+    let st = status(unsafe { f.get_status(c, DO_STEP_STATUS, &mut value) });
     expect_error(&s, st, &["fmi2GetStatus"], "fmi2GetStatus(fmi2DoStepStatus)");
     assert_eq!(dz, [0.0], "an unsupported call wrote a result");
 }
@@ -459,7 +463,7 @@ fn get_real_status_last_successful_time_is_the_time_after_the_last_step() {
     let t = run(&mut s, 0.0, H, 3, nothing, nothing);
     let t = run(&mut s, t, 2.5e-5, 1, nothing, nothing);
     // SAFETY: live instance; `t_fmu` is a writable f64.
-    let st = status(unsafe { (f.get_real_status)(s.component(), LAST_SUCCESSFUL_TIME, &mut t_fmu) });
+    let st = status(unsafe { f.get_real_status(s.component(), LAST_SUCCESSFUL_TIME, &mut t_fmu) });
     assert_ok(&s, st, "fmi2GetRealStatus(fmi2LastSuccessfulTime)");
     assert_eq!(t_fmu, t);
     assert!((t_fmu - 3.25e-4).abs() < 1e-15, "{t_fmu}");
@@ -530,7 +534,7 @@ fn variable_communication_steps_with_equal_internal_steps_give_the_same_outputs(
     let inputs = Inputs::of(&fmu);
     let vrs = output_vrs(&fmu);
     let m = [0.8, -0.1, -0.7];
-    let hold = move |s: &mut Slave, _t: f64| inputs.set(s, m, 0.3);
+    let hold = move |s: &mut Fmu2Instance, _t: f64| inputs.set(s, m, 0.3);
 
     // h_max = 5e-5: both take internal steps of 5e-5 (with the default 1e-4 the coarse run
     // would take steps of 1e-4)
@@ -569,7 +573,7 @@ fn mixed_communication_step_sizes_work_and_stay_finite() {
 // ------------------------------------------------------------------ 8. FMU state
 
 /// 200 steps of [`drive`] from `t`, recording every output after every step.
-fn record(fmu: &Fmu, s: &mut Slave, t: f64) -> (f64, Vec<u64>) {
+fn record(fmu: &Fmu, s: &mut Fmu2Instance, t: f64) -> (f64, Vec<u64>) {
     let vrs = output_vrs(fmu);
     let mut rec = Vec::new();
     let t_end = run(s, t, H, 200, drive(Inputs::of(fmu)), |s, _| rec.extend(bits(&get_reals(s, &vrs))));
@@ -592,7 +596,7 @@ fn set_fmu_state_rewinds_to_a_bit_identical_continuation_and_restores_the_time()
     let mut t_fmu = f64::NAN;
     // SAFETY: live instance; `t_fmu` is a writable f64.
     let st =
-        status(unsafe { (fmu.library().functions().get_real_status)(s.component(), LAST_SUCCESSFUL_TIME, &mut t_fmu) });
+        status(unsafe { fmu.library().functions().get_real_status(s.component(), LAST_SUCCESSFUL_TIME, &mut t_fmu) });
     assert_ok(&s, st, "fmi2GetRealStatus");
     assert_eq!(t_fmu, t1, "time after fmi2SetFMUstate");
 
@@ -687,16 +691,16 @@ fn free_fmu_state_sets_the_handle_to_null() {
     let c = s.component();
     let mut state: *mut c_void = ptr::null_mut();
     // SAFETY: live instance; `state` is a writable NULL slot for the new state.
-    let st = status(unsafe { (f.get_fmu_state)(c, &mut state) });
+    let st = status(unsafe { f.get_fmu_state(c, &mut state) });
     assert_ok(&s, st, "fmi2GetFMUstate");
     assert!(!state.is_null());
     // SAFETY: `state` was made by this instance and is freed once.
-    let st = status(unsafe { (f.free_fmu_state)(c, &mut state) });
+    let st = status(unsafe { f.free_fmu_state(c, &mut state) });
     assert_ok(&s, st, "fmi2FreeFMUstate");
     assert!(state.is_null(), "fmi2FreeFMUstate left the handle at {state:?}");
     // freeing a NULL state is ignored
     // SAFETY: `state` is NULL now, which the standard allows.
-    let st = status(unsafe { (f.free_fmu_state)(c, &mut state) });
+    let st = status(unsafe { f.free_fmu_state(c, &mut state) });
     assert_ok(&s, st, "fmi2FreeFMUstate(NULL)");
 }
 
@@ -850,11 +854,11 @@ fn printf_without_arguments(format: &str) -> Result<String, String> {
 fn log_messages_containing_percent_reach_a_printf_logger_intact() {
     let fmu = open_plant();
     let wrong = "{100%-wrong %s %d}";
-    let log = match Slave::instantiate_as(fmu.library(), "pct", 1, wrong, None, false, echo_log()) {
+    let log = match Fmu2Instance::instantiate_as(fmu.library(), "pct", 1, wrong, None, false, echo_log()) {
         Ok(_) => panic!("fmi2Instantiate accepted GUID {wrong}"),
         Err(log) => log,
     };
-    // Slave::instantiate_as gives the messages as "[category] message" lines
+    // Fmu2Instance::instantiate_as gives the messages as "[category] message" lines
     let line = log.lines().find(|l| l.contains("GUID mismatch")).unwrap_or_else(|| panic!("{log}"));
     let message = line.split_once("] ").map_or(line, |(_, m)| m);
     let printed = printf_without_arguments(message).unwrap_or_else(|e| panic!("{e} in the message: {message}"));
@@ -875,45 +879,45 @@ fn null_arguments_through_the_raw_functions_return_error_without_crashing() {
     let one = [1.0; 2];
 
     // SAFETY: live instance; vr is NULL on purpose with nvr = 2, `out` holds 2 values.
-    let st = status(unsafe { (f.get_real)(c, ptr::null(), 2, out.as_mut_ptr()) });
+    let st = status(unsafe { f.get_real(c, ptr::null(), 2, out.as_mut_ptr()) });
     expect_error(&s, st, &["fmi2GetReal", "NULL"], "fmi2GetReal(vr = NULL, nvr = 2)");
     // SAFETY: live instance; value[] is NULL on purpose, `vrs` holds 2 references.
-    let st = status(unsafe { (f.get_real)(c, vrs.as_ptr(), 2, ptr::null_mut()) });
+    let st = status(unsafe { f.get_real(c, vrs.as_ptr(), 2, ptr::null_mut()) });
     expect_error(&s, st, &["fmi2GetReal", "NULL"], "fmi2GetReal(value = NULL, nvr = 2)");
     // SAFETY: as above, for fmi2SetReal.
-    let st = status(unsafe { (f.set_real)(c, ptr::null(), 2, one.as_ptr()) });
+    let st = status(unsafe { f.set_real(c, ptr::null(), 2, one.as_ptr()) });
     expect_error(&s, st, &["fmi2SetReal", "NULL"], "fmi2SetReal(vr = NULL, nvr = 2)");
     // SAFETY: as above; nvr = 0 with NULL arrays is a valid empty call.
-    let st = status(unsafe { (f.get_real)(c, ptr::null(), 0, ptr::null_mut()) });
+    let st = status(unsafe { f.get_real(c, ptr::null(), 0, ptr::null_mut()) });
     assert_ok(&s, st, "fmi2GetReal(NULL, 0, NULL)");
     // SAFETY: live instance; categories is NULL on purpose with nCategories = 1.
-    let st = status(unsafe { (f.set_debug_logging)(c, 1, 1, ptr::null()) });
+    let st = status(unsafe { f.set_debug_logging(c, 1, 1, ptr::null()) });
     expect_error(&s, st, &["fmi2SetDebugLogging"], "fmi2SetDebugLogging(categories = NULL, n = 1)");
     // SAFETY: live instance; the FMUstate slot is NULL on purpose.
-    let st = status(unsafe { (f.get_fmu_state)(c, ptr::null_mut()) });
+    let st = status(unsafe { f.get_fmu_state(c, ptr::null_mut()) });
     expect_error(&s, st, &["fmi2GetFMUstate"], "fmi2GetFMUstate(NULL)");
     // SAFETY: live instance; a NULL FMUstate on purpose.
-    let st = status(unsafe { (f.set_fmu_state)(c, ptr::null_mut()) });
+    let st = status(unsafe { f.set_fmu_state(c, ptr::null_mut()) });
     expect_error(&s, st, &["fmi2SetFMUstate"], "fmi2SetFMUstate(NULL)");
     let mut t = 0.0;
     let mut slot: *mut c_void = ptr::null_mut();
     // SAFETY: live instance; NULL serialized bytes on purpose with size 10, valid slot.
-    let st = status(unsafe { (f.deserialize_fmu_state)(c, ptr::null::<c_char>(), 10, &mut slot) });
+    let st = status(unsafe { f.deserialize_fmu_state(c, ptr::null::<c_char>(), 10, &mut slot) });
     expect_error(&s, st, &["fmi2DeSerializeFMUstate"], "fmi2DeSerializeFMUstate(NULL, 10)");
     assert!(slot.is_null());
 
     // a NULL component: nothing to log to, but fmi2Error and no crash
     // SAFETY: NULL component on purpose; the other arguments are valid.
-    let st = status(unsafe { (f.do_step)(ptr::null_mut(), 0.0, H, 1) });
+    let st = status(unsafe { f.do_step(ptr::null_mut(), 0.0, H, 1) });
     assert_eq!(st, Status::Error, "fmi2DoStep(NULL component)");
     // SAFETY: as above.
-    let st = status(unsafe { (f.get_real)(ptr::null_mut(), vrs.as_ptr(), 1, out.as_mut_ptr()) });
+    let st = status(unsafe { f.get_real(ptr::null_mut(), vrs.as_ptr(), 1, out.as_mut_ptr()) });
     assert_eq!(st, Status::Error, "fmi2GetReal(NULL component)");
     // SAFETY: as above.
-    let st = status(unsafe { (f.get_real_status)(ptr::null_mut(), LAST_SUCCESSFUL_TIME, &mut t) });
+    let st = status(unsafe { f.get_real_status(ptr::null_mut(), LAST_SUCCESSFUL_TIME, &mut t) });
     assert_eq!(st, Status::Error, "fmi2GetRealStatus(NULL component)");
     // SAFETY: fmi2FreeInstance(NULL) must be ignored.
-    unsafe { (f.free_instance)(ptr::null_mut()) };
+    unsafe { f.free_instance(ptr::null_mut()) };
     // the instance is unharmed
     let mut s = s;
     run(&mut s, 0.0, H, 2, nothing, nothing);
@@ -963,7 +967,7 @@ fn fifty_instances_on_eight_threads_match_a_single_threaded_run_bit_for_bit() {
             .map(|chunk| {
                 let (fmu, vrs) = (&fmu, &vrs);
                 scope.spawn(move || {
-                    let mut slaves: Vec<(usize, Slave)> =
+                    let mut slaves: Vec<(usize, Fmu2Instance)> =
                         chunk.iter().map(|&i| (i, ready_named(fmu, &format!("mt{i}")))).collect();
                     let mut t = 0.0;
                     for _ in 0..MANY_STEPS {

@@ -12,14 +12,14 @@ mod common;
 
 use common::*;
 use csifoc::fmi2::Status;
-use csifoc::fmi2_import::Slave;
+use csifoc::fmi2_import::Fmu2Instance;
 use csifoc::master::Fmu;
 
 const H: f64 = 1e-4;
 const T_BREAK: f64 = 2.2;
 
 /// Instantiate, set real parameters (asserting fmi2OK) and initialize.
-fn ready_with(fmu: &Fmu, name: &str, params: &[(&str, f64)], cable_model: i32) -> Slave {
+fn ready_with(fmu: &Fmu, name: &str, params: &[(&str, f64)], cable_model: i32) -> Fmu2Instance {
     let mut s = instantiate(fmu, name);
     let st = s.setup_experiment(None, 0.0, Some(STOP_TIME));
     assert_ok(&s, st, "fmi2SetupExperiment");

@@ -9,14 +9,14 @@
 mod common;
 
 use common::*;
-use csifoc::fmi2_import::Slave;
+use csifoc::fmi2_import::Fmu2Instance;
 use csifoc::master::Fmu;
 
 const H: f64 = 1e-4;
 
 /// Instantiate, fmi2SetupExperiment(start `t0`), set real and integer parameters (asserting
 /// fmi2OK) and initialize.
-fn ready_at(fmu: &Fmu, name: &str, t0: f64, reals: &[(&str, f64)], integers: &[(&str, i32)]) -> Slave {
+fn ready_at(fmu: &Fmu, name: &str, t0: f64, reals: &[(&str, f64)], integers: &[(&str, i32)]) -> Fmu2Instance {
     let mut s = instantiate(fmu, name);
     let st = s.setup_experiment(None, t0, Some(t0 + STOP_TIME));
     assert_ok(&s, st, "fmi2SetupExperiment");
@@ -36,7 +36,7 @@ fn ready_at(fmu: &Fmu, name: &str, t0: f64, reals: &[(&str, f64)], integers: &[(
 
 /// Rotating modulation (|m| = 0.8, 10 Hz electrical after a 0.5 s ramp), duty 0.2, from the
 /// time since the start `t - t0`.
-fn drive(inputs: Inputs, t0: f64) -> impl FnMut(&mut Slave, f64) {
+fn drive(inputs: Inputs, t0: f64) -> impl FnMut(&mut Fmu2Instance, f64) {
     move |s, t| {
         let tau = t - t0;
         let f_e = 10.0 * (tau / 0.5).min(1.0);
@@ -45,7 +45,7 @@ fn drive(inputs: Inputs, t0: f64) -> impl FnMut(&mut Slave, f64) {
 }
 
 /// `n` steps of [`drive`] from `t`, every output after every step.
-fn record(fmu: &Fmu, s: &mut Slave, t: f64, t0: f64, n: usize) -> (f64, Vec<f64>) {
+fn record(fmu: &Fmu, s: &mut Fmu2Instance, t: f64, t0: f64, n: usize) -> (f64, Vec<f64>) {
     let vrs = output_vrs(fmu);
     let mut rec = Vec::new();
     let t_end = run(s, t, H, n, drive(Inputs::of(fmu), t0), |s, _| rec.extend(get_reals(s, &vrs)));
@@ -186,7 +186,7 @@ fn sensor_gain_errors_and_offsets_give_gain_times_truth_plus_offset_bit_for_bit_
                 assert_eq!(y[j].to_bits(), want.to_bits(), "cable {cable} step {k}: {}", REAL_OUTPUTS[j]);
             }
             assert_eq!(bits(&y[7..]), bits(&x[7..]), "cable {cable} step {k}: the truth outputs moved");
-            let limited = |s: &mut Slave| {
+            let limited = |s: &mut Fmu2Instance| {
                 let mut b = [false];
                 let st = s.get_boolean(&[m_limited], &mut b);
                 assert_ok(s, st, "fmi2GetBoolean(m_limited)");

@@ -9,7 +9,7 @@ use std::collections::BTreeSet;
 use serde::Serialize;
 use sha2::{Digest, Sha256};
 
-use super::model::{LogCategory, Model};
+use super::model::{LogCategory, Model, ModelInfo};
 use super::units;
 use super::vars::{Causality, VarDecl, VarType, Variability};
 
@@ -292,9 +292,7 @@ fn indices(table: &[VarDecl], names: &[&str]) -> String {
     idx.iter().map(|i| i.to_string()).collect::<Vec<_>>().join(" ")
 }
 
-fn build<M: Model>(guid: String) -> Result<Fmd, String> {
-    let info = M::info();
-    let table = M::variables();
+fn build(info: &ModelInfo, table: &[VarDecl], guid: String) -> Result<Fmd, String> {
     validate_table(table).map_err(|e| format!("{}: {e}", info.model_identifier))?;
 
     let used: BTreeSet<&str> = table.iter().filter_map(|v| v.unit).collect();
@@ -402,7 +400,11 @@ fn build<M: Model>(guid: String) -> Result<Fmd, String> {
 }
 
 fn render_with<M: Model>(guid: String) -> Result<String, String> {
-    let fmd = build::<M>(guid)?;
+    render_parts(M::info(), M::variables(), guid)
+}
+
+fn render_parts(info: &ModelInfo, table: &[VarDecl], guid: String) -> Result<String, String> {
+    let fmd = build(info, table, guid)?;
     let mut body = String::new();
     let mut ser = quick_xml::se::Serializer::new(&mut body);
     ser.indent(' ', 2);
@@ -411,9 +413,16 @@ fn render_with<M: Model>(guid: String) -> Result<String, String> {
 }
 
 /// The GUID: SHA-256 of the modelDescription.xml rendered with an empty GUID, formatted
-/// as `{8-4-4-4-12}` hex. Any change of the interface changes it.
+/// as `{8-4-4-4-12}` hex. Any change of the interface changes it. [`Model::guid`] is the
+/// constant the FMUs' models compute from the same table at build time.
 pub fn guid<M: Model>() -> String {
-    let text = render_with::<M>(String::new()).unwrap_or_else(|e| e);
+    guid_of(M::info(), M::variables())
+}
+
+/// [`guid`] of a model's info and table, without the model: what the model crates' build
+/// scripts compute (they include the declarations, not the model).
+pub fn guid_of(info: &ModelInfo, table: &[VarDecl]) -> String {
+    let text = render_parts(info, table, String::new()).unwrap_or_else(|e| e);
     let d = Sha256::digest(text.as_bytes());
     let h: String = d.iter().take(16).map(|b| format!("{b:02x}")).collect();
     format!("{{{}-{}-{}-{}-{}}}", &h[0..8], &h[8..12], &h[12..16], &h[16..20], &h[20..32])

@@ -18,6 +18,6 @@ pub mod text;
 pub mod units;
 pub mod vars;
 
-pub use instance::{FmuState, Instance, LogSink, Status};
+pub use instance::{Instance, LogSink, Phase, Status};
 pub use model::{DefaultExperiment, LogCategory, MAX_STEP_COST, Model, ModelInfo, StepLog};
 pub use vars::{Causality, Initial, Values, VarDecl, VarType, Variability};

@@ -4,6 +4,8 @@
 //! Owns: the [`Model`] trait, [`ModelInfo`], log categories and [`StepLog`]. Must not know
 //! any particular model, nor anything of the C ABI.
 
+use std::borrow::Cow;
+
 use serde::Serialize;
 use serde::de::DeserializeOwned;
 
@@ -129,6 +131,14 @@ pub trait Model: Sized + Clone + Send + Serialize + DeserializeOwned + 'static {
 
     /// The variable table, in value-reference order (declared with `variables!`).
     fn variables() -> &'static [VarDecl];
+
+    /// The GUID of the model's modelDescription.xml ([`crate::description::guid`]). The
+    /// FMUs' models return the constant their build script computed from the same table
+    /// and info ([`crate::description::guid_of`]), so `fmi2Instantiate` renders nothing;
+    /// the default renders the description on every call (for models in tests).
+    fn guid() -> Cow<'static, str> {
+        Cow::Owned(crate::description::guid::<Self>())
+    }
 
     /// Build the model from the parameter and input values at the end of
     /// initialization. An `Err` names what is wrong and what to do; it becomes

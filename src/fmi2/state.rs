@@ -15,7 +15,7 @@ use sha2::{Digest, Sha256};
 /// Leading bytes of every serialized state.
 pub const MAGIC: &[u8; 8] = b"CSIFOCST";
 /// Version of the layout above; bump it when the layout or any snapshot changes shape.
-pub const FORMAT_VERSION: u32 = 2;
+pub const FORMAT_VERSION: u32 = 3;
 const DIGEST_LEN: usize = 32;
 
 /// Encode a snapshot for the FMU with this GUID.

@@ -21,7 +21,7 @@
 //! any model: everything goes through variable names of the modelDescriptions.
 
 use crate::fmi2::Status;
-use csifoc_fmi2_import::Slave;
+use csifoc_fmi2_import::Fmu2Instance;
 
 use super::fmu::{Fmu, FmuError, ScalarType};
 
@@ -284,7 +284,7 @@ struct Event {
 struct Member<'a> {
     name: String,
     fmu: &'a Fmu,
-    slave: Slave,
+    slave: Fmu2Instance,
 }
 
 /// A set of instantiated, connected FMUs.

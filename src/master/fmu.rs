@@ -15,7 +15,7 @@ use std::sync::Arc;
 
 use serde::Deserialize;
 
-use csifoc_fmi2_import::{Library, Slave};
+use csifoc_fmi2_import::{Fmu2Instance, Library};
 
 /// What went wrong opening or using an FMU, phrased for the person who has to fix it.
 #[derive(Debug)]
@@ -364,10 +364,14 @@ impl Fmu {
     }
 
     /// Instantiate one Co-Simulation instance with the FMU's own GUID.
-    pub fn instantiate(&self, name: &str, logging_on: bool, echo_log: bool) -> Result<Slave, FmuError> {
-        Slave::instantiate(&self.lib, name, &self.md.guid, Some(&self.resource_uri()), logging_on, echo_log).map_err(
-            |log| FmuError::Call { instance: name.into(), call: "fmi2Instantiate".into(), status: "NULL".into(), log },
-        )
+    pub fn instantiate(&self, name: &str, logging_on: bool, echo_log: bool) -> Result<Fmu2Instance, FmuError> {
+        Fmu2Instance::instantiate(&self.lib, name, &self.md.guid, Some(&self.resource_uri()), logging_on, echo_log)
+            .map_err(|log| FmuError::Call {
+                instance: name.into(),
+                call: "fmi2Instantiate".into(),
+                status: "NULL".into(),
+                log,
+            })
     }
 }
 

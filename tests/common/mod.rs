@@ -6,7 +6,7 @@
 use std::path::{Path, PathBuf};
 
 use csifoc::fmi2::Status;
-use csifoc::fmi2_import::{LogLine, Slave};
+use csifoc::fmi2_import::{Fmu2Instance, LogLine};
 use csifoc::master::Fmu;
 
 /// File name of the plant FMU archive.
@@ -60,30 +60,30 @@ pub fn echo_log() -> bool {
 }
 
 /// fmi2Instantiate with the FMU's GUID and resource URI, loggingOn = false.
-pub fn instantiate(fmu: &Fmu, name: &str) -> Slave {
+pub fn instantiate(fmu: &Fmu, name: &str) -> Fmu2Instance {
     fmu.instantiate(name, false, echo_log()).unwrap_or_else(|e| panic!("{e}"))
 }
 
 /// Assert a call returned fmi2OK, showing the FMU's log otherwise.
-pub fn assert_ok(slave: &Slave, status: Status, what: &str) {
+pub fn assert_ok(slave: &Fmu2Instance, status: Status, what: &str) {
     assert_eq!(status, Status::Ok, "{what} returned {status:?}; the FMU logged:\n{}", slave.log().text());
 }
 
 /// Instantiate + fmi2SetupExperiment(start 0, stop [`STOP_TIME`]) + initialization: an
 /// instance in StepComplete at t = 0 with the default parameters.
-pub fn ready(fmu: &Fmu) -> Slave {
+pub fn ready(fmu: &Fmu) -> Fmu2Instance {
     ready_named(fmu, "plant")
 }
 
 /// [`ready`] with an instance name.
-pub fn ready_named(fmu: &Fmu, name: &str) -> Slave {
+pub fn ready_named(fmu: &Fmu, name: &str) -> Fmu2Instance {
     let mut s = instantiate(fmu, name);
     initialize(&mut s);
     s
 }
 
 /// [`ready_named`] with real parameters set (by name) before initialization.
-pub fn ready_with(fmu: &Fmu, name: &str, params: &[(&str, f64)]) -> Slave {
+pub fn ready_with(fmu: &Fmu, name: &str, params: &[(&str, f64)]) -> Fmu2Instance {
     let mut s = instantiate(fmu, name);
     for (p, v) in params {
         let vr = fmu.variable(p).unwrap_or_else(|e| panic!("{e}")).vr;
@@ -95,7 +95,7 @@ pub fn ready_with(fmu: &Fmu, name: &str, params: &[(&str, f64)]) -> Slave {
 }
 
 /// fmi2SetupExperiment(start 0, stop [`STOP_TIME`]), Enter- and ExitInitializationMode.
-pub fn initialize(s: &mut Slave) {
+pub fn initialize(s: &mut Fmu2Instance) {
     let st = s.setup_experiment(None, 0.0, Some(STOP_TIME));
     assert_ok(s, st, "fmi2SetupExperiment");
     let st = s.enter_initialization_mode();
@@ -105,13 +105,13 @@ pub fn initialize(s: &mut Slave) {
 }
 
 /// Whether any line the FMU logged so far contains `text`.
-pub fn log_contains(slave: &Slave, text: &str) -> bool {
+pub fn log_contains(slave: &Fmu2Instance, text: &str) -> bool {
     slave.log().lines().iter().any(|l| l.message.contains(text))
 }
 
 /// Assert `status` is fmi2Error and that a line logged since the last [`take_log`] (or
 /// `expect_error`) contains every one of `needles`; consumes those lines.
-pub fn expect_error(slave: &Slave, status: Status, needles: &[&str], what: &str) {
+pub fn expect_error(slave: &Fmu2Instance, status: Status, needles: &[&str], what: &str) {
     let lines = slave.log().take();
     assert_eq!(status, Status::Error, "{what}: expected fmi2Error, got {status:?}; log:\n{}", render(&lines));
     assert!(
@@ -122,7 +122,7 @@ pub fn expect_error(slave: &Slave, status: Status, needles: &[&str], what: &str)
 }
 
 /// Drop the lines logged so far and return them.
-pub fn take_log(slave: &Slave) -> Vec<LogLine> {
+pub fn take_log(slave: &Fmu2Instance) -> Vec<LogLine> {
     slave.log().take()
 }
 
@@ -145,7 +145,7 @@ pub fn output_vrs(fmu: &Fmu) -> Vec<u32> {
 }
 
 /// One real value.
-pub fn get_real(slave: &mut Slave, vr: u32) -> f64 {
+pub fn get_real(slave: &mut Fmu2Instance, vr: u32) -> f64 {
     let mut v = [f64::NAN];
     let st = slave.get_real(&[vr], &mut v);
     assert_ok(slave, st, "fmi2GetReal");
@@ -153,7 +153,7 @@ pub fn get_real(slave: &mut Slave, vr: u32) -> f64 {
 }
 
 /// One integer value.
-pub fn get_integer(slave: &mut Slave, vr: u32) -> i32 {
+pub fn get_integer(slave: &mut Fmu2Instance, vr: u32) -> i32 {
     let mut v = [i32::MIN];
     let st = slave.get_integer(&[vr], &mut v);
     assert_ok(slave, st, "fmi2GetInteger");
@@ -161,7 +161,7 @@ pub fn get_integer(slave: &mut Slave, vr: u32) -> i32 {
 }
 
 /// Several real values.
-pub fn get_reals(slave: &mut Slave, vrs: &[u32]) -> Vec<f64> {
+pub fn get_reals(slave: &mut Fmu2Instance, vrs: &[u32]) -> Vec<f64> {
     let mut v = vec![f64::NAN; vrs.len()];
     let st = slave.get_real(vrs, &mut v);
     assert_ok(slave, st, "fmi2GetReal");
@@ -169,7 +169,7 @@ pub fn get_reals(slave: &mut Slave, vrs: &[u32]) -> Vec<f64> {
 }
 
 /// Set real values, asserting fmi2OK.
-pub fn set_reals(slave: &mut Slave, vrs: &[u32], values: &[f64]) {
+pub fn set_reals(slave: &mut Fmu2Instance, vrs: &[u32], values: &[f64]) {
     let st = slave.set_real(vrs, values);
     assert_ok(slave, st, "fmi2SetReal");
 }
@@ -196,7 +196,7 @@ impl Inputs {
     }
 
     /// Set the modulation vector and the duty.
-    pub fn set(&self, slave: &mut Slave, m: [f64; 3], duty: f64) {
+    pub fn set(&self, slave: &mut Fmu2Instance, m: [f64; 3], duty: f64) {
         set_reals(slave, &[self.m[0], self.m[1], self.m[2], self.duty_dc], &[m[0], m[1], m[2], duty]);
     }
 }
@@ -212,12 +212,12 @@ pub fn rotating_m(t: f64, amp: f64, f_e: f64) -> [f64; 3] {
 /// Step `n` times by `h` from `t`, calling `before(slave, t)` ahead of each step (to set
 /// inputs) and `after(slave, t_new)` after it; returns the time reached. Asserts fmi2OK.
 pub fn run(
-    slave: &mut Slave,
+    slave: &mut Fmu2Instance,
     mut t: f64,
     h: f64,
     n: usize,
-    mut before: impl FnMut(&mut Slave, f64),
-    mut after: impl FnMut(&mut Slave, f64),
+    mut before: impl FnMut(&mut Fmu2Instance, f64),
+    mut after: impl FnMut(&mut Fmu2Instance, f64),
 ) -> f64 {
     for _ in 0..n {
         before(slave, t);
@@ -236,7 +236,7 @@ pub fn bits(values: &[f64]) -> Vec<u64> {
 
 /// Genuine serialized state bytes are still accepted after refused ones: deserialize, set
 /// and free the state, each fmi2OK.
-pub fn genuine_state_bytes_still_work(s: &mut Slave, bytes: &[u8]) {
+pub fn genuine_state_bytes_still_work(s: &mut Fmu2Instance, bytes: &[u8]) {
     let good = s.deserialize_state(bytes).unwrap();
     let st = s.set_state(&good);
     assert_ok(s, st, "fmi2SetFMUstate");

@@ -5,7 +5,8 @@
 //! FMUs of this layer loaded in one process hand out different tokens), the kind
 //! (component or state, 1 bit), the slot's generation (27 bits) and the slot index
 //! (20 bits: at most [`CAPACITY`] live handles). A slot holds the token it was last given,
-//! the box's address, the model's key and, for a state, the component that made it.
+//! the box's address, the model's key and, for a state, the component that made it (its
+//! owner: a state is found only together with its owner, [`lookup_state`]).
 //!
 //! Lookups — every `fmi2*` call makes one — take no lock: they read the slot the index
 //! names and accept the handle only when the slot holds exactly this token, read again
@@ -16,7 +17,7 @@
 //! free slot was reused.
 //!
 //! Owns: the slot table, the token layout. Must not touch: the boxes (the caller makes and
-//! frees them, `mod.rs`); no `unsafe` here.
+//! frees them, `component.rs`, `states.rs`); no `unsafe` here.
 
 use std::any::TypeId;
 use std::collections::VecDeque;
@@ -182,6 +183,48 @@ pub(super) fn lookup<M: Model>(token: u64, kind: Kind) -> Option<usize> {
     let model = slot.model.load(Ordering::Acquire);
     // still the same token: the fields read belong to it
     (slot.token.load(Ordering::Relaxed) == token && model == model_key::<M>()).then_some(addr)
+}
+
+/// Why a state handle was not found for the calling component.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum StateLookup {
+    /// Not a live state of this model (NULL, freed, another FMU's, a component, garbage).
+    NotLive,
+    /// A live state of this model that another component made.
+    Foreign,
+}
+
+/// The address behind a live state token of model `M` that the component `owner` made
+/// (nothing is dereferenced).
+#[inline]
+pub(super) fn lookup_state<M: Model>(token: u64, owner: u64) -> Result<usize, StateLookup> {
+    if token == 0 || (token >> KIND_SHIFT) & 1 != Kind::State as u64 {
+        return Err(StateLookup::NotLive);
+    }
+    let slot = slot((token & INDEX_MASK) as usize).ok_or(StateLookup::NotLive)?;
+    if slot.token.load(Ordering::Acquire) != token {
+        return Err(StateLookup::NotLive);
+    }
+    let addr = slot.addr.load(Ordering::Acquire);
+    let model = slot.model.load(Ordering::Acquire);
+    let made_by = slot.owner.load(Ordering::Acquire);
+    // still the same token: the fields read belong to it
+    if slot.token.load(Ordering::Relaxed) != token || model != model_key::<M>() {
+        return Err(StateLookup::NotLive);
+    }
+    if made_by != owner {
+        return Err(StateLookup::Foreign);
+    }
+    Ok(addr)
+}
+
+/// Remove a live state token of model `M` that the component `owner` made; its address,
+/// to be freed once.
+pub(super) fn unregister_state<M: Model>(token: u64, owner: u64) -> Result<usize, StateLookup> {
+    let mut free = TABLE.free.lock().unwrap_or_else(PoisonError::into_inner);
+    let addr = lookup_state::<M>(token, owner)?;
+    release(&mut free, (token & INDEX_MASK) as usize);
+    Ok(addr)
 }
 
 /// Remove a live token of model `M` and this kind; its address, to be freed once.
