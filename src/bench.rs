@@ -440,7 +440,7 @@ pub fn run() -> Result<String, BenchError> {
         &format!("<= 200 ns: {}", verdict(c <= 200.0)),
     );
     let us = |t: Timing| cpu_or_wall(t) / f64::from(CALLS) * 1e6;
-    let per_call = |t: Stats| (format!("{:.2} us/call", us(t.best)), format!("({:.2})", us(t.median)));
+    let per_call = |t: Stats| (format!("{:.3} us/call", us(t.best)), format!("({:.3})", us(t.median)));
     for (what, t) in [
         ("plant FMU: fmi2Instantiate + fmi2FreeInstance", inst_p),
         ("controller FMU: fmi2Instantiate + fmi2FreeInstance", inst_c),

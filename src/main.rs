@@ -75,6 +75,15 @@ enum Cmd {
         #[arg(long)]
         check: bool,
     },
+    /// (For tests/platforms.rs) check the importer's logger on this platform: each FMU in
+    /// the folder is instantiated with logging on and asked for a value before
+    /// initialization, an illegal call; the line it logs must arrive whole.
+    #[command(hide = true)]
+    CheckLogger {
+        /// Folder with CsiPmsmPlant.fmu and CsiFocController.fmu.
+        #[arg(long)]
+        fmu_dir: PathBuf,
+    },
 }
 
 fn main() -> ExitCode {
@@ -93,6 +102,7 @@ fn main() -> ExitCode {
         Cmd::Bench { study: false } => csifoc::bench::run().map(|table| print!("{table}")).map_err(Into::into),
         Cmd::Bench { study: true } => bench_study(),
         Cmd::ModelDescriptions { check } => model_descriptions(check),
+        Cmd::CheckLogger { fmu_dir } => check_logger(&fmu_dir),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -368,6 +378,32 @@ fn unified_diff(golden: &str, generated: &str, name: &str) -> String {
         .context_radius(3)
         .header(&format!("{name} (checked in)"), &format!("{name} (generated)"))
         .to_string()
+}
+
+/// `check-logger`: the importer hands its fixed-argument logger to the FMU as the variadic
+/// `fmi2CallbackLogger` (a platform assumption, `src/fmi2-import/ffi.rs`); on this platform
+/// the FMU's lines must arrive through it with every argument intact.
+fn check_logger(fmu_dir: &std::path::Path) -> Result<(), Box<dyn std::error::Error>> {
+    for spec in packager::fmus() {
+        let id = spec.info.model_identifier;
+        let fmu = csifoc::master::Fmu::open(&fmu_dir.join(format!("{id}.fmu")))?;
+        let mut inst = fmu.instantiate("logger-check", true, false)?;
+        let vr = fmu.md.variables.first().ok_or_else(|| format!("{id} has no variables"))?.vr;
+        let status = inst.get_real(&[vr], &mut [0.0]);
+        if status != csifoc::fmi2::Status::Error {
+            return Err(format!("{id}: fmi2GetReal before initialization returned {status:?}, not fmi2Error").into());
+        }
+        let lines = inst.log().lines();
+        let line = lines.iter().find(|l| l.status == 3).ok_or_else(|| format!("{id}: no error line arrived"))?;
+        let whole = line.instance == "logger-check"
+            && line.category == "logStatusError"
+            && line.message.starts_with("fmi2GetReal: illegal call sequence");
+        if !whole {
+            return Err(format!("{id}: the logged line arrived damaged: {line:?}").into());
+        }
+        println!("{id}: {} lines through the logger, the error intact: {}", lines.len(), line.message);
+    }
+    Ok(())
 }
 
 #[cfg(test)]

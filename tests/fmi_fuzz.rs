@@ -391,7 +391,7 @@ impl Meta {
 struct Inst {
     id: usize,
     which: Which,
-    slave: Fmu2Instance,
+    instance: Fmu2Instance,
     m: Meta,
     /// Whether logStatusError is on (then every fmi2Error must log a reason).
     err_log: bool,
@@ -681,7 +681,7 @@ impl<'a> World<'a> {
         };
         if status_bit(got) & allowed == 0 {
             let state = k.map(|k| format!(" in state {:?}", self.insts[k].m.fsm)).unwrap_or_default();
-            let log = k.map(|k| common::render(&self.insts[k].slave.log().lines())).unwrap_or_default();
+            let log = k.map(|k| common::render(&self.insts[k].instance.log().lines())).unwrap_or_default();
             self.fail(&format!(
                 "{what}{state} returned fmi2{} but the state table allows {}; the FMU logged:\n{log}",
                 status_name(got),
@@ -689,7 +689,7 @@ impl<'a> World<'a> {
             ));
         }
         if let Some(k) = k {
-            let lines = self.insts[k].slave.log().take();
+            let lines = self.insts[k].instance.log().take();
             if let Some(bad) = lines.iter().find(|l| !(0..=4).contains(&l.status)) {
                 self.fail(&format!("{what}: a log line with status {}: {}", bad.status, bad.message));
             }
@@ -707,16 +707,16 @@ impl<'a> World<'a> {
         let name = format!("{}{id}", if w == Which::Plant { "p" } else { "c" });
         let def = self.def(w);
         let logging = self.rng.random_bool(0.1);
-        let slave = self.timed(format!("#{id} fmi2Instantiate({name}, loggingOn={logging})"), |_| {
+        let instance = self.timed(format!("#{id} fmi2Instantiate({name}, loggingOn={logging})"), |_| {
             def.fmu.instantiate(&name, logging, false)
         });
-        let slave = slave.unwrap_or_else(|e| self.fail(&format!("fmi2Instantiate failed: {e}")));
-        self.insts.push(Inst { id, which: w, slave, m: Meta::fresh(def.table), err_log: true });
+        let instance = instance.unwrap_or_else(|e| self.fail(&format!("fmi2Instantiate failed: {e}")));
+        self.insts.push(Inst { id, which: w, instance, m: Meta::fresh(def.table), err_log: true });
         self.insts.len() - 1
     }
 
     fn comp(&self, k: usize) -> *mut c_void {
-        self.insts[k].slave.component()
+        self.insts[k].instance.component()
     }
 
     fn tag(&self, k: usize) -> String {
@@ -743,12 +743,12 @@ impl<'a> World<'a> {
             let mut vals = vec![0f64; vrs.len()];
             let st = match ti {
                 0 => self.timed(format!("{tag} fmi2GetReal(all {} Reals)", vrs.len()), |me| {
-                    me.insts[k].slave.get_real(vrs, &mut vals) as c_int
+                    me.insts[k].instance.get_real(vrs, &mut vals) as c_int
                 }),
                 1 => {
                     let mut iv = vec![0i32; vrs.len()];
                     let st = self.timed(format!("{tag} fmi2GetInteger(all)"), |me| {
-                        me.insts[k].slave.get_integer(vrs, &mut iv) as c_int
+                        me.insts[k].instance.get_integer(vrs, &mut iv) as c_int
                     });
                     vals = iv.iter().map(|&x| f64::from(x)).collect();
                     st
@@ -756,7 +756,7 @@ impl<'a> World<'a> {
                 _ => {
                     let mut bv = vec![false; vrs.len()];
                     let st = self.timed(format!("{tag} fmi2GetBoolean(all)"), |me| {
-                        me.insts[k].slave.get_boolean(vrs, &mut bv) as c_int
+                        me.insts[k].instance.get_boolean(vrs, &mut bv) as c_int
                     });
                     vals = bv.iter().map(|&b| f64::from(u8::from(b))).collect();
                     st
@@ -875,7 +875,7 @@ impl<'a> World<'a> {
         };
         let tag = self.tag(k);
         let st = self.timed(format!("{tag} fmi2SetupExperiment(tol={tol:?}, start={start:e}, stop={stop:?})"), |me| {
-            me.insts[k].slave.setup_experiment(tol, start, stop) as c_int
+            me.insts[k].instance.setup_experiment(tol, start, stop) as c_int
         });
         let ok = legal(Group::Setup, m.fsm) && start.is_finite() && stop.is_none_or(|s| s.is_finite() && s >= start);
         self.check(Some(k), st, if ok { OK } else { ERROR }, "fmi2SetupExperiment");
@@ -889,7 +889,7 @@ impl<'a> World<'a> {
         let fsm = self.insts[k].m.fsm;
         let tag = self.tag(k);
         let st = self.timed(format!("{tag} fmi2EnterInitializationMode"), |me| {
-            me.insts[k].slave.enter_initialization_mode() as c_int
+            me.insts[k].instance.enter_initialization_mode() as c_int
         });
         self.check(Some(k), st, if legal(Group::Enter, fsm) { OK } else { ERROR }, "fmi2EnterInitializationMode");
         if st == 0 {
@@ -901,7 +901,7 @@ impl<'a> World<'a> {
         let fsm = self.insts[k].m.fsm;
         let tag = self.tag(k);
         let st = self.timed(format!("{tag} fmi2ExitInitializationMode"), |me| {
-            me.insts[k].slave.exit_initialization_mode() as c_int
+            me.insts[k].instance.exit_initialization_mode() as c_int
         });
         let ok = legal(Group::Exit, fsm);
         self.check(Some(k), st, if ok { OK | WARNING | ERROR } else { ERROR }, "fmi2ExitInitializationMode");
@@ -916,7 +916,7 @@ impl<'a> World<'a> {
     fn terminate(&mut self, k: usize) {
         let fsm = self.insts[k].m.fsm;
         let tag = self.tag(k);
-        let st = self.timed(format!("{tag} fmi2Terminate"), |me| me.insts[k].slave.terminate() as c_int);
+        let st = self.timed(format!("{tag} fmi2Terminate"), |me| me.insts[k].instance.terminate() as c_int);
         self.check(Some(k), st, if legal(Group::Terminate, fsm) { OK } else { ERROR }, "fmi2Terminate");
         if st == 0 {
             self.insts[k].m.fsm = Fsm::Terminated;
@@ -926,7 +926,7 @@ impl<'a> World<'a> {
     fn reset(&mut self, k: usize) {
         let fsm = self.insts[k].m.fsm;
         let tag = self.tag(k);
-        let st = self.timed(format!("{tag} fmi2Reset"), |me| me.insts[k].slave.reset() as c_int);
+        let st = self.timed(format!("{tag} fmi2Reset"), |me| me.insts[k].instance.reset() as c_int);
         self.check(Some(k), st, if legal(Group::Reset, fsm) { OK } else { ERROR }, "fmi2Reset");
         let table = self.def(self.insts[k].which).table;
         self.insts[k].m = Meta::fresh(table);
@@ -951,7 +951,7 @@ impl<'a> World<'a> {
             return;
         }
         let st = self.timed(format!("{tag} fmi2SetDebugLogging(on={on}, {cats:?})"), |me| {
-            me.insts[k].slave.set_debug_logging(on, &cats) as c_int
+            me.insts[k].instance.set_debug_logging(on, &cats) as c_int
         });
         let known = cats.iter().all(|c| CATS[..4].contains(c));
         let ok = known && legal(Group::DebugLogging, self.insts[k].m.fsm);
@@ -1006,9 +1006,9 @@ impl<'a> World<'a> {
             let mut iv = vec![0i32; vrs.len()];
             let mut bv = vec![false; vrs.len()];
             let st = self.timed(format!("{tag} {}(vr={vrs:?})", names[ty]), |me| match ty {
-                0 => me.insts[k].slave.get_real(&vrs, &mut vals) as c_int,
-                1 => me.insts[k].slave.get_integer(&vrs, &mut iv) as c_int,
-                _ => me.insts[k].slave.get_boolean(&vrs, &mut bv) as c_int,
+                0 => me.insts[k].instance.get_real(&vrs, &mut vals) as c_int,
+                1 => me.insts[k].instance.get_integer(&vrs, &mut iv) as c_int,
+                _ => me.insts[k].instance.get_boolean(&vrs, &mut bv) as c_int,
             });
             if st == 0 && m.certain {
                 for (j, &vr) in vrs.iter().enumerate() {
@@ -1118,7 +1118,7 @@ impl<'a> World<'a> {
         let shown: Vec<String> = values.iter().map(|v| format!("{v:e}")).collect();
         let f = def.f();
         let st = self.timed(format!("{tag} {}(vr={vrs:?}, value=[{}])", names[ty], shown.join(", ")), |me| {
-            let s = &mut me.insts[k].slave;
+            let s = &mut me.insts[k].instance;
             match ty {
                 0 => s.set_real(vrs, values) as c_int,
                 1 => s.set_integer(vrs, &values.iter().map(|&v| v as i32).collect::<Vec<_>>()) as c_int,
@@ -1189,7 +1189,7 @@ impl<'a> World<'a> {
         // SAFETY: plain values on a live component.
         let st = self.timed(what, |_| unsafe { f.do_step(c, t, h, no_prior) });
         if st == 3 && expected & OK != 0 && m.certain {
-            let lines = self.insts[k].slave.log().lines();
+            let lines = self.insts[k].instance.log().lines();
             let why = lines.iter().rev().find(|l| l.status == 3).map(|l| l.message.clone());
             self.note("step-computation-error", why.unwrap_or_else(|| "(logging off)".into()));
         }
@@ -1939,7 +1939,7 @@ impl<'a> World<'a> {
         for (slot, j) in [k, fresh].into_iter().enumerate() {
             let tag = self.tag(j);
             let st = self.timed(format!("{tag} fmi2SetupExperiment(start={start}) [reset check]"), |me| {
-                me.insts[j].slave.setup_experiment(None, start, None) as c_int
+                me.insts[j].instance.setup_experiment(None, start, None) as c_int
             });
             self.check(Some(j), st, OK, "fmi2SetupExperiment [reset check]");
             (self.insts[j].m.start, self.insts[j].m.time) = (start, start);
@@ -1966,7 +1966,7 @@ impl<'a> World<'a> {
             self.fail("after fmi2Reset the same calls gave other results than on a fresh instance");
         }
         let gone = self.insts.remove(fresh);
-        self.stale_comps.push((w, gone.slave.component() as usize));
+        self.stale_comps.push((w, gone.instance.component() as usize));
         drop(gone);
     }
 
@@ -1978,7 +1978,10 @@ impl<'a> World<'a> {
         let mut cands: Vec<(usize, &str)> = vec![(0, "NULL"), (0x1234_5678, "garbage"), (usize::MAX, "garbage")];
         cands.extend(self.stale_comps.iter().filter(|s| s.0 == w).map(|s| (s.1, "freed component")));
         cands.extend(
-            self.insts.iter().filter(|i| i.which != w).map(|i| (i.slave.component() as usize, "other FMU's component")),
+            self.insts
+                .iter()
+                .filter(|i| i.which != w)
+                .map(|i| (i.instance.component() as usize, "other FMU's component")),
         );
         cands.extend(self.held.iter().map(|h| (h.handle, "a state")));
         let (c, what) = pick(&mut self.rng, &cands);
@@ -2025,7 +2028,7 @@ impl<'a> World<'a> {
     fn replace_instance(&mut self, k: usize) {
         let w = self.insts[k].which;
         let inst = self.insts.remove(k);
-        let c = inst.slave.component() as usize;
+        let c = inst.instance.component() as usize;
         self.timed(format!("#{} fmi2FreeInstance", inst.id), |_| drop(inst));
         self.stale_comps.push((w, c));
         // the instance's FMU states are freed with it

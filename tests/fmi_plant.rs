@@ -967,11 +967,11 @@ fn fifty_instances_on_eight_threads_match_a_single_threaded_run_bit_for_bit() {
             .map(|chunk| {
                 let (fmu, vrs) = (&fmu, &vrs);
                 scope.spawn(move || {
-                    let mut slaves: Vec<(usize, Fmu2Instance)> =
+                    let mut instances: Vec<(usize, Fmu2Instance)> =
                         chunk.iter().map(|&i| (i, ready_named(fmu, &format!("mt{i}")))).collect();
                     let mut t = 0.0;
                     for _ in 0..MANY_STEPS {
-                        for (i, s) in &mut slaves {
+                        for (i, s) in &mut instances {
                             let (m, d) = instance_drive(*i, t);
                             inputs.set(s, m, d);
                             let st = s.do_step(t, H);
@@ -979,7 +979,7 @@ fn fifty_instances_on_eight_threads_match_a_single_threaded_run_bit_for_bit() {
                         }
                         t += H;
                     }
-                    slaves.into_iter().map(|(i, mut s)| (i, bits(&get_reals(&mut s, vrs)))).collect::<Vec<_>>()
+                    instances.into_iter().map(|(i, mut s)| (i, bits(&get_reals(&mut s, vrs)))).collect::<Vec<_>>()
                 })
             })
             .collect();

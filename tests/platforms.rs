@@ -4,7 +4,8 @@
 //! scenario under Wine on the win64 binaries, and the one cross-built for aarch64 runs it
 //! under qemu-aarch64 on the aarch64 FMU; both traces are identical, byte for byte, to the
 //! native linux64 run (the models take their elementary functions from the pure-Rust
-//! `libm` through `csifoc-math`, not from each platform's C library).
+//! `libm` through `csifoc-math`, not from each platform's C library); and on each of the
+//! three the importer's logger receives the FMUs' lines intact (`csifoc check-logger`).
 //!
 //! Needs what `bash tools/test.sh` prepares before `cargo test`: the FMUs of
 //! `cargo run --release -- build --platforms all`, the masters cross-built with
@@ -125,6 +126,35 @@ fn run_paper(launcher: &[&str], env: &[(&str, &str)], master: &Path, fmus: &Path
     ["trace.csv", "trace-baseline.csv"].map(|f| out.join("paper").join(f))
 }
 
+/// Run `csifoc check-logger --fmu-dir <fmus>` through a launcher: the FMUs' log lines
+/// reach the importer's logger, whose fixed-argument definition is handed over as the
+/// variadic `fmi2CallbackLogger` (the platform assumption of `src/fmi2-import/ffi.rs`).
+fn check_logger(launcher: &[&str], env: &[(&str, &str)], master: &Path, fmus: &Path) {
+    let mut cmd = match launcher.split_first() {
+        Some((l, rest)) => {
+            let mut c = Command::new(l);
+            c.args(rest).arg(master);
+            c
+        }
+        None => Command::new(master),
+    };
+    cmd.arg("check-logger").arg("--fmu-dir").arg(fmus).envs(env.iter().copied());
+    let res = cmd.output().unwrap_or_else(|e| panic!("cannot start {launcher:?} {}: {e}", master.display()));
+    let stdout = String::from_utf8_lossy(&res.stdout);
+    assert!(
+        res.status.success() && stdout.matches("the error intact").count() == 2,
+        "{launcher:?} {} check-logger failed ({}):\n{stdout}\n{}",
+        master.display(),
+        res.status,
+        String::from_utf8_lossy(&res.stderr)
+    );
+}
+
+#[test]
+fn the_importers_logger_receives_the_fmus_lines_natively() {
+    check_logger(&[], &[], Path::new(env!("CARGO_BIN_EXE_csifoc")), &packager::fmu_dir());
+}
+
 fn native() -> &'static [PathBuf; 2] {
     static NATIVE: OnceLock<[PathBuf; 2]> = OnceLock::new();
     NATIVE.get_or_init(|| {
@@ -175,6 +205,7 @@ fn the_paper_scenario_under_wine_on_the_win64_binaries_is_identical_to_the_nativ
     let prefix = need(&target().join("wine-prefix/system.reg"), "run `bash tools/wine-prefix.sh`");
     let prefix = prefix.parent().unwrap().to_str().unwrap().to_string();
     let env = [("WINEPREFIX", prefix.as_str()), ("WINEDEBUG", "-all"), ("WINEDLLOVERRIDES", "mscoree=;mshtml=")];
+    check_logger(&["wine"], &env, &exe, &packager::fmu_dir());
     let traces = run_paper(&["wine"], &env, &exe, &packager::fmu_dir(), &target().join("platforms/wine"));
     check_against_native("wine", traces);
 }
@@ -189,6 +220,7 @@ fn the_paper_scenario_under_qemu_on_the_aarch64_fmu_is_identical_to_the_native_r
         need(Path::new("/usr/aarch64-linux-gnu"), "run `bash tools/install-toolchains.sh` (libc6-arm64-cross)");
     let fmus = packager::fmu_dir().join(Platform::LinuxAarch64.separate_folder().unwrap());
     let launcher = ["qemu-aarch64", "-L", sysroot.to_str().unwrap()];
+    check_logger(&launcher, &[], &exe, &fmus);
     let traces = run_paper(&launcher, &[], &exe, &fmus, &target().join("platforms/qemu"));
     check_against_native("qemu-aarch64", traces);
 }

@@ -26,8 +26,10 @@
 //! passed like the fixed ones) and AAPCS64 (linux-aarch64; variadic arguments follow in
 //! the same registers or on the caller's stack). The FMUs' messages carry no conversions,
 //! so they pass no variadic arguments at all; a foreign FMU's printf arguments are
-//! ignored (the message is kept as its format string). `tests/platforms.rs` runs the
-//! master, with this logger, on each of the three platforms with logging on.
+//! ignored (the message is kept as its format string). `tests/platforms.rs` checks it on
+//! each of the three: `csifoc check-logger`, natively, under Wine (win64) and under qemu
+//! (linux-aarch64), instantiates both FMUs with logging on through this logger and
+//! checks their lines arrive intact.
 
 #![allow(unsafe_code)]
 

@@ -284,7 +284,7 @@ struct Event {
 struct Member<'a> {
     name: String,
     fmu: &'a Fmu,
-    slave: Fmu2Instance,
+    instance: Fmu2Instance,
 }
 
 /// A set of instantiated, connected FMUs.
@@ -295,7 +295,12 @@ pub struct CoSim<'a> {
 }
 
 fn call_err(m: &Member<'_>, call: &str, s: Status) -> FmuError {
-    FmuError::Call { instance: m.name.clone(), call: call.into(), status: s.name().into(), log: m.slave.log().text() }
+    FmuError::Call {
+        instance: m.name.clone(),
+        call: call.into(),
+        status: s.name().into(),
+        log: m.instance.log().text(),
+    }
 }
 
 fn check(m: &Member<'_>, call: &str, s: Status) -> Result<(), FmuError> {
@@ -326,8 +331,8 @@ impl<'a> CoSim<'a> {
         }
         let mut members = Vec::new();
         for (name, fmu) in instances {
-            let slave = fmu.instantiate(name, cfg.debug_log, cfg.debug_log)?;
-            members.push(Member { name: (*name).to_string(), fmu, slave });
+            let instance = fmu.instantiate(name, cfg.debug_log, cfg.debug_log)?;
+            members.push(Member { name: (*name).to_string(), fmu, instance });
         }
         Ok(CoSim { members, cfg, every_step: Vec::new() })
     }
@@ -378,19 +383,19 @@ impl<'a> CoSim<'a> {
                 for (v, &c) in b.reals.iter_mut().zip(&b.cols) {
                     *v = buf[c];
                 }
-                m.slave.set_real(&b.vrs, &b.reals)
+                m.instance.set_real(&b.vrs, &b.reals)
             }
             ScalarType::Integer => {
                 for (v, &c) in b.ints.iter_mut().zip(&b.cols) {
                     *v = buf[c] as i32;
                 }
-                m.slave.set_integer(&b.vrs, &b.ints)
+                m.instance.set_integer(&b.vrs, &b.ints)
             }
             ScalarType::Boolean => {
                 for (v, &c) in b.bools.iter_mut().zip(&b.cols) {
                     *v = buf[c] != 0.0;
                 }
-                m.slave.set_boolean(&b.vrs, &b.bools)
+                m.instance.set_boolean(&b.vrs, &b.bools)
             }
             ScalarType::String => Status::Error,
         };
@@ -405,21 +410,21 @@ impl<'a> CoSim<'a> {
         let m = &mut self.members[b.inst];
         let st = match b.ty {
             ScalarType::Real => {
-                let st = m.slave.get_real(&b.vrs, &mut b.reals);
+                let st = m.instance.get_real(&b.vrs, &mut b.reals);
                 for (v, &c) in b.reals.iter().zip(&b.cols) {
                     buf[c] = *v;
                 }
                 st
             }
             ScalarType::Integer => {
-                let st = m.slave.get_integer(&b.vrs, &mut b.ints);
+                let st = m.instance.get_integer(&b.vrs, &mut b.ints);
                 for (v, &c) in b.ints.iter().zip(&b.cols) {
                     buf[c] = f64::from(*v);
                 }
                 st
             }
             ScalarType::Boolean => {
-                let st = m.slave.get_boolean(&b.vrs, &mut b.bools);
+                let st = m.instance.get_boolean(&b.vrs, &mut b.bools);
                 for (v, &c) in b.bools.iter().zip(&b.cols) {
                     buf[c] = f64::from(u8::from(*v));
                 }
@@ -507,13 +512,13 @@ impl<'a> CoSim<'a> {
             self.write(b, v, || format!("start value {what}"))?;
         }
         for m in &mut self.members {
-            let s = m.slave.setup_experiment(None, cfg.start_time, Some(cfg.stop_time));
+            let s = m.instance.setup_experiment(None, cfg.start_time, Some(cfg.stop_time));
             check(m, "fmi2SetupExperiment", s)?;
-            let s = m.slave.enter_initialization_mode();
+            let s = m.instance.enter_initialization_mode();
             check(m, "fmi2EnterInitializationMode", s)?;
         }
         for m in &mut self.members {
-            let s = m.slave.exit_initialization_mode();
+            let s = m.instance.exit_initialization_mode();
             check(m, "fmi2ExitInitializationMode", s)?;
         }
 
@@ -552,7 +557,7 @@ impl<'a> CoSim<'a> {
                     }
                 }
                 let m = &mut self.members[i];
-                let s = m.slave.do_step(t, cfg.step);
+                let s = m.instance.do_step(t, cfg.step);
                 if s > Status::Warning {
                     return Err(call_err(m, &format!("fmi2DoStep(t = {t}, h = {})", cfg.step), s));
                 }
@@ -569,7 +574,7 @@ impl<'a> CoSim<'a> {
             }
         }
         for m in &mut self.members {
-            let s = m.slave.terminate();
+            let s = m.instance.terminate();
             check(m, "fmi2Terminate", s)?;
         }
         let [trace, every_step] = recorders.map(|r| r.trace);

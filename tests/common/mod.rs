@@ -65,8 +65,8 @@ pub fn instantiate(fmu: &Fmu, name: &str) -> Fmu2Instance {
 }
 
 /// Assert a call returned fmi2OK, showing the FMU's log otherwise.
-pub fn assert_ok(slave: &Fmu2Instance, status: Status, what: &str) {
-    assert_eq!(status, Status::Ok, "{what} returned {status:?}; the FMU logged:\n{}", slave.log().text());
+pub fn assert_ok(inst: &Fmu2Instance, status: Status, what: &str) {
+    assert_eq!(status, Status::Ok, "{what} returned {status:?}; the FMU logged:\n{}", inst.log().text());
 }
 
 /// Instantiate + fmi2SetupExperiment(start 0, stop [`STOP_TIME`]) + initialization: an
@@ -105,14 +105,14 @@ pub fn initialize(s: &mut Fmu2Instance) {
 }
 
 /// Whether any line the FMU logged so far contains `text`.
-pub fn log_contains(slave: &Fmu2Instance, text: &str) -> bool {
-    slave.log().lines().iter().any(|l| l.message.contains(text))
+pub fn log_contains(inst: &Fmu2Instance, text: &str) -> bool {
+    inst.log().lines().iter().any(|l| l.message.contains(text))
 }
 
 /// Assert `status` is fmi2Error and that a line logged since the last [`take_log`] (or
 /// `expect_error`) contains every one of `needles`; consumes those lines.
-pub fn expect_error(slave: &Fmu2Instance, status: Status, needles: &[&str], what: &str) {
-    let lines = slave.log().take();
+pub fn expect_error(inst: &Fmu2Instance, status: Status, needles: &[&str], what: &str) {
+    let lines = inst.log().take();
     assert_eq!(status, Status::Error, "{what}: expected fmi2Error, got {status:?}; log:\n{}", render(&lines));
     assert!(
         lines.iter().any(|l| needles.iter().all(|n| l.message.contains(n))),
@@ -122,8 +122,8 @@ pub fn expect_error(slave: &Fmu2Instance, status: Status, needles: &[&str], what
 }
 
 /// Drop the lines logged so far and return them.
-pub fn take_log(slave: &Fmu2Instance) -> Vec<LogLine> {
-    slave.log().take()
+pub fn take_log(inst: &Fmu2Instance) -> Vec<LogLine> {
+    inst.log().take()
 }
 
 /// Lines as text, for assertion messages.
@@ -145,33 +145,33 @@ pub fn output_vrs(fmu: &Fmu) -> Vec<u32> {
 }
 
 /// One real value.
-pub fn get_real(slave: &mut Fmu2Instance, vr: u32) -> f64 {
+pub fn get_real(inst: &mut Fmu2Instance, vr: u32) -> f64 {
     let mut v = [f64::NAN];
-    let st = slave.get_real(&[vr], &mut v);
-    assert_ok(slave, st, "fmi2GetReal");
+    let st = inst.get_real(&[vr], &mut v);
+    assert_ok(inst, st, "fmi2GetReal");
     v[0]
 }
 
 /// One integer value.
-pub fn get_integer(slave: &mut Fmu2Instance, vr: u32) -> i32 {
+pub fn get_integer(inst: &mut Fmu2Instance, vr: u32) -> i32 {
     let mut v = [i32::MIN];
-    let st = slave.get_integer(&[vr], &mut v);
-    assert_ok(slave, st, "fmi2GetInteger");
+    let st = inst.get_integer(&[vr], &mut v);
+    assert_ok(inst, st, "fmi2GetInteger");
     v[0]
 }
 
 /// Several real values.
-pub fn get_reals(slave: &mut Fmu2Instance, vrs: &[u32]) -> Vec<f64> {
+pub fn get_reals(inst: &mut Fmu2Instance, vrs: &[u32]) -> Vec<f64> {
     let mut v = vec![f64::NAN; vrs.len()];
-    let st = slave.get_real(vrs, &mut v);
-    assert_ok(slave, st, "fmi2GetReal");
+    let st = inst.get_real(vrs, &mut v);
+    assert_ok(inst, st, "fmi2GetReal");
     v
 }
 
 /// Set real values, asserting fmi2OK.
-pub fn set_reals(slave: &mut Fmu2Instance, vrs: &[u32], values: &[f64]) {
-    let st = slave.set_real(vrs, values);
-    assert_ok(slave, st, "fmi2SetReal");
+pub fn set_reals(inst: &mut Fmu2Instance, vrs: &[u32], values: &[f64]) {
+    let st = inst.set_real(vrs, values);
+    assert_ok(inst, st, "fmi2SetReal");
 }
 
 /// Value references of the plant's inputs.
@@ -196,8 +196,8 @@ impl Inputs {
     }
 
     /// Set the modulation vector and the duty.
-    pub fn set(&self, slave: &mut Fmu2Instance, m: [f64; 3], duty: f64) {
-        set_reals(slave, &[self.m[0], self.m[1], self.m[2], self.duty_dc], &[m[0], m[1], m[2], duty]);
+    pub fn set(&self, inst: &mut Fmu2Instance, m: [f64; 3], duty: f64) {
+        set_reals(inst, &[self.m[0], self.m[1], self.m[2], self.duty_dc], &[m[0], m[1], m[2], duty]);
     }
 }
 
@@ -209,10 +209,10 @@ pub fn rotating_m(t: f64, amp: f64, f_e: f64) -> [f64; 3] {
     [amp * a.cos(), amp * (a - 2.0 * PI / 3.0).cos(), amp * (a + 2.0 * PI / 3.0).cos()]
 }
 
-/// Step `n` times by `h` from `t`, calling `before(slave, t)` ahead of each step (to set
-/// inputs) and `after(slave, t_new)` after it; returns the time reached. Asserts fmi2OK.
+/// Step `n` times by `h` from `t`, calling `before(inst, t)` ahead of each step (to set
+/// inputs) and `after(inst, t_new)` after it; returns the time reached. Asserts fmi2OK.
 pub fn run(
-    slave: &mut Fmu2Instance,
+    inst: &mut Fmu2Instance,
     mut t: f64,
     h: f64,
     n: usize,
@@ -220,11 +220,11 @@ pub fn run(
     mut after: impl FnMut(&mut Fmu2Instance, f64),
 ) -> f64 {
     for _ in 0..n {
-        before(slave, t);
-        let st = slave.do_step(t, h);
-        assert_ok(slave, st, &format!("fmi2DoStep(t = {t}, h = {h})"));
+        before(inst, t);
+        let st = inst.do_step(t, h);
+        assert_ok(inst, st, &format!("fmi2DoStep(t = {t}, h = {h})"));
         t += h;
-        after(slave, t);
+        after(inst, t);
     }
     t
 }

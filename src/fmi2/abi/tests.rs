@@ -119,8 +119,9 @@ extern "C" fn test_logger(_env: *mut c_void, _name: Fmi2String, _status: c_int, 
 
 fn callbacks() -> Fmi2CallbackFunctions {
     let fixed: extern "C" fn(*mut c_void, Fmi2String, c_int, Fmi2String, Fmi2String) = test_logger;
-    // SAFETY: on the supported C calling conventions a callee with the fixed arguments
-    // may be called through the variadic type when no variadic arguments are passed.
+    // SAFETY: on the C calling conventions of the shipped platforms a callee with the fixed
+    // arguments may be called through the variadic type (the platform assumption stated in
+    // csifoc-fmi2-import's `ffi.rs`, checked on each platform by tests/platforms.rs).
     let logger: Fmi2CallbackLogger = unsafe { std::mem::transmute(fixed) };
     Fmi2CallbackFunctions {
         logger: Some(logger),
