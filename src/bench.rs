@@ -12,7 +12,8 @@
 //! 5. the cost of `fmi2Instantiate` (with its `fmi2FreeInstance`) and of an
 //!    initialization-mode `fmi2GetReal` of an output, for each FMU (µs per call);
 //! 6. heap allocations per communication step on the master side, from the counting
-//!    allocator this library installs ([`CountingAlloc`]): the difference between a run of the
+//!    allocator ([`CountingAlloc`]) the `csifoc` binary installs (src/main.rs; a library
+//!    never does: it would force it on every program linking it): the difference between a run of the
 //!    whole scenario and one of half its length, over the difference in steps (the FMUs are
 //!    separate libraries with their own allocator; `tests/no_alloc.rs` covers them).
 //!
@@ -23,8 +24,8 @@
 //! CPU time — on a shared machine other tenants only ever add time — with the median's
 //! beside it; wall time is what a user waits.
 //!
-//! Owns: the measurements, the table and the counting allocator. Must not be used by tests
-//! for timing assertions.
+//! Owns: the measurements and the table. Must not be used by tests for timing assertions,
+//! nor declare the global allocator (the program that runs the bench does).
 
 use std::fmt::Write as _;
 use std::path::Path;
@@ -32,7 +33,9 @@ use std::process::Command;
 use std::time::Instant;
 
 use crate::fmi2::Status;
-use crate::fmi2::abi::{CountingAlloc, counted_allocations};
+#[cfg(doc)]
+use crate::fmi2::abi::CountingAlloc;
+use crate::fmi2::abi::counted_allocations;
 use crate::master::Fmu;
 use crate::master::cosim::{CoSim, Trace, VarRef};
 use crate::master::fmu::ScalarType;
@@ -58,17 +61,19 @@ fn err<E: std::fmt::Display>(e: E) -> BenchError {
 
 // ------------------------------------------------------------------ counting allocator
 
-/// The global allocator of every program linking this library (the `csifoc` binary, its
-/// tests): the system allocator counting the allocations of each thread (one thread-local
-/// increment per allocation; the type lives in the FMI layer's `abi`, where `unsafe` is
-/// allowed).
-#[global_allocator]
-static GLOBAL: CountingAlloc = CountingAlloc;
-
-/// Heap allocations made by the calling thread so far (in this program's allocator: an
-/// FMU binary allocates with its own).
+/// Heap allocations made by the calling thread so far, counted by [`CountingAlloc`] when the
+/// program declares it as its `#[global_allocator]` (the `csifoc` binary and the tests that
+/// count do; 0 forever in a program that does not: see [`counting`]). An FMU binary
+/// allocates with its own allocator.
 pub fn thread_allocations() -> u64 {
     counted_allocations()
+}
+
+/// Whether this program counts allocations (its global allocator is [`CountingAlloc`]).
+pub fn counting() -> bool {
+    let before = counted_allocations();
+    drop(std::hint::black_box(Box::new(std::hint::black_box(1u64))));
+    counted_allocations() > before
 }
 
 // ------------------------------------------------------------------ clocks
@@ -313,9 +318,17 @@ fn closed_loop(
 
 /// Run every benchmark; returns the table.
 pub fn run() -> Result<String, BenchError> {
+    if !counting() {
+        return Err(BenchError(
+            "this program does not count allocations: the bench runs in the `csifoc` binary, whose global \
+             allocator is the counting one (`cargo run --release -- bench`)"
+                .into(),
+        ));
+    }
+    let root = packager::checkout("`csifoc bench` (it builds the FMUs and runs tools/bench_fmpy.py)").map_err(err)?;
     study::ensure_fmus().map_err(err)?;
-    let root = packager::repo_root();
-    let sc = Scenario::load(&root.join("scenarios/paper.toml")).map_err(err)?;
+    let paper = crate::shipped::find("paper").ok_or_else(|| BenchError("scenario paper is not shipped".into()))?;
+    let sc = paper.scenario().map_err(err)?;
     let span = sc.stop_time - sc.start_time;
     let steps = (span / sc.step).round() as usize;
     let fmu_dir = packager::fmu_dir();

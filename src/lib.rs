@@ -36,5 +36,6 @@ pub mod bench;
 pub mod master;
 pub mod metrics;
 pub mod packager;
+pub mod shipped;
 pub mod sim;
 pub mod study;

@@ -13,7 +13,14 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 use csifoc::master::scenario::Scenario;
-use csifoc::packager;
+use csifoc::packager::{self, PlatformChoice};
+use csifoc::shipped;
+
+/// The counting allocator (the system allocator counting each thread's allocations), for
+/// `csifoc bench`'s allocations per step. Declared here, in the program: a library that
+/// declares one forces it on every program linking it (tests/no_global_allocator.rs).
+#[global_allocator]
+static GLOBAL: csifoc::fmi2::abi::CountingAlloc = csifoc::fmi2::abi::CountingAlloc;
 
 #[derive(Parser)]
 #[command(name = "csifoc", version, about = "Sensorless FOC of CSI-fed PMSM pumps as FMI 2.0 Co-Simulation FMUs")]
@@ -24,29 +31,33 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Cmd {
-    /// Build every FMU into target/fmu/ (or --out DIR) for the given platforms.
+    /// Build every FMU into target/fmu/ (or --out DIR) for the given platforms (a checkout
+    /// command: run it inside a clone of the repository).
     Build {
         /// Output directory for the .fmu archives.
         #[arg(long)]
         out: Option<PathBuf>,
-        /// `host` (this machine, plain cargo), `all`, or a comma-separated list of linux64
-        /// (x86_64, glibc ≥ 2.17), win64 (Windows 10 and newer) and linux-aarch64 (aarch64,
+        /// Comma-separated: host (this machine, plain cargo), all (the three below), linux64
+        /// (x86_64, glibc ≥ 2.17), win64 (Windows 10 and newer), linux-aarch64 (aarch64,
         /// glibc ≥ 2.17, a separate FMU in <out>/linux-aarch64/). Every platform but host is
         /// linked with cargo-zigbuild: `bash tools/install-toolchains.sh` installs it.
-        #[arg(long, default_value = "host")]
-        platforms: String,
+        #[arg(long, value_enum, value_delimiter = ',', default_value = "host")]
+        platforms: Vec<PlatformChoice>,
     },
-    /// Run a scenario (default scenarios/paper.toml) through the Rust FMI master: builds stale
-    /// FMUs, checks the scenario against the FMUs' modelDescriptions, writes
-    /// target/run/<scenario>/ (trace.csv, metrics.json, figures) and prints the metrics table.
+    /// Run a scenario (default: the shipped paper) through the Rust FMI master: checks the
+    /// scenario against the FMUs' modelDescriptions, writes target/run/<scenario>/ (trace.csv,
+    /// metrics.json, figures) and prints the metrics table. Runs in any directory.
     Run {
-        /// Scenario file (TOML), or the name of a shipped one (`csifoc scenarios` lists them).
+        /// Scenario file (TOML), or the name of a shipped one (`csifoc scenarios` lists them;
+        /// they are compiled into the tool).
         scenario: Option<PathBuf>,
-        /// Output root (default target/run).
+        /// Output root (default: target/run of the checkout, or of the current directory
+        /// outside one).
         #[arg(long)]
         out: Option<PathBuf>,
-        /// Take the FMUs from this folder as they are, never building them (default: target/fmu,
-        /// rebuilt for this machine when older than the sources).
+        /// Take the FMUs from this folder as they are, never building them (default:
+        /// $CSIFOC_FMU_DIR as it is; else, inside a checkout, its target/fmu, rebuilt for this
+        /// machine by cargo when the sources changed).
         #[arg(long)]
         fmu_dir: Option<PathBuf>,
         /// Set a start value in every run, over the scenario's (repeatable), e.g.
@@ -57,7 +68,7 @@ enum Cmd {
         #[arg(long, short)]
         quiet: bool,
     },
-    /// List the shipped scenarios (scenarios/*.toml) with their descriptions.
+    /// List the shipped scenarios (scenarios/*.toml, compiled in) with their descriptions.
     Scenarios,
     /// Benchmark: controller ns per control cycle, plant and closed-loop real-time factors
     /// (Rust master, and fmpy when the test venv .venv exists).
@@ -69,7 +80,7 @@ enum Cmd {
         #[arg(long)]
         study: bool,
     },
-    /// Regenerate the golden files modelDescription/<id>.xml (or --check them).
+    /// Regenerate the golden files modelDescription/<id>.xml of the checkout (or --check them).
     ModelDescriptions {
         /// Only check that the golden files match; print a diff and exit non-zero if not.
         #[arg(long)]
@@ -89,7 +100,7 @@ enum Cmd {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result: Result<(), Box<dyn std::error::Error>> = match cli.command {
-        Cmd::Build { out, platforms } => packager::Platform::parse_list(&platforms)
+        Cmd::Build { out, platforms } => packager::Platform::resolve(&platforms)
             .and_then(|platforms| packager::build(&out.unwrap_or_else(packager::fmu_dir), &platforms))
             .map(|paths| {
                 for p in paths {
@@ -121,18 +132,11 @@ fn run(
     quiet: bool,
 ) -> Result<(), Box<dyn std::error::Error>> {
     use csifoc::study;
-    let path = scenario_path(scenario);
-    let mut sc = Scenario::load(&path)?;
+    let (mut sc, origin, text) = load_scenario(scenario)?;
     for s in set {
         sc.set_override(s)?;
     }
-    let fmu_dir = match fmu_dir {
-        Some(d) => d,
-        None => {
-            study::ensure_fmus()?;
-            packager::fmu_dir()
-        }
-    };
+    let fmu_dir = study::fmus_for_run(fmu_dir)?;
     // every name, where it is set and every value, before the first step
     sc.check_fmus(&fmu_dir)?;
     let out = out.unwrap_or_else(|| packager::target_dir().join("run")).join(&sc.name);
@@ -148,13 +152,12 @@ fn run(
         sc.stop_time,
     );
     if !quiet {
-        eprintln!("scenario {} ({}): runs {}", sc.name, path.display(), sc.run_names().join(", "));
+        eprintln!("scenario {} ({origin}): runs {}", sc.name, sc.run_names().join(", "));
         if let Some(t) = &sc.study {
             eprintln!(
                 "(its [study] table of {} runs is run by `python -m csifoc.study {}` (docs/studies.md); this is the \
                  nominal run)",
-                t.runs,
-                path.display()
+                t.runs, origin
             );
         }
     }
@@ -169,9 +172,7 @@ fn run(
             return Err(e.into());
         }
     };
-    let text = std::fs::read_to_string(&path).ok();
-    let source = text.as_deref().map(|t| (path.display().to_string(), t));
-    let files = study::write_outputs_with_source(&sc, source.as_ref().map(|(p, t)| (p.as_str(), *t)), &results, &out)?;
+    let files = study::write_outputs_with_source(&sc, Some((origin.as_str(), text.as_str())), &results, &out)?;
     println!("{}", study::table(&results, sc.stop_time - sc.start_time));
     println!("wrote {} files to {}", files.len(), out.display());
     if let Some(report) = files.iter().find(|f| f.file_name().is_some_and(|n| n == "report.html")) {
@@ -182,7 +183,7 @@ fn run(
 
 /// `bench --study`: tools/bench_study.py in the test venv, on the FMUs built for this machine.
 fn bench_study() -> Result<(), Box<dyn std::error::Error>> {
-    let root = packager::repo_root();
+    let root = packager::checkout("`csifoc bench --study` (it runs tools/bench_study.py of the checkout)")?;
     let python = root.join(".venv/bin/python");
     if !python.is_file() {
         return Err(
@@ -202,19 +203,24 @@ fn bench_study() -> Result<(), Box<dyn std::error::Error>> {
     Ok(())
 }
 
-/// The scenario file of `run`: the one given, or a shipped one by its name
-/// (`run speed-steps` is `run scenarios/speed-steps.toml` when there is no file
-/// `speed-steps`), by default `scenarios/paper.toml`.
-fn scenario_path(given: Option<PathBuf>) -> PathBuf {
-    let shipped = |name: &str| packager::repo_root().join("scenarios").join(format!("{name}.toml"));
-    match given {
-        None => shipped("paper"),
+/// The scenario of `run`, with where it comes from and its text: the file given, or a
+/// shipped one (compiled in) by its name — `run speed-steps` is the shipped
+/// `scenarios/speed-steps.toml` when there is no file `speed-steps` — by default `paper`.
+fn load_scenario(given: Option<PathBuf>) -> Result<(Scenario, String, String), Box<dyn std::error::Error>> {
+    let shipped = match &given {
+        None => shipped::find("paper"),
         Some(p) if !p.exists() && p.extension().is_none() && p.components().count() == 1 => {
-            let s = shipped(&p.to_string_lossy());
-            if s.is_file() { s } else { p }
+            shipped::find(&p.to_string_lossy())
         }
-        Some(p) => p,
+        Some(_) => None,
+    };
+    if let Some(s) = shipped {
+        return Ok((s.scenario()?, s.origin(), s.text.to_string()));
     }
+    let path = given.unwrap_or_else(|| PathBuf::from("paper"));
+    let sc = Scenario::load(&path)?;
+    let text = std::fs::read_to_string(&path).unwrap_or_default();
+    Ok((sc, path.display().to_string(), text))
 }
 
 /// How the progress of a run is shown on stderr.
@@ -304,27 +310,20 @@ impl Progress {
     }
 }
 
-/// `csifoc scenarios`: every scenarios/*.toml with its description and runs.
+/// `csifoc scenarios`: every shipped scenario (scenarios/*.toml, compiled in) with its
+/// description and runs.
 fn list_scenarios() -> Result<(), Box<dyn std::error::Error>> {
-    let root = packager::repo_root();
-    let dir = root.join("scenarios");
-    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
-        .map_err(|e| format!("{}: {e}", dir.display()))?
-        .flatten()
-        .map(|e| e.path())
-        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
-        .collect();
-    files.sort();
-    let shown: Vec<String> = files.iter().map(|p| p.strip_prefix(&root).unwrap_or(p).display().to_string()).collect();
-    let width = shown.iter().map(String::len).max().unwrap_or(0);
+    let all: Vec<shipped::Shipped> = shipped::all().collect();
+    let width = all.iter().map(|s| s.name.len()).max().unwrap_or(0);
     let mut bad = 0;
-    for (p, name) in files.iter().zip(&shown) {
-        match Scenario::load(p) {
-            Ok(s) => match &s.study {
+    for s in &all {
+        let name = s.name;
+        match s.scenario() {
+            Ok(sc) => match &sc.study {
                 Some(t) => {
-                    println!("{name:<width$}  {} (a study of {} runs: python -m csifoc.study)", s.description, t.runs)
+                    println!("{name:<width$}  {} (a study of {} runs: python -m csifoc.study)", sc.description, t.runs)
                 }
-                None => println!("{name:<width$}  {} (runs: {})", s.description, s.run_names().join(", ")),
+                None => println!("{name:<width$}  {} (runs: {})", sc.description, sc.run_names().join(", ")),
             },
             Err(e) => {
                 bad += 1;
@@ -333,11 +332,12 @@ fn list_scenarios() -> Result<(), Box<dyn std::error::Error>> {
         }
     }
     println!(
-        "run one with `cargo run --release -- run <file or name>`, a study with `python -m csifoc.study <file>`; the keys \
-         are in docs/scenarios.md and docs/studies.md"
+        "run one with `csifoc run <name or file>` (`cargo run --release -- run ...` in the checkout), a study with \
+         `python -m csifoc.study <file>`; the files are scenarios/<name>.toml of the repository, the keys are in \
+         docs/scenarios.md and docs/studies.md"
     );
     if bad > 0 {
-        return Err(format!("{bad} of the scenarios in {} cannot be used (see above)", dir.display()).into());
+        return Err(format!("{bad} of the shipped scenarios cannot be used (see above)").into());
     }
     Ok(())
 }
@@ -345,7 +345,8 @@ fn list_scenarios() -> Result<(), Box<dyn std::error::Error>> {
 /// `csifoc model-descriptions [--check]`; a check that fails prints the unified diff of
 /// each differing file on stderr before the error that names them.
 fn model_descriptions(check: bool) -> Result<(), Box<dyn std::error::Error>> {
-    match packager::golden_model_descriptions(!check) {
+    let root = packager::checkout("`csifoc model-descriptions` (the golden files are in the checkout)")?;
+    match packager::golden_model_descriptions(&root, !check) {
         Ok(paths) => {
             for p in paths {
                 println!("{} {}", if check { "matches" } else { "wrote" }, p.display());
@@ -353,9 +354,8 @@ fn model_descriptions(check: bool) -> Result<(), Box<dyn std::error::Error>> {
             Ok(())
         }
         Err(packager::PackError::GoldenDiffers(paths)) => {
-            let root = packager::repo_root();
             for spec in packager::fmus() {
-                let path = packager::golden_path(&spec);
+                let path = packager::golden_path(&root, &spec);
                 if !paths.contains(&path) {
                     continue;
                 }

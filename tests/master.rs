@@ -135,7 +135,7 @@ fn master_names_an_unknown_variable_before_running() {
 
 #[test]
 fn shipped_scenarios_load() {
-    let dir = packager::repo_root().join("scenarios");
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
     let mut names = Vec::new();
     for e in std::fs::read_dir(&dir).unwrap() {
         let p = e.unwrap().path();
@@ -153,7 +153,7 @@ fn shipped_scenarios_load() {
 /// R_c drifts +30 % from 6 s to 36 s (docs/demanding-plant.md).
 #[test]
 fn switched_scenario_through_the_master_reaches_the_paper_and_rides_through_the_r_c_drift() {
-    let sc = Scenario::load(&packager::repo_root().join("scenarios/switched.toml")).unwrap();
+    let sc = Scenario::load(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/switched.toml")).unwrap();
     let runs = study::run(&sc, &packager::fmu_dir(), &mut |_, _| {}).unwrap();
     println!("{}", study::table(&runs, sc.stop_time));
     let m = runs[0].metrics.expect("method metrics");
@@ -180,7 +180,7 @@ fn switched_scenario_through_the_master_reaches_the_paper_and_rides_through_the_
 
 #[test]
 fn paper_scenario_through_the_master_beats_the_paper_and_the_baseline() {
-    let sc = Scenario::load(&packager::repo_root().join("scenarios/paper.toml")).unwrap();
+    let sc = Scenario::load(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/paper.toml")).unwrap();
     let runs = study::run(&sc, &packager::fmu_dir(), &mut |_, _| {}).unwrap();
     println!("{}", study::table(&runs, sc.stop_time));
     let m = runs[0].metrics.expect("method metrics");
@@ -196,7 +196,8 @@ fn paper_scenario_through_the_master_beats_the_paper_and_the_baseline() {
 
 #[test]
 fn the_same_run_gives_the_same_trace() {
-    let mut sc = Scenario::load(&packager::repo_root().join("scenarios/paper.toml")).unwrap();
+    let mut sc =
+        Scenario::load(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/paper.toml")).unwrap();
     sc.variants.clear();
     sc.stop_time = 1.0;
     let a = study::run(&sc, &packager::fmu_dir(), &mut |_, _| {}).unwrap();

@@ -2,9 +2,10 @@
 //! `fmi2Set*` and `fmi2DoStep`, for both models, over the closed loop of scenario "paper"
 //! (Gauss–Seidel, controller first, h = Ts, 0 → 5 s, every mode of the startup).
 //!
-//! The counting allocator is the global allocator the `csifoc` library installs
-//! (`csifoc::fmi2::abi::CountingAlloc`, registered by `csifoc::bench`): it counts the
-//! allocations of each thread, so tests running in parallel do not disturb each other.
+//! The counting allocator (`csifoc::fmi2::abi::CountingAlloc`) is this test program's global
+//! allocator, declared below (no library declares one: tests/no_global_allocator.rs): it
+//! counts the allocations of each thread, so tests running in parallel do not disturb each
+//! other.
 //!
 //! - `models_in_process_...`: the two models behind the generic FMI layer
 //!   (`Instance<PlantModel>`, `Instance<ControllerModel>`) in this process, so the counter
@@ -27,6 +28,9 @@ use csifoc::fmi2::description::guid;
 use csifoc::fmi2::{Instance, LogSink, Model, Status, VarType};
 use csifoc::models::controller::ControllerModel;
 use csifoc::models::plant::PlantModel;
+
+#[global_allocator]
+static COUNTING: csifoc::fmi2::abi::CountingAlloc = csifoc::fmi2::abi::CountingAlloc;
 
 const H: f64 = 1e-4;
 const STEPS: usize = 50_000;

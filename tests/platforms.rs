@@ -81,7 +81,8 @@ fn every_binary_of_every_fmu_exports_the_34_functions_within_its_platform_floor(
 
 #[test]
 fn the_windows_def_file_lists_exactly_the_checked_exports() {
-    let text = std::fs::read_to_string(packager::repo_root().join("fmus/fmi2-cs.def")).unwrap();
+    let text =
+        std::fs::read_to_string(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("fmus/fmi2-cs.def")).unwrap();
     let listed: Vec<&str> = text.lines().map(str::trim).filter(|l| l.starts_with("fmi2")).collect();
     assert_eq!(listed, binary::FMI2_CS_EXPORTS.to_vec());
 }
@@ -103,7 +104,7 @@ fn read_trace(path: &Path) -> BTreeMap<String, Vec<f64>> {
 /// (none, wine, qemu-aarch64), returning the method's and the baseline's traces.
 fn run_paper(launcher: &[&str], env: &[(&str, &str)], master: &Path, fmus: &Path, out: &Path) -> [PathBuf; 2] {
     let _ = std::fs::remove_dir_all(out);
-    let scenario = packager::repo_root().join("scenarios/paper.toml");
+    let scenario = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/paper.toml");
     let mut cmd = match launcher.split_first() {
         Some((l, rest)) => {
             let mut c = Command::new(l);
@@ -113,7 +114,7 @@ fn run_paper(launcher: &[&str], env: &[(&str, &str)], master: &Path, fmus: &Path
         None => Command::new(master),
     };
     cmd.args(["run"]).arg(&scenario).arg("--fmu-dir").arg(fmus).arg("--out").arg(out);
-    cmd.current_dir(packager::repo_root()).envs(env.iter().copied());
+    cmd.current_dir(std::path::Path::new(env!("CARGO_MANIFEST_DIR"))).envs(env.iter().copied());
     let res = cmd.output().unwrap_or_else(|e| panic!("cannot start {launcher:?} {}: {e}", master.display()));
     assert!(
         res.status.success(),

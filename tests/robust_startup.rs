@@ -239,7 +239,7 @@ fn the_calibration_measures_the_offsets_and_the_noise_and_turns_the_estimator_on
 /// them) and checks each ends sensorless without a restart, within the given bounds;
 /// `achieved` (the figures of 22 Dec 2026) goes into the messages.
 fn run_failed_draws(folder: &str, count: usize, dn_t23_max: f64, angle_max: f64, achieved: &str) {
-    let dir = packager::repo_root().join("tests/data").join(folder);
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data").join(folder);
     let mut files: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().path()).collect();
     files.sort();
     assert_eq!(files.len(), count, "{files:?}");

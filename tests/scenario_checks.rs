@@ -230,7 +230,7 @@ fn a_missing_fmu_names_the_fmus_line_and_how_to_build_it() {
 
 #[test]
 fn every_shipped_scenario_passes_the_check_against_the_fmus() {
-    let dir = packager::repo_root().join("scenarios");
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
     for entry in std::fs::read_dir(&dir).unwrap() {
         let p = entry.unwrap().path();
         if p.extension().is_some_and(|x| x == "toml") {
@@ -245,13 +245,14 @@ fn scenarios_lists_every_shipped_scenario_with_its_description() {
     let o = csifoc(&["scenarios"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let out = String::from_utf8_lossy(&o.stdout);
-    let dir = packager::repo_root().join("scenarios");
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
     for entry in std::fs::read_dir(&dir).unwrap() {
         let p = entry.unwrap().path();
         if p.extension().is_some_and(|x| x == "toml") {
             let s = Scenario::load(&p).unwrap();
-            let file = format!("scenarios/{}", p.file_name().unwrap().to_string_lossy());
-            assert!(out.lines().any(|l| l.starts_with(&file) && l.contains(&s.description)), "{file}:\n{out}");
+            // listed by the name `run` takes (scenarios/<name>.toml is compiled in)
+            let name = format!("{} ", p.file_stem().unwrap().to_string_lossy());
+            assert!(out.lines().any(|l| l.starts_with(&name) && l.contains(&s.description)), "{name}:\n{out}");
         }
     }
 }
@@ -267,8 +268,11 @@ fn run_takes_a_shipped_scenario_by_its_name() {
 
 #[test]
 fn every_scenario_key_is_documented_with_its_default() {
-    let doc = std::fs::read_to_string(packager::repo_root().join("docs/scenarios.md")).unwrap();
-    let module = std::fs::read_to_string(packager::repo_root().join("src/master/scenario.rs")).unwrap();
+    let doc =
+        std::fs::read_to_string(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/scenarios.md")).unwrap();
+    let module =
+        std::fs::read_to_string(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("src/master/scenario.rs"))
+            .unwrap();
     let keys = [
         "name",
         "description",

@@ -15,7 +15,6 @@ use std::process::Command;
 
 use csifoc::master::scenario::{ScalarValue, Scenario};
 use csifoc::master::{Fmu, ModelDescription};
-use csifoc::packager;
 use csifoc::study::monte_carlo::{self, Execution, Record};
 
 /// The folder of the built FMUs (`CSIFOC_FMU_DIR`, else target/fmu/).
@@ -24,7 +23,10 @@ fn fmu_dir() -> PathBuf {
 }
 
 fn golden(id: &str) -> ModelDescription {
-    let text = std::fs::read_to_string(packager::repo_root().join(format!("modelDescription/{id}.xml"))).unwrap();
+    let text = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("modelDescription/{id}.xml")),
+    )
+    .unwrap();
     ModelDescription::parse(&text).unwrap()
 }
 
@@ -158,7 +160,9 @@ fn other_mistakes_of_the_table_name_their_line_and_key() {
 
 #[test]
 fn a_scenario_file_written_by_to_toml_reads_back_the_same() {
-    let text = std::fs::read_to_string(packager::repo_root().join("scenarios/monte-carlo.toml")).unwrap();
+    let text =
+        std::fs::read_to_string(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/monte-carlo.toml"))
+            .unwrap();
     let s = Scenario::parse(&text, "monte-carlo.toml").unwrap();
     let (c, p) = (golden("CsiFocController"), golden("CsiPmsmPlant"));
     let (st, d) = s.study_draws(&[("controller", &c), ("plant", &p)], Some(3)).unwrap();
@@ -175,7 +179,9 @@ fn a_scenario_file_written_by_to_toml_reads_back_the_same() {
 /// Run `n` draws of the shipped study in this process, as the workers do.
 fn run_shipped(n: usize) -> (Scenario, csifoc::master::study_table::Study, Vec<Vec<ScalarValue>>, Vec<Record>) {
     let dir = fmu_dir();
-    let text = std::fs::read_to_string(packager::repo_root().join("scenarios/monte-carlo.toml")).unwrap();
+    let text =
+        std::fs::read_to_string(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/monte-carlo.toml"))
+            .unwrap();
     let s = Scenario::parse(&text, "scenarios/monte-carlo.toml").unwrap();
     let opened: Vec<(String, Fmu)> = s.fmu_files(&dir).into_iter().map(|(i, p)| (i, Fmu::open(&p).unwrap())).collect();
     let refs: Vec<(String, &Fmu)> = opened.iter().map(|(n, f)| (n.clone(), f)).collect();
@@ -202,7 +208,9 @@ fn results_do_not_depend_on_the_order_of_the_records_and_the_worst_run_reproduce
     let archives = s.fmu_files(&fmu_dir());
     let tmp = tempfile::tempdir().unwrap();
     let (a, b) = (tmp.path().join("a"), tmp.path().join("b"));
-    let text = std::fs::read_to_string(packager::repo_root().join("scenarios/monte-carlo.toml")).unwrap();
+    let text =
+        std::fs::read_to_string(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/monte-carlo.toml"))
+            .unwrap();
     let plan = monte_carlo::Plan { scenario: &s, text: &text, study: &st, draws: &d, models: &md, archives: &archives };
     let exec = Execution { scheduler: "test".into(), workers: 1, wall_s: 1.0 };
     monte_carlo::write_results(&plan, &records, &exec, &a).unwrap();
@@ -264,7 +272,9 @@ fn the_study_report_is_one_self_contained_page_whose_figures_a_browser_shows() {
     let owned = models(&s);
     let md: Vec<(&str, &ModelDescription)> = owned.iter().map(|(n, m)| (n.as_str(), m)).collect();
     let archives = s.fmu_files(&fmu_dir());
-    let text = std::fs::read_to_string(packager::repo_root().join("scenarios/monte-carlo.toml")).unwrap();
+    let text =
+        std::fs::read_to_string(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/monte-carlo.toml"))
+            .unwrap();
     let plan = monte_carlo::Plan { scenario: &s, text: &text, study: &st, draws: &d, models: &md, archives: &archives };
     let tmp = tempfile::tempdir().unwrap();
     let exec = Execution { scheduler: "local".into(), workers: 2, wall_s: 0.5 };

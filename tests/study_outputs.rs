@@ -43,7 +43,7 @@ fn run_scenario(scenario: Scenario) -> Study {
 }
 
 fn shipped(name: &str) -> Scenario {
-    Scenario::load(&packager::repo_root().join(format!("scenarios/{name}.toml"))).unwrap()
+    Scenario::load(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("scenarios/{name}.toml"))).unwrap()
 }
 
 fn paper() -> &'static Study {
@@ -235,7 +235,8 @@ fn the_report_is_one_self_contained_page_with_figures_metrics_scenario_and_prove
         assert!(html.contains(guid), "GUID {guid} missing");
     }
     // the file's text itself, comments included
-    let text = std::fs::read_to_string(packager::repo_root().join("scenarios/paper.toml")).unwrap();
+    let text =
+        std::fs::read_to_string(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/paper.toml")).unwrap();
     let comment = text.lines().find(|l| l.starts_with('#')).expect("paper.toml opens with a comment");
     assert!(html.contains(&comment.replace('"', "&quot;").replace('\'', "&#39;")), "scenario text missing");
     assert!(html.contains("<p>scenarios/paper.toml</p>"), "the scenario file is not named");

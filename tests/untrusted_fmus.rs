@@ -126,7 +126,8 @@ fn a_model_description_with_entities_deep_nesting_or_huge_size_is_refused() {
 fn a_binary_that_does_not_export_the_fmi_functions_is_refused_by_name() {
     let tmp = tempfile::tempdir().unwrap();
     let (bin, _) = shipped_binary();
-    let md = std::fs::read(packager::repo_root().join("modelDescription/CsiPmsmPlant.xml")).unwrap();
+    let md = std::fs::read(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("modelDescription/CsiPmsmPlant.xml"))
+        .unwrap();
     // any real shared library of the platform that is not an FMU: the C math library
     let not_fmu = std::fs::read(if cfg!(target_os = "windows") {
         "C:/Windows/System32/kernel32.dll"

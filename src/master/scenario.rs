@@ -1083,7 +1083,7 @@ value = 600
 
     fn golden(id: &str) -> ModelDescription {
         let text =
-            std::fs::read_to_string(crate::packager::repo_root().join(format!("modelDescription/{id}.xml"))).unwrap();
+            std::fs::read_to_string(format!("{}/modelDescription/{id}.xml", env!("CARGO_MANIFEST_DIR"))).unwrap();
         ModelDescription::parse(&text).unwrap()
     }
 

@@ -21,7 +21,7 @@ use crate::fmi2::description::{GENERATION_TOOL, guid, model_description, real_te
 use crate::fmi2::{LogCategory, Model, ModelInfo, VarDecl, VarType};
 use crate::models::controller::ControllerModel;
 use crate::models::plant::PlantModel;
-pub use platform::Platform;
+pub use platform::{Platform, PlatformChoice};
 
 /// One FMU this project ships.
 #[derive(Clone, Copy)]
@@ -47,20 +47,48 @@ pub fn fmus() -> Vec<FmuSpec> {
     vec![spec::<PlantModel>("csi-pmsm-plant-fmu"), spec::<ControllerModel>("csi-foc-controller-fmu")]
 }
 
-/// The repository root (where Cargo.toml is).
-pub fn repo_root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+/// The csifoc checkout the current directory is in: the nearest folder, from the current
+/// directory upward, whose `Cargo.toml` is this project's workspace manifest (a
+/// `[workspace]` with the package `csifoc`). Building FMUs and the golden modelDescriptions
+/// need it (`what` names the command in the error); running a scenario does not.
+pub fn checkout(what: &'static str) -> Result<PathBuf, PackError> {
+    let cwd = std::env::current_dir().map_err(|e| PackError::Io(PathBuf::from("."), e))?;
+    checkout_above(&cwd).ok_or(PackError::NoCheckout { what, from: cwd })
 }
 
-/// The cargo target directory.
+/// The csifoc checkout `dir` is in, if any (see [`checkout`]).
+pub fn checkout_above(dir: &Path) -> Option<PathBuf> {
+    dir.ancestors().find(|d| is_checkout(d)).map(Path::to_path_buf)
+}
+
+fn is_checkout(dir: &Path) -> bool {
+    let Ok(text) = fs::read_to_string(dir.join("Cargo.toml")) else { return false };
+    let Ok(t) = toml::from_str::<toml::Table>(&text) else { return false };
+    t.contains_key("workspace")
+        && t.get("package").and_then(|p| p.get("name")).and_then(toml::Value::as_str) == Some("csifoc")
+}
+
+/// The cargo target directory: `$CARGO_TARGET_DIR`, else `target/` of the checkout the
+/// current directory is in, else `target/` of the current directory.
 pub fn target_dir() -> PathBuf {
-    std::env::var_os("CARGO_TARGET_DIR").map(PathBuf::from).unwrap_or_else(|| repo_root().join("target"))
+    if let Some(d) = std::env::var_os("CARGO_TARGET_DIR") {
+        return PathBuf::from(d);
+    }
+    match std::env::current_dir().ok().and_then(|d| checkout_above(&d)) {
+        Some(root) => root.join("target"),
+        None => PathBuf::from("target"),
+    }
 }
 
-/// Where `build` writes the archives.
+/// Where `build` writes the archives: `fmu/` of [`target_dir`].
 pub fn fmu_dir() -> PathBuf {
     target_dir().join("fmu")
 }
+
+/// The FMU documentation page's template and the licence every archive carries, compiled
+/// in (`fmu-template/documentation/`).
+const DOC_TEMPLATE: &str = include_str!("../../fmu-template/documentation/index.html");
+const LICENCE: &[u8] = include_bytes!("../../fmu-template/documentation/LICENSE.txt");
 
 /// Errors of the packager, each saying what to do.
 #[derive(Debug)]
@@ -81,6 +109,13 @@ pub enum PackError {
     Toolchain(String),
     /// A built binary is not what its platform needs.
     Binary(PathBuf, String),
+    /// A checkout command (`what`) was run outside a csifoc checkout.
+    NoCheckout {
+        /// The command.
+        what: &'static str,
+        /// The folder the search started in (the current directory).
+        from: PathBuf,
+    },
 }
 
 impl std::fmt::Display for PackError {
@@ -92,6 +127,13 @@ impl std::fmt::Display for PackError {
             PackError::Zip(m) => write!(f, "writing the FMU archive failed: {m}"),
             PackError::Platform(m) | PackError::Toolchain(m) => f.write_str(m),
             PackError::Binary(p, m) => write!(f, "{} {m}", p.display()),
+            PackError::NoCheckout { what, from } => write!(
+                f,
+                "{what} needs a csifoc checkout (the sources, with the workspace Cargo.toml), and there is none in {} \
+                 or a folder above it: run it inside a clone of the repository; to run a scenario anywhere, give \
+                 FMUs built there with `--fmu-dir DIR` or CSIFOC_FMU_DIR=DIR",
+                from.display()
+            ),
             PackError::GoldenDiffers(p) => write!(
                 f,
                 "the checked-in modelDescription differs from the generated one for {}; review the interface change \
@@ -192,23 +234,18 @@ pub fn parameter_csv(spec: &FmuSpec) -> Result<String, PackError> {
     Ok(String::from_utf8(bytes).expect("csv of UTF-8 strings"))
 }
 
-/// Write one FMU archive holding the given binaries (each checked against its platform).
-/// Entries are sorted, timestamps fixed to 1980-01-01 and permissions fixed, so identical
-/// inputs give byte-identical archives.
-pub fn write_archive(spec: &FmuSpec, binaries: &[(Platform, PathBuf)], out: &Path) -> Result<(), PackError> {
-    let root = repo_root().join("fmu-template");
-    let template_path = root.join("documentation/index.html");
-    let template = io(&template_path, fs::read_to_string(&template_path))?;
-    let licence_path = root.join("documentation/LICENSE.txt");
-    let licence = io(&licence_path, fs::read(&licence_path))?;
+/// One FMU archive holding the given binaries (each checked against its platform), as
+/// bytes. Entries are sorted, timestamps fixed to 1980-01-01 and permissions fixed, so
+/// identical inputs give byte-identical archives.
+pub fn archive(spec: &FmuSpec, binaries: &[(Platform, PathBuf)]) -> Result<Vec<u8>, PackError> {
     let md = (spec.description)().map_err(PackError::Description)?;
     let id = spec.info.model_identifier;
     let platforms: Vec<Platform> = binaries.iter().map(|(p, _)| *p).collect();
 
     let mut entries: Vec<(String, Vec<u8>)> = vec![
         ("modelDescription.xml".into(), md.into_bytes()),
-        ("documentation/index.html".into(), documentation(spec, &template, &platforms).into_bytes()),
-        ("documentation/LICENSE.txt".into(), licence),
+        ("documentation/index.html".into(), documentation(spec, DOC_TEMPLATE, &platforms).into_bytes()),
+        ("documentation/LICENSE.txt".into(), LICENCE.to_vec()),
         ("resources/parameters.csv".into(), parameter_csv(spec)?.into_bytes()),
     ];
     for (platform, library) in binaries {
@@ -221,12 +258,7 @@ pub fn write_archive(spec: &FmuSpec, binaries: &[(Platform, PathBuf)], out: &Pat
         return Err(PackError::Platform(format!("two binaries for {} in one archive", dup[0].0)));
     }
 
-    if let Some(dir) = out.parent() {
-        io(dir, fs::create_dir_all(dir))?;
-    }
-    let tmp = out.with_extension("fmu.tmp");
-    let file = io(&tmp, fs::File::create(&tmp))?;
-    let mut zip = ZipWriter::new(file);
+    let mut zip = ZipWriter::new(std::io::Cursor::new(Vec::new()));
     let zerr = |e: zip::result::ZipError| PackError::Zip(e.to_string());
     let opts = SimpleFileOptions::default()
         .compression_method(CompressionMethod::Deflated)
@@ -234,11 +266,24 @@ pub fn write_archive(spec: &FmuSpec, binaries: &[(Platform, PathBuf)], out: &Pat
         .unix_permissions(0o644);
     for (name, data) in &entries {
         zip.start_file(name.as_str(), opts).map_err(zerr)?;
-        io(&tmp, zip.write_all(data))?;
+        zip.write_all(data).map_err(|e| PackError::Zip(e.to_string()))?;
     }
-    zip.finish().map_err(zerr)?;
-    io(out, fs::rename(&tmp, out))?;
-    Ok(())
+    Ok(zip.finish().map_err(zerr)?.into_inner())
+}
+
+/// Write one FMU archive ([`archive`]) to `out`, through a temporary file renamed over it.
+pub fn write_archive(spec: &FmuSpec, binaries: &[(Platform, PathBuf)], out: &Path) -> Result<(), PackError> {
+    let bytes = archive(spec, binaries)?;
+    write_file(out, &bytes)
+}
+
+fn write_file(out: &Path, bytes: &[u8]) -> Result<(), PackError> {
+    if let Some(dir) = out.parent() {
+        io(dir, fs::create_dir_all(dir))?;
+    }
+    let tmp = out.with_extension("fmu.tmp");
+    io(&tmp, fs::write(&tmp, bytes))?;
+    io(out, fs::rename(&tmp, out))
 }
 
 /// The archives one build writes, each with the platforms it carries: the platforms that
@@ -259,12 +304,13 @@ pub fn archive_plan(out_dir: &Path, platforms: &[Platform]) -> Vec<(PathBuf, Vec
     plan
 }
 
-/// Build every FMU for the given platforms into `out_dir` (default `target/fmu/`);
-/// returns the archive paths.
+/// Build every FMU for the given platforms into `out_dir` (default `target/fmu/`) from the
+/// checkout the current directory is in, writing every archive; returns the archive paths.
 pub fn build(out_dir: &Path, platforms: &[Platform]) -> Result<Vec<PathBuf>, PackError> {
+    let root = checkout("building the FMUs (`csifoc build`)")?;
     let specs = fmus();
     let packages: Vec<&str> = specs.iter().map(|s| s.package).collect();
-    platform::cargo_build(&packages, platforms)?;
+    platform::cargo_build(&root, &packages, platforms)?;
     let mut written = Vec::new();
     for (dir, ps) in archive_plan(out_dir, platforms) {
         for s in &specs {
@@ -283,19 +329,51 @@ pub fn build_host(out_dir: &Path) -> Result<Vec<PathBuf>, PackError> {
     build(out_dir, &[Platform::Host])
 }
 
-/// Path of a model's golden modelDescription.
-pub fn golden_path(spec: &FmuSpec) -> PathBuf {
-    repo_root().join("modelDescription").join(format!("{}.xml", spec.info.model_identifier))
+/// Bring the archives for this machine in `out_dir` up to date, as `csifoc run` does in a
+/// checkout: cargo builds the FMU crates (a no-op when nothing changed: cargo decides what
+/// is stale), and an archive is rewritten only when it is missing, older than its binary,
+/// or different from what the packager writes now (a changed template or description).
+/// Returns the archives rewritten.
+pub fn update_host(out_dir: &Path) -> Result<Vec<PathBuf>, PackError> {
+    let root = checkout("building the FMUs")?;
+    let specs = fmus();
+    let archive_of = |s: &FmuSpec| out_dir.join(format!("{}.fmu", s.info.model_identifier));
+    if specs.iter().any(|s| !archive_of(s).is_file()) {
+        eprintln!("building the FMUs into {} ...", out_dir.display());
+    }
+    let packages: Vec<&str> = specs.iter().map(|s| s.package).collect();
+    platform::cargo_build(&root, &packages, &[Platform::Host])?;
+    let modified = |p: &Path| fs::metadata(p).and_then(|m| m.modified()).ok();
+    let mut written = Vec::new();
+    for s in &specs {
+        let out = archive_of(s);
+        let library = Platform::Host.built_library(s.info.model_identifier);
+        let bytes = archive(s, &[(Platform::Host, library.clone())])?;
+        let older = match (modified(&out), modified(&library)) {
+            (Some(a), Some(l)) => a < l,
+            _ => true,
+        };
+        if older || fs::read(&out).ok().as_deref() != Some(bytes.as_slice()) {
+            write_file(&out, &bytes)?;
+            written.push(out);
+        }
+    }
+    Ok(written)
 }
 
-/// Write the golden modelDescription files (`update`), or check them against the
-/// generated text (returns the ones that differ as an error).
-pub fn golden_model_descriptions(update: bool) -> Result<Vec<PathBuf>, PackError> {
+/// Path of a model's golden modelDescription in the checkout `root`.
+pub fn golden_path(root: &Path, spec: &FmuSpec) -> PathBuf {
+    root.join("modelDescription").join(format!("{}.xml", spec.info.model_identifier))
+}
+
+/// Write the golden modelDescription files of the checkout `root` (`update`), or check them
+/// against the generated text (returns the ones that differ as an error).
+pub fn golden_model_descriptions(root: &Path, update: bool) -> Result<Vec<PathBuf>, PackError> {
     let mut differ = Vec::new();
     let mut paths = Vec::new();
     for s in fmus() {
         let md = (s.description)().map_err(PackError::Description)?;
-        let path = golden_path(&s);
+        let path = golden_path(root, &s);
         if update {
             if let Some(d) = path.parent() {
                 io(d, fs::create_dir_all(d))?;
@@ -315,16 +393,15 @@ mod tests {
 
     #[test]
     fn golden_model_descriptions_match_the_generated_ones() {
-        if let Err(e) = golden_model_descriptions(false) {
+        if let Err(e) = golden_model_descriptions(Path::new(env!("CARGO_MANIFEST_DIR")), false) {
             panic!("{e}");
         }
     }
 
     #[test]
     fn documentation_lists_every_variable_of_the_table() {
-        let template = fs::read_to_string(repo_root().join("fmu-template/documentation/index.html")).unwrap();
         for s in fmus() {
-            let html = documentation(&s, &template, &Platform::ALL);
+            let html = documentation(&s, DOC_TEMPLATE, &Platform::ALL);
             assert!(!html.contains("{{"), "unfilled placeholder");
             for v in s.table {
                 assert!(html.contains(&format!("<code>{}</code>", v.name)), "{} missing", v.name);

@@ -9,7 +9,7 @@ use std::ffi::OsString;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use super::{PackError, repo_root, target_dir};
+use super::{PackError, target_dir};
 
 /// The oldest glibc the Linux binaries may need (RHEL/CentOS 7, Ubuntu 14.04 and newer).
 pub const GLIBC_FLOOR: (u32, u32) = (2, 17);
@@ -43,27 +43,26 @@ impl Platform {
         }
     }
 
-    /// Parse `--platforms`: `all`, `host`, or a comma-separated list of names.
-    pub fn parse_list(text: &str) -> Result<Vec<Platform>, PackError> {
+    /// The platforms `--platforms` names (`all` is every cross platform), each once, sorted;
+    /// refuses `host` together with the cross platform whose folder it fills.
+    pub fn resolve(choices: &[PlatformChoice]) -> Result<Vec<Platform>, PackError> {
         let mut out = Vec::new();
-        for word in text.split(',').map(str::trim) {
-            let add: Vec<Platform> = match word {
-                "all" => Platform::ALL.to_vec(),
-                _ => match Platform::ALL.iter().chain([&Platform::Host]).find(|p| p.name() == word) {
-                    Some(&p) => vec![p],
-                    None => {
-                        return Err(PackError::Platform(format!(
-                            "unknown platform \"{word}\" in --platforms; use all, host or a comma-separated list of {}",
-                            Platform::ALL.map(Platform::name).join(", ")
-                        )));
-                    }
-                },
+        for c in choices {
+            let add: Vec<Platform> = match c {
+                PlatformChoice::All => Platform::ALL.to_vec(),
+                PlatformChoice::Host => vec![Platform::Host],
+                PlatformChoice::Linux64 => vec![Platform::Linux64],
+                PlatformChoice::Win64 => vec![Platform::Win64],
+                PlatformChoice::LinuxAarch64 => vec![Platform::LinuxAarch64],
             };
             for p in add {
                 if !out.contains(&p) {
                     out.push(p);
                 }
             }
+        }
+        if out.is_empty() {
+            return Err(PackError::Platform("--platforms names no platform; use host, all or a list of them".into()));
         }
         if out.contains(&Platform::Host) && out.contains(&Platform::host_equivalent()) {
             return Err(PackError::Platform(format!(
@@ -187,6 +186,22 @@ impl Platform {
     }
 }
 
+/// A value of `build --platforms` (comma-separated; clap refuses any other word and lists
+/// these).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum PlatformChoice {
+    /// This machine, plain cargo, linked against the local C library.
+    Host,
+    /// Every cross platform: linux64, win64 and linux-aarch64.
+    All,
+    /// x86_64 Linux, glibc ≥ 2.17.
+    Linux64,
+    /// x86_64 Windows 10 and newer.
+    Win64,
+    /// aarch64 Linux, glibc ≥ 2.17, a separate FMU in <out>/linux-aarch64/.
+    LinuxAarch64,
+}
+
 /// What a binary of a platform must look like.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum BinaryKind {
@@ -201,13 +216,13 @@ pub enum BinaryKind {
     Pe,
 }
 
-/// The `cargo-zigbuild` to use: `$CSIFOC_ZIGBUILD`, else the one in the project's `.venv`,
+/// The `cargo-zigbuild` to use: `$CSIFOC_ZIGBUILD`, else the one in the checkout's `.venv`,
 /// else one on `PATH`.
-fn zigbuild() -> Option<PathBuf> {
+fn zigbuild(root: &Path) -> Option<PathBuf> {
     if let Some(p) = std::env::var_os("CSIFOC_ZIGBUILD") {
         return Some(PathBuf::from(p));
     }
-    let venv = repo_root().join(".venv/bin/cargo-zigbuild");
+    let venv = root.join(".venv/bin/cargo-zigbuild");
     if venv.is_file() {
         return Some(venv);
     }
@@ -225,7 +240,7 @@ const INSTALL_HINT: &str = "bash tools/install-toolchains.sh";
 
 /// Check that every toolchain the cross platforms need is installed; the error names the
 /// platform and the command that installs what is missing.
-pub fn check_toolchains(platforms: &[Platform]) -> Result<Option<PathBuf>, PackError> {
+pub fn check_toolchains(root: &Path, platforms: &[Platform]) -> Result<Option<PathBuf>, PackError> {
     let cross: Vec<Platform> = platforms.iter().copied().filter(|p| *p != Platform::Host).collect();
     if cross.is_empty() {
         return Ok(None);
@@ -243,7 +258,7 @@ pub fn check_toolchains(platforms: &[Platform]) -> Result<Option<PathBuf>, PackE
             }
         }
     }
-    let Some(zb) = zigbuild() else {
+    let Some(zb) = zigbuild(root) else {
         return Err(PackError::Toolchain(format!(
             "platform {} is linked with cargo-zigbuild and zig, which are not installed: run `{INSTALL_HINT}` \
              (it puts the pinned ziglang and cargo-zigbuild into .venv)",
@@ -256,14 +271,15 @@ pub fn check_toolchains(platforms: &[Platform]) -> Result<Option<PathBuf>, PackE
 /// The cargo profile of the FMU binaries (Cargo.toml: release with fat LTO).
 pub const FMU_PROFILE: &str = "fmu-release";
 
-/// Build the given cargo packages for the given platforms with [`FMU_PROFILE`]: the host
-/// with plain cargo, every other platform in one `cargo zigbuild` call.
-pub fn cargo_build(packages: &[&str], platforms: &[Platform]) -> Result<(), PackError> {
-    let zb = check_toolchains(platforms)?;
+/// Build the given cargo packages of the checkout `root` for the given platforms with
+/// [`FMU_PROFILE`]: the host with plain cargo, every other platform in one `cargo zigbuild`
+/// call.
+pub fn cargo_build(root: &Path, packages: &[&str], platforms: &[Platform]) -> Result<(), PackError> {
+    let zb = check_toolchains(root, platforms)?;
     let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
     if platforms.contains(&Platform::Host) {
         let mut cmd = Command::new(&cargo);
-        cmd.current_dir(repo_root()).args(["build", "--profile", FMU_PROFILE, "--quiet"]);
+        cmd.current_dir(root).args(["build", "--profile", FMU_PROFILE, "--quiet"]);
         for p in packages {
             cmd.args(["-p", p]);
         }
@@ -271,7 +287,7 @@ pub fn cargo_build(packages: &[&str], platforms: &[Platform]) -> Result<(), Pack
     }
     if let Some(zb) = zb {
         let mut cmd = Command::new(&zb);
-        cmd.current_dir(repo_root()).args(["zigbuild", "--profile", FMU_PROFILE, "--quiet"]);
+        cmd.current_dir(root).args(["zigbuild", "--profile", FMU_PROFILE, "--quiet"]);
         for p in packages {
             cmd.args(["-p", p]);
         }
@@ -309,18 +325,30 @@ mod tests {
     use super::*;
 
     #[test]
-    fn platform_lists_parse_all_host_and_names() {
-        assert_eq!(Platform::parse_list("all").unwrap(), Platform::ALL.to_vec());
-        assert_eq!(Platform::parse_list("win64,linux64").unwrap(), vec![Platform::Linux64, Platform::Win64]);
-        assert_eq!(Platform::parse_list("host").unwrap(), vec![Platform::Host]);
+    fn platform_lists_resolve_all_host_and_names() {
+        use PlatformChoice as C;
+        assert_eq!(Platform::resolve(&[C::All]).unwrap(), Platform::ALL.to_vec());
+        assert_eq!(Platform::resolve(&[C::Win64, C::Linux64]).unwrap(), vec![Platform::Linux64, Platform::Win64]);
+        assert_eq!(Platform::resolve(&[C::Host]).unwrap(), vec![Platform::Host]);
+        assert_eq!(Platform::resolve(&[C::All, C::Win64]).unwrap(), Platform::ALL.to_vec());
     }
 
     #[test]
-    fn a_bad_platform_name_is_refused_with_the_valid_names() {
-        let e = Platform::parse_list("linux64,win32").unwrap_err().to_string();
-        assert!(e.contains("\"win32\"") && e.contains("linux64, win64, linux-aarch64"), "{e}");
-        let e = Platform::parse_list("host,linux64").unwrap_err().to_string();
+    fn host_with_the_platform_of_its_folder_is_refused() {
+        let e = Platform::resolve(&[PlatformChoice::Host, PlatformChoice::All]).unwrap_err().to_string();
         assert!(e.contains("same folder"), "{e}");
+    }
+
+    #[test]
+    fn the_command_line_names_are_the_platform_names() {
+        use clap::ValueEnum as _;
+        for c in PlatformChoice::value_variants() {
+            let name = c.to_possible_value().unwrap().get_name().to_string();
+            match Platform::resolve(&[*c]).unwrap().as_slice() {
+                [p] => assert_eq!(p.name(), name),
+                ps => assert_eq!((name.as_str(), ps), ("all", Platform::ALL.as_slice())),
+            }
+        }
     }
 
     #[test]

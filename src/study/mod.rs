@@ -66,42 +66,29 @@ pub const PAPER_DI_OSC: f64 = 0.09;
 /// The paper's convergence time [s].
 pub const PAPER_T_CONV: f64 = 0.7;
 
-/// Newest modification time of the files the FMUs are built from.
-fn newest_source() -> Option<std::time::SystemTime> {
-    let root = packager::repo_root();
-    let mut newest = None;
-    let mut stack: Vec<PathBuf> =
-        ["src", "fmus", "fmu-template", "Cargo.toml", "Cargo.lock"].iter().map(|p| root.join(p)).collect();
-    while let Some(p) = stack.pop() {
-        let Ok(meta) = fs::metadata(&p) else { continue };
-        if meta.is_dir() {
-            if let Ok(rd) = fs::read_dir(&p) {
-                stack.extend(rd.flatten().map(|e| e.path()));
-            }
-        } else if let Ok(m) = meta.modified() {
-            newest = newest.max(Some(m));
-        }
+/// Bring the FMUs for this machine in `target/fmu/` of the checkout the current directory
+/// is in up to date ([`packager::update_host`]: cargo rebuilds what changed, an archive is
+/// rewritten when its binary or content changed); returns whether one was rewritten. Fails
+/// outside a checkout, saying how to give the FMUs instead.
+pub fn ensure_fmus() -> Result<bool, StudyError> {
+    let written = packager::update_host(&packager::fmu_dir()).map_err(|e| StudyError::Build(e.to_string()))?;
+    for p in &written {
+        eprintln!("packaged {}", p.display());
     }
-    newest
+    Ok(!written.is_empty())
 }
 
-/// Build the FMUs into `target/fmu/` unless every archive is newer than every source.
-pub fn ensure_fmus() -> Result<bool, StudyError> {
-    let dir = packager::fmu_dir();
-    let oldest_fmu = packager::fmus()
-        .iter()
-        .map(|s| fs::metadata(dir.join(format!("{}.fmu", s.info.model_identifier))).and_then(|m| m.modified()).ok())
-        .collect::<Option<Vec<_>>>()
-        .and_then(|v| v.into_iter().min());
-    let stale = match (oldest_fmu, newest_source()) {
-        (Some(f), Some(s)) => f < s,
-        _ => true,
-    };
-    if stale {
-        eprintln!("building the FMUs into {} ...", dir.display());
-        packager::build_host(&dir).map_err(|e| StudyError::Build(e.to_string()))?;
+/// The folder of the FMUs a run uses: `given` (`--fmu-dir`), else `$CSIFOC_FMU_DIR`, both
+/// taken as they are; else, in a checkout, its `target/fmu/` brought up to date by
+/// [`ensure_fmus`]; outside a checkout, an error saying how to give them.
+pub fn fmus_for_run(given: Option<PathBuf>) -> Result<PathBuf, StudyError> {
+    if let Some(d) = given.or_else(|| std::env::var_os("CSIFOC_FMU_DIR").map(PathBuf::from)) {
+        return Ok(d);
     }
-    Ok(stale)
+    packager::checkout("`csifoc run` without `--fmu-dir` (it builds the checkout's FMUs)")
+        .map_err(|e| StudyError::Build(e.to_string()))?;
+    ensure_fmus()?;
+    Ok(packager::fmu_dir())
 }
 
 /// One run of a scenario.
@@ -457,9 +444,13 @@ pub struct Provenance {
     pub fmus: Vec<FmuInfo>,
 }
 
-/// The commit of the repository the tool runs from, best effort (never fails).
+/// The commit of the csifoc checkout the current directory is in (`git rev-parse HEAD`,
+/// " (modified)" with uncommitted changes), best effort (never fails): "unknown" outside a
+/// checkout or without git.
 pub fn git_commit() -> String {
-    let root = packager::repo_root();
+    let Some(root) = std::env::current_dir().ok().and_then(|d| packager::checkout_above(&d)) else {
+        return "unknown".into();
+    };
     let git = |args: &[&str]| {
         std::process::Command::new("git")
             .args(args)
@@ -595,16 +586,12 @@ pub fn write_outputs(scenario: &Scenario, results: &[RunResult], out: &Path) -> 
     write_outputs_with_source(scenario, source.as_ref().map(|(p, t)| (p.as_str(), t.as_str())), results, out)
 }
 
-/// The file in `scenarios/` that parses to `scenario`: (name, text).
+/// The shipped scenario (`scenarios/*.toml`, compiled in) that parses to `scenario`:
+/// (name, text).
 fn find_source(scenario: &Scenario) -> Option<(String, String)> {
-    let dir = packager::repo_root().join("scenarios");
-    let mut files: Vec<PathBuf> = fs::read_dir(&dir).ok()?.flatten().map(|e| e.path()).collect();
-    files.sort();
-    files.into_iter().filter(|p| p.extension().is_some_and(|e| e == "toml")).find_map(|p| {
-        let text = fs::read_to_string(&p).ok()?;
-        let s = Scenario::parse(&text, &p.display().to_string()).ok()?;
-        let name = format!("scenarios/{}", p.file_name()?.to_string_lossy());
-        same_content(&s, scenario).then_some((name, text))
+    crate::shipped::all().find_map(|s| {
+        let parsed = s.scenario().ok()?;
+        same_content(&parsed, scenario).then(|| (s.origin(), s.text.to_string()))
     })
 }
 

@@ -22,19 +22,63 @@ pub const REAL_OUTPUTS: [&str; 13] =
 /// File name of the controller FMU archive.
 pub const CONTROLLER_FMU: &str = "CsiFocController.fmu";
 
-/// Where an FMU archive is: `$CSIFOC_FMU_DIR/<file>`, else
-/// `<CARGO_MANIFEST_DIR>/target/fmu/<file>`. Panics when it is missing.
-pub fn fmu_path(file: &str) -> PathBuf {
-    let dir = match std::env::var_os("CSIFOC_FMU_DIR") {
+/// The folder of the FMU archives: `$CSIFOC_FMU_DIR`, taken as it is; else `fmu/` of the
+/// cargo target directory (`$CARGO_TARGET_DIR`, else this checkout's `target/`).
+pub fn fmu_dir() -> PathBuf {
+    match std::env::var_os("CSIFOC_FMU_DIR") {
         Some(d) => PathBuf::from(d),
-        None => Path::new(env!("CARGO_MANIFEST_DIR")).join("target").join("fmu"),
-    };
-    let path = dir.join(file);
+        None => std::env::var_os("CARGO_TARGET_DIR")
+            .map(PathBuf::from)
+            .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("target"))
+            .join("fmu"),
+    }
+}
+
+/// What the FMU binaries are built from: the FMU crates and the crates they depend on
+/// (`cargo tree -e normal -p csi-pmsm-plant-fmu`), and the archive's template.
+const FMU_SOURCES: [&str; 7] =
+    ["fmus", "src/fmi2", "src/models", "src/plant", "src/controller", "src/math", "fmu-template"];
+
+/// The newest file of [`FMU_SOURCES`] and its modification time.
+fn newest_fmu_source() -> Option<(std::time::SystemTime, PathBuf)> {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut newest: Option<(std::time::SystemTime, PathBuf)> = None;
+    let mut stack: Vec<PathBuf> = FMU_SOURCES.iter().map(|p| root.join(p)).collect();
+    while let Some(p) = stack.pop() {
+        let Ok(meta) = std::fs::metadata(&p) else { continue };
+        if meta.is_dir() {
+            stack.extend(std::fs::read_dir(&p).into_iter().flatten().flatten().map(|e| e.path()));
+        } else if let Ok(m) = meta.modified()
+            && newest.as_ref().is_none_or(|(t, _)| m > *t)
+        {
+            newest = Some((m, p));
+        }
+    }
+    newest
+}
+
+/// Where an FMU archive is: `<fmu_dir()>/<file>` ([`fmu_dir`]). Panics when it is missing
+/// or, in the default folder, older than a source it is built from (the message says what
+/// to run).
+pub fn fmu_path(file: &str) -> PathBuf {
+    let path = fmu_dir().join(file);
     assert!(
         path.is_file(),
         "{file} not found: run `cargo run --release -- build` first (looked for {})",
         path.display()
     );
+    if std::env::var_os("CSIFOC_FMU_DIR").is_none() {
+        let built = std::fs::metadata(&path).and_then(|m| m.modified()).ok();
+        if let (Some(built), Some((newest, source))) = (built, newest_fmu_source()) {
+            assert!(
+                built >= newest,
+                "{} is older than {}, a source it is built from: run `cargo run --release -- build` (or set \
+                 CSIFOC_FMU_DIR to test the FMUs of a folder as they are)",
+                path.display(),
+                source.display()
+            );
+        }
+    }
     path
 }
 

@@ -95,17 +95,25 @@ class ExternalCluster:
     def log_text(self) -> str:
         return "\n".join(f"--- {f.name}\n{f.read_text()[-3000:]}" for f in sorted(self.logs.glob("*.log")))
 
+    def scheduler_address(self) -> str | None:
+        """The address in the scheduler file, or None while it is missing or incomplete."""
+        try:
+            return json.loads(self.scheduler_file.read_text())["address"]
+        except (OSError, ValueError, KeyError):
+            return None
+
     def up(self) -> None:
         sched = self.start("scheduler", ["scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
                                          "--dashboard-address", "127.0.0.1:0",
                                          "--scheduler-file", str(self.scheduler_file), "--idle-timeout", "600"])
+        # the condition, not a time: the scheduler file parses and names the address (it may
+        # be caught half written); the scheduler still runs; a deadline
         deadline = time.monotonic() + TIMEOUT
-        while not self.scheduler_file.is_file() or not self.scheduler_file.read_text().strip():
+        while (address := self.scheduler_address()) is None:
             assert sched.poll() is None, f"the scheduler exited with {sched.returncode}\n{self.log_text()}"
             assert time.monotonic() < deadline, f"no scheduler file after {TIMEOUT} s\n{self.log_text()}"
-            time.sleep(0.1)
-        time.sleep(0.2)  # written in one go, but read it once it is surely complete
-        self.address = json.loads(self.scheduler_file.read_text())["address"]
+            time.sleep(0.05)  # poll interval of the condition above
+        self.address = address
         assert self.address.startswith("tcp://127.0.0.1:"), self.address
         for k in range(2):
             self.workers.append(self.start(f"worker{k}", [
