@@ -37,10 +37,8 @@ enum Cmd {
         /// Output directory for the .fmu archives.
         #[arg(long)]
         out: Option<PathBuf>,
-        /// Comma-separated: host (this machine, plain cargo), all (the three below), linux64
-        /// (x86_64, glibc ≥ 2.17), win64 (Windows 10 and newer), linux-aarch64 (aarch64,
-        /// glibc ≥ 2.17, a separate FMU in <out>/linux-aarch64/). Every platform but host is
-        /// linked with cargo-zigbuild: `bash tools/install-toolchains.sh` installs it.
+        /// Comma-separated platforms (e.g. `linux64,win64`). Every platform but host is linked
+        /// with cargo-zigbuild: `bash tools/install-toolchains.sh` installs it.
         #[arg(long, value_enum, value_delimiter = ',', default_value = "host")]
         platforms: Vec<PlatformChoice>,
     },
