@@ -134,10 +134,10 @@ impl AcModel {
             0.0,      0.0,      0.0,      0.0,
             0.0,      0.0,      0.0,      0.0,
         ) * ts;
-        let phi = expm(aug);
+        let phi = math::expm::<4>(&aug.transpose().into(), 4, EXPM);
         AcModel {
-            a: std::array::from_fn(|row| std::array::from_fn(|col| phi[(row, col)])),
-            b: [phi[(0, 3)], phi[(1, 3)], phi[(2, 3)]],
+            a: std::array::from_fn(|row| std::array::from_fn(|col| phi[row][col])),
+            b: [phi[0][3], phi[1][3], phi[2][3]],
         }
     }
 
@@ -211,28 +211,10 @@ pub struct MeasurementEstimator {
     ac: Option<AcModel>,
 }
 
-/// `e^{M}` of a small matrix by scaling and squaring of its Taylor series (only
-/// arithmetic, so the same on every platform).
-fn expm(m: Matrix4<f64>) -> Matrix4<f64> {
-    let norm = m.iter().fold(0.0f64, |a, x| a.max(x.abs())) * 4.0;
-    let mut squarings = 0;
-    let mut s = 1.0;
-    while norm * s > 0.5 {
-        s *= 0.5;
-        squarings += 1;
-    }
-    let x = m * s;
-    let mut term = Matrix4::identity();
-    let mut sum = Matrix4::identity();
-    for k in 1..=16 {
-        term = term * x / k as f64;
-        sum += term;
-    }
-    for _ in 0..squarings {
-        sum = sum * sum;
-    }
-    sum
-}
+/// The estimator's recipe for [`math::expm`]: scale until 4·max|m_ij| (a bound of the
+/// 1-norm) is at most 1/2, then 16 Taylor terms, each divided by k.
+const EXPM: math::ExpmRecipe =
+    math::ExpmRecipe { scale_by: math::ScaleBy::EntryBound, scaled_norm: 0.5, terms: 16, step: math::TermStep::Divide };
 
 /// Steady-state gain `K` of the Kalman filter `x⁺ = A x + w`, `y = H x + n` with
 /// `cov w = Q`, `cov n = R`: the a-priori covariance `P` solves the filter's discrete

@@ -7,11 +7,16 @@
 //! aarch64 (and glibc's FMA and non-FMA variants on different x86_64 processors) round
 //! differently in the last bit, and the FMUs promise the same trajectory, bit for bit, on
 //! every platform they ship for. `sqrt` and the arithmetic operators are IEEE-exact
-//! everywhere and need no replacement. Must not depend on any other module.
+//! everywhere and need no replacement. Also the one matrix exponential ([`expm`], of the
+//! plant's network and the controller's estimator model; fixed-size arrays, no heap).
+//! Must not depend on any other module.
 
 #![forbid(unsafe_code)]
 
 use std::f64::consts::{PI, TAU};
+
+mod expm;
+pub use expm::{ExpmRecipe, ScaleBy, TermStep, expm};
 
 /// Wrap an angle to [−π, π): x − 2π·floor((x + π)/(2π)), with the interval ends guarded
 /// against rounding. NaN stays NaN.

@@ -10,12 +10,13 @@
 //! and the forcing (inverter current `i_w` into the filter node, back-EMF `e` on the motor
 //! branch) is handled explicitly by the integrator in `model.rs`. α and β share `A`.
 //!
-//! Owns: `NET` (the largest block size), [`network_matrix`], [`EtdCoeffs`] and the matrix
-//! exponential they are computed with (scaling and squaring of a Taylor series, exact to
-//! rounding for these small, well-scaled matrices). Must not touch: the nonlinear equations,
-//! the regimes, FMI.
+//! Owns: `NET` (the largest block size), [`network_matrix`], [`EtdCoeffs`] and the recipe
+//! of the matrix exponential they are computed with (`csifoc_math::expm`: scaling and
+//! squaring of a Taylor series, exact to rounding for these small, well-scaled matrices).
+//! Must not touch: the nonlinear equations, the regimes, FMI.
 
 use super::params::{CableModel, PlantParams};
+use csifoc_math::{self as math, ExpmRecipe, ScaleBy, TermStep};
 
 /// Largest network block (π cable: v, i_s, v_m, i_m); the series cable uses the top-left 2×2.
 pub(super) const NET: usize = 4;
@@ -86,17 +87,17 @@ pub(super) struct EtdCoeffs {
 impl EtdCoeffs {
     /// The coefficients for step length `h` of the `n`×`n` top-left block of `a`.
     pub(super) fn new(a: &Block, n: usize, h: f64) -> EtdCoeffs {
-        let scaled = |s: f64| -> Vec<f64> {
-            let mut m = vec![0.0; n * n];
+        let scaled = |s: f64| -> Block {
+            let mut m = [[0.0; NET]; NET];
             for i in 0..n {
                 for j in 0..n {
-                    m[i * n + j] = s * a[i][j];
+                    m[i][j] = s * a[i][j];
                 }
             }
             m
         };
-        let (e_half, phi1_half, phi2_half, _) = phi_functions(&scaled(0.5 * h), n);
-        let (e, phi1, phi2, phi3) = phi_functions(&scaled(h), n);
+        let [e_half, phi1_half, phi2_half, _] = phi_functions(&scaled(0.5 * h), n);
+        let [e, phi1, phi2, phi3] = phi_functions(&scaled(h), n);
         let mut c = EtdCoeffs {
             e: [[0.0; NET]; NET],
             e_half: [[0.0; NET]; NET],
@@ -110,104 +111,52 @@ impl EtdCoeffs {
         };
         for i in 0..n {
             for j in 0..n {
-                let k = i * n + j;
-                c.e[i][j] = e[k];
-                c.e_half[i][j] = e_half[k];
-                c.q[i][j] = 0.5 * h * phi1_half[k];
-                c.f1[i][j] = h * (phi1[k] - 3.0 * phi2[k] + 4.0 * phi3[k]);
-                c.f2[i][j] = 2.0 * h * (phi2[k] - 2.0 * phi3[k]);
-                c.f3[i][j] = h * (4.0 * phi3[k] - phi2[k]);
-                c.r2[i][j] = h * phi2_half[k];
-                c.p1[i][j] = h * phi1[k];
-                c.p2[i][j] = 2.0 * h * phi2[k];
+                c.e[i][j] = e[i][j];
+                c.e_half[i][j] = e_half[i][j];
+                c.q[i][j] = 0.5 * h * phi1_half[i][j];
+                c.f1[i][j] = h * (phi1[i][j] - 3.0 * phi2[i][j] + 4.0 * phi3[i][j]);
+                c.f2[i][j] = 2.0 * h * (phi2[i][j] - 2.0 * phi3[i][j]);
+                c.f3[i][j] = h * (4.0 * phi3[i][j] - phi2[i][j]);
+                c.r2[i][j] = h * phi2_half[i][j];
+                c.p1[i][j] = h * phi1[i][j];
+                c.p2[i][j] = 2.0 * h * phi2[i][j];
             }
         }
         c
     }
 }
 
-/// e^X, φ₁(X), φ₂(X), φ₃(X) of an n×n matrix X (row-major), read off the exponential of
+/// e^X, φ₁(X), φ₂(X), φ₃(X) of a network block.
+const BLOCKS: usize = 4;
+/// The side of the block matrix [`phi_functions`] exponentiates.
+const WIDE: usize = BLOCKS * NET;
+
+/// The plant's recipe for [`math::expm`]: scale to ‖Y‖₁ ≤ 1/2, then 20 Taylor terms — the
+/// remainder is below 0.5²¹/21! ≈ 1e-26, far under double rounding.
+const EXPM: ExpmRecipe =
+    ExpmRecipe { scale_by: ScaleBy::OneNorm, scaled_norm: 0.5, terms: 20, step: TermStep::TimesReciprocal };
+
+/// e^X, φ₁(X), φ₂(X), φ₃(X) of the top-left n×n block of X, read off the exponential of
 /// the block matrix [[X, I, 0, 0], [0, 0, I, 0], [0, 0, 0, I], [0, 0, 0, 0]], whose first
 /// block row is [e^X, φ₁(X), φ₂(X), φ₃(X)].
-fn phi_functions(x: &[f64], n: usize) -> (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>) {
-    const BLOCKS: usize = 4; // e^X, φ₁, φ₂, φ₃
+fn phi_functions(x: &Block, n: usize) -> [Block; BLOCKS] {
     let size = BLOCKS * n;
-    let mut w = vec![0.0; size * size];
+    let mut w = [[0.0; WIDE]; WIDE];
     for i in 0..n {
-        for j in 0..n {
-            w[i * size + j] = x[i * n + j];
-        }
+        w[i][..n].copy_from_slice(&x[i][..n]);
         for b in 1..BLOCKS {
             // identity in block (b − 1, b)
-            w[((b - 1) * n + i) * size + b * n + i] = 1.0;
+            w[(b - 1) * n + i][b * n + i] = 1.0;
         }
     }
-    let ew = expm(&w, size);
-    let block = |b: usize| -> Vec<f64> {
-        let mut m = vec![0.0; n * n];
+    let ew = math::expm(&w, size, EXPM);
+    std::array::from_fn(|b| {
+        let mut m = [[0.0; NET]; NET];
         for i in 0..n {
-            for j in 0..n {
-                m[i * n + j] = ew[i * size + b * n + j];
-            }
+            m[i][..n].copy_from_slice(&ew[i][b * n..b * n + n]);
         }
         m
-    };
-    (block(0), block(1), block(2), block(3))
-}
-
-/// Taylor terms of e^Y after scaling, for ‖Y‖₁ ≤ [`SCALED_NORM`]: the remainder is below
-/// SCALED_NORM^(TERMS+1)/(TERMS+1)! ≈ 1e-26, far under double rounding.
-const TAYLOR_TERMS: usize = 20;
-/// The 1-norm the matrix is scaled to (by halving) before the Taylor series.
-const SCALED_NORM: f64 = 0.5;
-
-/// Matrix exponential e^X (n×n, row-major) by scaling and squaring: e^X = (e^{X/2^s})^{2^s}
-/// with ‖X/2^s‖₁ ≤ 1/2 and e^{X/2^s} from its Taylor series.
-fn expm(x: &[f64], n: usize) -> Vec<f64> {
-    let norm = (0..n).map(|j| (0..n).map(|i| x[i * n + j].abs()).sum::<f64>()).fold(0.0, f64::max);
-    let mut squarings = 0;
-    let mut scale = 1.0;
-    while norm * scale > SCALED_NORM {
-        scale *= 0.5;
-        squarings += 1;
-    }
-    let y: Vec<f64> = x.iter().map(|v| v * scale).collect();
-    // e^Y = Σ Y^k / k!
-    let mut sum = identity(n);
-    let mut term = identity(n);
-    for k in 1..=TAYLOR_TERMS {
-        term = matmul(&term, &y, n);
-        let inv_k = 1.0 / k as f64;
-        term.iter_mut().for_each(|t| *t *= inv_k);
-        sum.iter_mut().zip(&term).for_each(|(s, t)| *s += t);
-    }
-    for _ in 0..squarings {
-        sum = matmul(&sum, &sum, n);
-    }
-    sum
-}
-
-fn identity(n: usize) -> Vec<f64> {
-    let mut m = vec![0.0; n * n];
-    for i in 0..n {
-        m[i * n + i] = 1.0;
-    }
-    m
-}
-
-fn matmul(a: &[f64], b: &[f64], n: usize) -> Vec<f64> {
-    let mut c = vec![0.0; n * n];
-    for i in 0..n {
-        for k in 0..n {
-            let aik = a[i * n + k];
-            if aik != 0.0 {
-                for j in 0..n {
-                    c[i * n + j] += aik * b[k * n + j];
-                }
-            }
-        }
-    }
-    c
+    })
 }
 
 #[cfg(test)]
@@ -218,19 +167,21 @@ mod tests {
     fn exponential_of_a_rotation_and_a_decay_is_exact() {
         // X = [[0, −w], [w, 0]] t: a rotation by w t.
         let w = 3.7;
-        let e = expm(&[0.0, -w, w, 0.0], 2);
+        let e = math::expm(&[[0.0, -w], [w, 0.0]], 2, EXPM);
         let want = [w.cos(), -w.sin(), w.sin(), w.cos()];
-        for (a, b) in e.iter().zip(want) {
+        for (a, b) in e.iter().flatten().zip(want) {
             assert!((a - b).abs() < 1e-14, "{e:?}");
         }
         // scalar decay and its φ functions
         let x = -2.5f64;
-        let (e, p1, p2, p3) = phi_functions(&[x], 1);
+        let mut xm = [[0.0; NET]; NET];
+        xm[0][0] = x;
+        let [e, p1, p2, p3] = phi_functions(&xm, 1);
         let ex = x.exp();
-        assert!((e[0] - ex).abs() < 1e-15);
-        assert!((p1[0] - (ex - 1.0) / x).abs() < 1e-15);
-        assert!((p2[0] - (ex - 1.0 - x) / (x * x)).abs() < 1e-15);
-        assert!((p3[0] - (ex - 1.0 - x - 0.5 * x * x) / (x * x * x)).abs() < 1e-15);
+        assert!((e[0][0] - ex).abs() < 1e-15);
+        assert!((p1[0][0] - (ex - 1.0) / x).abs() < 1e-15);
+        assert!((p2[0][0] - (ex - 1.0 - x) / (x * x)).abs() < 1e-15);
+        assert!((p3[0][0] - (ex - 1.0 - x - 0.5 * x * x) / (x * x * x)).abs() < 1e-15);
     }
 
     #[test]
