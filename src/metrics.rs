@@ -316,6 +316,23 @@ pub fn startup_metrics(
     }
 }
 
+/// Percentile `q` (0…100) of the ascending `sorted` values by linear interpolation between
+/// closest ranks (numpy's default): rank `h = (n − 1)·q/100`, then
+/// `sorted[⌊h⌋] + (h − ⌊h⌋)·(sorted[⌊h⌋ + 1] − sorted[⌊h⌋])`. `None` for an empty slice (there
+/// is no percentile of nothing); never panics (`q` is clamped to 0…100). The one percentile
+/// of the tool (the Monte Carlo summary's table and its histograms' bins use it).
+pub fn percentile(sorted: &[f64], q: f64) -> Option<f64> {
+    match sorted.len() {
+        0 => None,
+        1 => Some(sorted[0]),
+        n => {
+            let h = (n - 1) as f64 * q.clamp(0.0, 100.0) / 100.0;
+            let (lo, f) = (h.floor() as usize, h - h.floor());
+            Some(if lo + 1 >= n { sorted[n - 1] } else { sorted[lo] + f * (sorted[lo + 1] - sorted[lo]) })
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -462,5 +479,24 @@ mod tests {
         assert_eq!(settling_time(&t, &e, 3.5, 2f64.to_radians()), None);
         let e = vec![0.0; t.len()];
         assert_eq!(settling_time(&t, &e, 3.5, 2f64.to_radians()), Some(0.0));
+    }
+
+    #[test]
+    fn percentiles_interpolate_between_ranks_like_numpy() {
+        let v = [1.0, 2.0, 3.0, 4.0];
+        assert_eq!(percentile(&v, 50.0), Some(2.5));
+        assert_eq!(percentile(&v, 0.0), Some(1.0));
+        assert_eq!(percentile(&v, 100.0), Some(4.0));
+        assert!((percentile(&v, 95.0).unwrap() - 3.85).abs() < 1e-12);
+        assert_eq!(percentile(&v, 25.0), Some(1.75));
+        assert_eq!(percentile(&[7.0], 95.0), Some(7.0));
+    }
+
+    #[test]
+    fn percentile_of_nothing_is_none_and_out_of_range_q_clamps() {
+        assert_eq!(percentile(&[], 50.0), None);
+        let v = [1.0, 2.0, 3.0];
+        assert_eq!(percentile(&v, -10.0), Some(1.0));
+        assert_eq!(percentile(&v, 250.0), Some(3.0));
     }
 }

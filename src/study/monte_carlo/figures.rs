@@ -21,6 +21,7 @@ use plotters::style::FontTransform;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use plotters_bitmap::BitMapBackend;
 
+use crate::metrics::percentile;
 use crate::study::font::{self, Fonted, SIZE_PER_EM};
 use crate::study::plots::{
     PX_PER_PT, Width, dash, encode_png, pack_rows, pad_range, px, text_style, tick_label, wrap_lines,
@@ -144,14 +145,6 @@ impl Bins {
     }
 }
 
-/// The `p`-quantile of sorted values (linear interpolation).
-fn quantile(sorted: &[f64], p: f64) -> f64 {
-    let at = p * (sorted.len() - 1) as f64;
-    let (i, f) = (at.floor() as usize, at - at.floor());
-    let j = (i + 1).min(sorted.len() - 1);
-    sorted[i] + f * (sorted[j] - sorted[i])
-}
-
 /// `m * 10^e`, exact where it can be (`nice(6.0, -1)` is 0.6, not 0.6000000000000001).
 fn nice(m: f64, e: i32) -> f64 {
     if e < 0 { m / 10f64.powi(-e) } else { m * 10f64.powi(e) }
@@ -161,7 +154,10 @@ fn nice(m: f64, e: i32) -> f64 {
 /// (sqrt(n) where the interquartile range is zero), clamped to 10..60.
 fn bin_count(sorted: &[f64], lo: f64, hi: f64) -> usize {
     let n = sorted.len() as f64;
-    let iqr = quantile(sorted, 0.75) - quantile(sorted, 0.25);
+    let iqr = match (percentile(sorted, 75.0), percentile(sorted, 25.0)) {
+        (Some(q3), Some(q1)) => q3 - q1,
+        _ => f64::NAN, // no values: the sqrt(n) rule below
+    };
     let fd = 2.0 * iqr / n.cbrt();
     let k = if fd > 0.0 && fd.is_finite() { ((hi - lo) / fd).ceil() } else { n.sqrt().ceil() };
     (k.clamp(10.0, 60.0)) as usize
@@ -177,14 +173,12 @@ fn bin_count(sorted: &[f64], lo: f64, hi: f64) -> usize {
 /// finite value.
 fn bins(values: &[f64], failed: &[bool], limits: &[f64]) -> Option<Bins> {
     let mut sorted: Vec<f64> = values.iter().copied().filter(|v| v.is_finite()).collect();
-    if sorted.is_empty() {
-        return None;
-    }
     sorted.sort_by(f64::total_cmp);
+    let p98 = percentile(&sorted, 98.0)?; // None: no finite value
     let lo = limits.iter().copied().fold(sorted[0], f64::min);
     let hi = limits.iter().copied().fold(sorted[sorted.len() - 1], f64::max);
     let discrete = sorted.iter().chain(limits).all(|v| v.fract() == 0.0) && hi - lo <= MAX_DISCRETE;
-    let core = limits.iter().copied().fold(quantile(&sorted, 0.98), f64::max);
+    let core = limits.iter().copied().fold(p98, f64::max);
     let tail = !discrete && core > lo && hi - lo > TAIL_FACTOR * (core - lo);
     let hi = if tail { core } else { hi };
     let (start, width, count) = if discrete {

@@ -30,20 +30,6 @@ pub fn wilson95(k: usize, n: usize) -> (f64, f64) {
     ((centre - half).max(0.0), (centre + half).min(1.0))
 }
 
-/// Percentile `q` (0…100) of sorted `v` by linear interpolation between closest ranks
-/// (numpy's default).
-pub fn percentile(sorted: &[f64], q: f64) -> f64 {
-    match sorted.len() {
-        0 => f64::NAN,
-        1 => sorted[0],
-        n => {
-            let h = (n - 1) as f64 * q / 100.0;
-            let (lo, f) = (h.floor() as usize, h - h.floor());
-            if lo + 1 >= n { sorted[n - 1] } else { sorted[lo] + f * (sorted[lo + 1] - sorted[lo]) }
-        }
-    }
-}
-
 /// The statistics of one quantity.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct QuantityStats {
@@ -233,7 +219,7 @@ fn stats(name: String, unit: String, values: &[Option<f64>]) -> QuantityStats {
         n_a: values.len() - n,
         min: v.first().copied(),
         mean: (n > 0).then(|| v.iter().sum::<f64>() / n as f64),
-        percentiles: if n > 0 { PERCENTILES.iter().map(|&q| (q, percentile(&v, q))).collect() } else { Vec::new() },
+        percentiles: PERCENTILES.iter().filter_map(|&q| Some((q, metrics::percentile(&v, q)?))).collect(),
         max: v.last().copied(),
     }
 }
@@ -423,16 +409,6 @@ mod tests {
         assert!(lo == 0.0 && (hi - 0.2775).abs() < 1e-4, "{lo} {hi}");
         let (lo, hi) = wilson95(1000, 1000);
         assert!((lo - 0.99617).abs() < 1e-5 && (hi - 1.0).abs() < 1e-12, "{lo} {hi}");
-    }
-
-    #[test]
-    fn percentiles_interpolate_between_ranks_like_numpy() {
-        let v = [1.0, 2.0, 3.0, 4.0];
-        assert_eq!(percentile(&v, 50.0), 2.5);
-        assert_eq!(percentile(&v, 0.0), 1.0);
-        assert_eq!(percentile(&v, 100.0), 4.0);
-        assert!((percentile(&v, 95.0) - 3.85).abs() < 1e-12);
-        assert_eq!(percentile(&[7.0], 95.0), 7.0);
     }
 
     fn rec(index: usize, pass: bool, error: bool, dn: Option<f64>) -> Record {
