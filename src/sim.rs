@@ -225,22 +225,29 @@ impl Trace {
         self.time.is_empty()
     }
 
-    /// Writes the columns as CSV with a header line.
-    pub fn write_csv<W: Write>(&self, mut w: W) -> io::Result<()> {
+    /// Writes the columns as CSV with a header line, every value in Rust's `{}` form.
+    pub fn write_csv<W: Write>(&self, w: W) -> io::Result<()> {
+        use std::fmt::Write as _;
         let cols = self.columns();
-        let header: Vec<&str> = cols.iter().map(|(n, _)| *n).collect();
-        writeln!(w, "{}", header.join(","))?;
+        let mut out = csv::Writer::from_writer(w);
+        out.write_record(cols.iter().map(|(n, _)| *n))?;
+        let mut text = String::new();
+        let mut ends = Vec::with_capacity(cols.len());
         for r in 0..self.len() {
-            let mut line = String::new();
-            for (k, (_, c)) in cols.iter().enumerate() {
-                if k > 0 {
-                    line.push(',');
-                }
-                line.push_str(&format!("{}", c[r]));
+            text.clear();
+            ends.clear();
+            for (_, c) in &cols {
+                write!(text, "{}", c[r]).expect("writing to a String cannot fail");
+                ends.push(text.len());
             }
-            writeln!(w, "{line}")?;
+            let mut start = 0;
+            out.write_record(ends.iter().map(|&end| {
+                let field = &text[start..end];
+                start = end;
+                field
+            }))?;
         }
-        Ok(())
+        out.flush()
     }
 
     /// The DESIGN §5 figures of this trace.
@@ -393,5 +400,54 @@ mod tests {
         assert_eq!(lines.len(), 1 + tr.len());
         assert!(lines[0].starts_with("time,speed,theta_e"));
         assert_eq!(tr.len(), 10);
+    }
+
+    #[test]
+    fn csv_values_are_in_display_form_one_line_each() {
+        // every column holds the same values; the text is what `{}` prints, comma-separated,
+        // `\n`-terminated, nothing quoted
+        let vals = [0.0, -0.0, 1e-7, -2.5, 1e21, f64::NAN, f64::INFINITY, f64::NEG_INFINITY, 0.1 + 0.2];
+        let mut tr = Trace::default();
+        let n_cols = tr.columns().len();
+        for c in [
+            &mut tr.time,
+            &mut tr.speed,
+            &mut tr.theta_e,
+            &mut tr.i_a,
+            &mut tr.i_b,
+            &mut tr.i_c,
+            &mut tr.v_a,
+            &mut tr.v_b,
+            &mut tr.v_c,
+            &mut tr.i_d,
+            &mut tr.i_q,
+            &mut tr.i_dc,
+            &mut tr.torque,
+            &mut tr.v_dc,
+            &mut tr.theta_ctrl,
+            &mut tr.theta_est,
+            &mut tr.theta_virtual,
+            &mut tr.theta_comp,
+            &mut tr.speed_est,
+            &mut tr.id_ctrl,
+            &mut tr.iq_ctrl,
+            &mut tr.iq_ref,
+            &mut tr.i_dc_ref,
+            &mut tr.duty_dc,
+            &mut tr.mode,
+            &mut tr.fault,
+        ] {
+            c.extend(vals);
+        }
+        let mut buf = Vec::new();
+        tr.write_csv(&mut buf).unwrap();
+        let mut want = tr.columns().iter().map(|(n, _)| *n).collect::<Vec<_>>().join(",") + "\n";
+        for text in
+            ["0", "-0", "0.0000001", "-2.5", "1000000000000000000000", "NaN", "inf", "-inf", "0.30000000000000004"]
+        {
+            want += &vec![text; n_cols].join(",");
+            want += "\n";
+        }
+        assert_eq!(String::from_utf8(buf).unwrap(), want);
     }
 }
