@@ -112,16 +112,10 @@ fn sampled(mut once: impl FnMut() -> Result<(), BenchError>) -> Result<Timing, B
     Ok(Timing { wall, cpu })
 }
 
+/// The median (NaN for no values), by the one percentile of `metrics`.
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
-    let n = v.len();
-    if n == 0 {
-        f64::NAN
-    } else if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    }
+    crate::metrics::percentile(&v, 50.0).unwrap_or(f64::NAN)
 }
 
 /// Medians of wall and CPU time over the repetitions.

@@ -9,7 +9,7 @@
 
 use serde::Serialize;
 
-/// Threshold of the convergence time `t_conv` (deg) (DESIGN §5).
+/// Threshold of the convergence time `t_conv` (deg) (docs/design.md §5).
 pub const T_CONV_TOL_DEG: f64 = 2.0;
 
 /// The timeline the figures refer to.
@@ -28,13 +28,13 @@ pub struct Timeline {
 }
 
 impl Timeline {
-    /// The "paper" scenario of DESIGN §5: switches at 3.0 and 3.5 s, stop 5 s, 300 rpm.
+    /// The "paper" scenario of docs/design.md §5: switches at 3.0 and 3.5 s, stop 5 s, 300 rpm.
     pub fn paper() -> Timeline {
         Timeline { t_terminal2: 3.0, t_terminal3: 3.5, stop: 5.0, n_ref: 300.0, window: 0.5 }
     }
 }
 
-/// The startup figures of DESIGN §5, all from the plant's true quantities.
+/// The startup figures of docs/design.md §5, all from the plant's true quantities.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct StartupMetrics {
     /// Max |n − n_ref| over [t_terminal2, t_terminal3) (rpm) — T1→T2 disturbance.
@@ -283,7 +283,7 @@ pub fn settling_time(time: &[f64], err: &[f64], t0: f64, tol: f64) -> Option<f64
     }
 }
 
-/// All DESIGN §5 figures. Arrays: `time` (s), true `speed` (rpm), true `i_d`, `i_q` (A),
+/// All docs/design.md §5 figures. Arrays: `time` (s), true `speed` (rpm), true `i_d`, `i_q` (A),
 /// `theta_ctrl` and true `theta_e` (rad), same length.
 pub fn startup_metrics(
     time: &[f64],

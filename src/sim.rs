@@ -1,7 +1,7 @@
-//! Direct closed-loop simulation of plant and controller without FMI (DESIGN §4
+//! Direct closed-loop simulation of plant and controller without FMI (docs/design.md §4
 //! co-simulation order), for tuning, tests and benchmarks.
 //!
-//! Owns the master loop, the optional measurement noise and the recorded [`Trace`]. It
+//! Owns the master loop, the optional measurement noise and the recorded [`LoopTrace`]. It
 //! must not reach into the plant's or the controller's internals: it uses only their
 //! public step/outputs API, exactly as an FMI master would.
 //!
@@ -79,7 +79,7 @@ pub struct SimConfig {
 }
 
 impl Default for SimConfig {
-    /// The "paper" scenario of DESIGN §5 (defaults, 5 s, communication step 100 µs).
+    /// The "paper" scenario of docs/design.md §5 (defaults, 5 s, communication step 100 µs).
     fn default() -> SimConfig {
         SimConfig {
             plant: PlantParams::default(),
@@ -97,7 +97,7 @@ impl Default for SimConfig {
     }
 }
 
-/// Default speed reference of the schedule (rpm) (DESIGN §4 `speed_ref` start value).
+/// Default speed reference of the schedule (rpm) (docs/design.md §4 `speed_ref` start value).
 pub const DEFAULT_SPEED_REF: f64 = 300.0;
 
 /// Why a simulation could not run.
@@ -125,7 +125,7 @@ impl std::error::Error for SimError {}
 
 /// Recorded signals, one row per output instant, plus the controller's events.
 #[derive(Clone, Debug, Default, PartialEq)]
-pub struct Trace {
+pub struct LoopTrace {
     /// Time (s).
     pub time: Vec<f64>,
     /// True mechanical speed (rpm).
@@ -182,7 +182,7 @@ pub struct Trace {
     pub events: Vec<ControllerEvent>,
 }
 
-impl Trace {
+impl LoopTrace {
     /// Column names and data, in CSV order.
     pub fn columns(&self) -> Vec<(&'static str, &[f64])> {
         vec![
@@ -250,7 +250,7 @@ impl Trace {
         out.flush()
     }
 
-    /// The DESIGN §5 figures of this trace.
+    /// The docs/design.md §5 figures of this trace.
     pub fn metrics(&self, tl: &Timeline) -> StartupMetrics {
         startup_metrics(&self.time, &self.speed, &self.i_d, &self.i_q, &self.theta_ctrl, &self.theta_e, tl)
     }
@@ -268,7 +268,7 @@ impl Trace {
 }
 
 /// Runs the closed loop of `cfg` and records it.
-pub fn simulate(cfg: &SimConfig) -> Result<Trace, SimError> {
+pub fn simulate(cfg: &SimConfig) -> Result<LoopTrace, SimError> {
     let h = cfg.comm_step;
     if !(h.is_finite() && h > 0.0) {
         return Err(SimError::Config(format!("comm_step must be > 0; got {h}")));
@@ -288,7 +288,7 @@ pub fn simulate(cfg: &SimConfig) -> Result<Trace, SimError> {
         let z: f64 = StandardNormal.sample(&mut rng);
         z * scale
     };
-    let mut tr = Trace::default();
+    let mut tr = LoopTrace::default();
     let mut events = Vec::new();
     let r_c0 = cfg.plant.r_c;
     for k in 0..n_steps {
@@ -407,7 +407,7 @@ mod tests {
         // every column holds the same values; the text is what `{}` prints, comma-separated,
         // `\n`-terminated, nothing quoted
         let vals = [0.0, -0.0, 1e-7, -2.5, 1e21, f64::NAN, f64::INFINITY, f64::NEG_INFINITY, 0.1 + 0.2];
-        let mut tr = Trace::default();
+        let mut tr = LoopTrace::default();
         let n_cols = tr.columns().len();
         for c in [
             &mut tr.time,

@@ -1,4 +1,4 @@
-//! Closed-loop tests of the controller on the plant, without FMI (DESIGN §5).
+//! Closed-loop tests of the controller on the plant, without FMI (docs/design.md §5).
 //!
 //! Every case is simulated once (in parallel threads) and shared by the tests below.
 //! `cargo test --release --test closed_loop -- --nocapture` prints the figures table.
@@ -8,13 +8,13 @@ use csifoc::controller::{
 };
 use csifoc::metrics::{StartupMetrics, Timeline};
 use csifoc::plant::{InverterModel, Plant, PlantInputs, PlantParams, RectifierModel};
-use csifoc::sim::{NoiseConfig, SimConfig, Trace, simulate};
+use csifoc::sim::{LoopTrace, NoiseConfig, SimConfig, simulate};
 use std::sync::OnceLock;
 
 /// A simulated case with its figures.
 struct Run {
     name: String,
-    trace: Trace,
+    trace: LoopTrace,
     m: StartupMetrics,
 }
 
@@ -68,8 +68,18 @@ fn r_c_sweep_cases() -> Vec<(String, SimConfig)> {
             v.push((name, c));
         }
     }
+    // the known limit of the I-f stabilizer without identification (below): half its gain
+    let mut c = SimConfig::default();
+    c.plant.r_c *= 0.5;
+    c.controller.identify_r = false;
+    c.controller.if_damping *= 0.5;
+    v.push(("R_c x0.5 R_est, half if_damping".into(), c));
     v
 }
+
+/// The one case of this file that does not start, on purpose: docs/design.md §4.5, "the
+/// I-f stabilizer's limit".
+const KNOWN_NOT_STARTING: &str = "R_c x0.5 R_est";
 
 /// The demanding plant of issue 10: switched CSI, 6-pulse rectifier ripple, 0.5 % noise
 /// of the ADC full scales (50 A, 1000 V) and 12-bit ADCs; the controller with its
@@ -136,7 +146,7 @@ fn all_cases() -> Vec<(String, SimConfig)> {
 }
 
 /// The R the controller identified at the end of align, from its event.
-fn identified(tr: &Trace) -> Option<f64> {
+fn identified(tr: &LoopTrace) -> Option<f64> {
     tr.events.iter().find_map(|e| match e {
         ControllerEvent::Identification { r, .. } => *r,
         _ => None,
@@ -168,15 +178,15 @@ fn run(name: &str) -> &'static Run {
     runs().iter().find(|r| r.name == name).unwrap()
 }
 
-fn last_speed(tr: &Trace) -> f64 {
+fn last_speed(tr: &LoopTrace) -> f64 {
     *tr.speed.last().unwrap()
 }
 
-fn last_mode(tr: &Trace) -> Mode {
+fn last_mode(tr: &LoopTrace) -> Mode {
     Mode::from_i32(*tr.mode.last().unwrap() as i32).unwrap()
 }
 
-fn faults(tr: &Trace) -> Vec<&ControllerEvent> {
+fn faults(tr: &LoopTrace) -> Vec<&ControllerEvent> {
     tr.events.iter().filter(|e| matches!(e, ControllerEvent::Fault { .. })).collect()
 }
 
@@ -219,33 +229,19 @@ fn paper_scenario_beats_the_paper_figures() {
     assert!(t_conv <= 0.7, "t_conv = {t_conv} s (paper 0.7)");
 }
 
-/// Issue 19's no-regression figures with the controller's defaults (robust startup on):
-/// the paper scenario dn_t23 <= 0.35 rpm, t_conv <= 0.30 s, angle <= 0.01 deg, and the
-/// switched noisy plant (noise seed 0) dn_t23 <= 1.3 rpm, di_osc <= 0.06 A, t_conv <=
-/// 0.36 s; the bounds sit near what the runs achieve (22 Dec 2026, in the messages).
-#[test]
-fn the_nominal_figures_hold_with_the_robust_startup_defaults() {
-    let m = &run("paper").m;
-    println!("paper: {m:?}");
-    assert!(m.dn_t23 <= 0.35, "paper dn_t23 = {} rpm (achieved 0.33)", m.dn_t23);
-    assert!(m.t_conv.unwrap() <= 0.15, "paper t_conv = {:?} s (achieved 0.111)", m.t_conv);
-    assert!(m.angle_err_deg <= 0.01, "paper angle_err = {} deg (achieved 0.0064)", m.angle_err_deg);
-    let m = &run("demanding").m;
-    println!("demanding: {m:?}");
-    assert!(m.dn_t23 <= 1.0, "demanding dn_t23 = {} rpm (achieved 0.70)", m.dn_t23);
-    assert!(m.di_osc <= 0.06, "demanding di_osc = {} A (achieved 0.048)", m.di_osc);
-    assert!(m.t_conv.unwrap() <= 0.2, "demanding t_conv = {:?} s (achieved 0.150)", m.t_conv);
-}
-
+/// The aimed figures (dn_t23 <= 5 rpm, di_osc <= 0.05 A, t_conv <= 0.5 s, angle_err <= 1°)
+/// and issue 19's no-regression ones (dn_t23 <= 0.35 rpm, t_conv <= 0.30 s, angle <=
+/// 0.01°) are reached with room; the bounds sit near what the run achieves (22 Dec 2026,
+/// in the messages), so a regression shows long before an aim is missed.
 #[test]
 fn paper_scenario_reaches_the_aimed_figures() {
     let m = &run("paper").m;
-    assert!(m.dn_t23 <= 5.0, "dn_t23 = {} rpm (aim 5)", m.dn_t23);
-    assert!(m.di_osc <= 0.05, "di_osc = {} A (aim 0.05)", m.di_osc);
-    assert!(m.t_conv.unwrap() <= 0.5, "t_conv = {:?} s (aim 0.5)", m.t_conv);
-    assert!(m.angle_err_deg <= 1.0, "angle_err = {} deg (aim 1)", m.angle_err_deg);
+    assert!(m.dn_t23 <= 0.35, "dn_t23 = {} rpm (achieved 0.33; aim 5)", m.dn_t23);
+    assert!(m.di_osc <= 1e-8, "di_osc = {} A (achieved 3.2e-9, the numerical floor; aim 0.05)", m.di_osc);
+    assert!(m.t_conv.unwrap() <= 0.15, "t_conv = {:?} s (achieved 0.111; aim 0.5)", m.t_conv);
+    assert!(m.angle_err_deg <= 0.01, "angle_err = {} deg (achieved 0.0064; aim 1)", m.angle_err_deg);
     // T1 → T2 with no tangible disturbance.
-    assert!(m.dn_t12 <= 1.0, "dn_t12 = {} rpm", m.dn_t12);
+    assert!(m.dn_t12 <= 0.02, "dn_t12 = {} rpm (achieved 0.0091)", m.dn_t12);
 }
 
 /// The plant's stick/slip regime in the closed loop: during align the rotor breaks away,
@@ -308,8 +304,22 @@ fn robustness_cases_reach_sensorless_at_300_rpm_with_small_angle_error() {
     assert!(failures.is_empty(), "{failures:#?}");
 }
 
+/// Every closed-loop case of this file but [`KNOWN_NOT_STARTING`] reaches sensorless
+/// control without a fault, with finite figures; the table of all of them goes to stdout
+/// (`--nocapture`) for notes.
 #[test]
-fn figures_table_for_the_closing_note() {
+fn every_closed_loop_case_reaches_sensorless_with_finite_figures() {
+    let bad: Vec<String> = runs()
+        .iter()
+        .filter(|r| r.name != KNOWN_NOT_STARTING)
+        .filter(|r| {
+            let m = &r.m;
+            let finite = [m.dn_t12, m.dn_t23, m.dn_switch, m.di_osc, m.angle_err_deg].iter().all(|x| x.is_finite());
+            !finite || last_mode(&r.trace) != Mode::Sensorless || !faults(&r.trace).is_empty()
+        })
+        .map(|r| format!("{}: mode {}, faults {:?}, {:?}", r.name, last_mode(&r.trace), faults(&r.trace), r.m))
+        .collect();
+    assert!(bad.is_empty(), "{bad:#?}");
     println!();
     println!(
         "{:<13} {:>8} {:>8} {:>9} {:>8} {:>7} {:>9} {:>9} {:>11}",
@@ -352,14 +362,14 @@ fn on_the_switched_noisy_plant_the_method_reaches_the_paper() {
         assert_eq!(last_mode(&r.trace), Mode::Sensorless, "{name}");
         assert!(faults(&r.trace).is_empty(), "{name}: {:?}", faults(&r.trace));
     }
-    // the paper: dn_t23 <= 11 rpm, di_osc <= 0.09 A, t_conv <= 0.7 s; aimed and reached:
-    // dn_t23 <= 2 rpm, angle_err <= 0.5 deg (not reached: di_osc <= 0.03 A; t_conv <=
-    // 0.35 s only for some noise realizations; docs/demanding-plant.md)
-    assert!(m.dn_t23 <= 2.0, "dn_t23 = {} rpm", m.dn_t23);
-    assert!(m.di_osc <= 0.09, "di_osc = {} A", m.di_osc);
+    // the paper: dn_t23 <= 11 rpm, di_osc <= 0.09 A, t_conv <= 0.7 s; issue 19's targets
+    // for noise seed 0: dn_t23 <= 1.3 rpm, di_osc <= 0.06 A, t_conv <= 0.36 s. The bounds
+    // sit near what the run achieves (22 Dec 2026, in the messages; docs/demanding-plant.md)
+    assert!(m.dn_t23 <= 1.0, "dn_t23 = {} rpm (achieved 0.70; target 1.3)", m.dn_t23);
+    assert!(m.di_osc <= 0.06, "di_osc = {} A (achieved 0.048; target 0.06)", m.di_osc);
     let t_conv = m.t_conv.expect("frames never converged");
-    assert!(t_conv <= 0.7, "t_conv = {t_conv} s");
-    assert!(m.angle_err_deg <= 0.5, "angle_err = {} deg", m.angle_err_deg);
+    assert!(t_conv <= 0.2, "t_conv = {t_conv} s (achieved 0.150; target 0.36)");
+    assert!(m.angle_err_deg <= 0.1, "angle_err = {} deg (achieved 0.062)", m.angle_err_deg);
     // the method's speed dip at the switch stays far below the baseline's
     assert!(run("demanding baseline").m.dn_switch > 10.0 * m.dn_switch);
 }
@@ -681,4 +691,26 @@ fn terminal_switch_waits_while_compensator_not_converged() {
         tr.events
     );
     assert_eq!(last_mode(&tr), Mode::Compensate);
+}
+
+/// Without resistance identification and with R_est twice the true resistance (R_c ×0.5),
+/// the EMF the observer computes below about 100 rpm is dominated by the resistance error,
+/// whose vector turns with the current: the PLL speed the I-f stabilizer feeds back then
+/// leads the wrong way, the rotor's hunting grows, and I-f trips over-current (and so does
+/// every restart). Half the stabilizer's gain starts it (dn_t23 17.2 rpm, 22 Dec 2026); the
+/// default, with identification on, is not affected. This test pins the limit so that a
+/// fix shows.
+#[test]
+fn without_identification_a_large_resistance_error_destabilizes_the_i_f_stabilizer_at_full_gain() {
+    let full = &run(KNOWN_NOT_STARTING).trace;
+    let f = faults(full);
+    assert!(
+        matches!(f.first(), Some(ControllerEvent::Fault { code: FaultCode::OverCurrent, .. })),
+        "{KNOWN_NOT_STARTING}: expected the known over-current in I-f, got {f:?} and {:?}",
+        full.mode_sequence()
+    );
+    let half = run("R_c x0.5 R_est, half if_damping");
+    assert_eq!(last_mode(&half.trace), Mode::Sensorless, "{:?}", half.trace.mode_sequence());
+    assert!(faults(&half.trace).is_empty(), "{:?}", faults(&half.trace));
+    assert!(half.m.dn_t23 <= 20.0, "half if_damping: dn_t23 {} rpm (achieved 17.2)", half.m.dn_t23);
 }

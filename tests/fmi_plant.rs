@@ -379,7 +379,9 @@ fn zero_inertia_is_refused_at_exit_initialization_mode_naming_j() {
 
 /// h_max is an upper bound: with the π cable, whose motor-end resonance needs steps of at
 /// most 1.07e-4 s, an h_max of 1e-4 or 1e-3 is accepted and the plant takes its own
-/// internal steps — the same ones, so the same trajectory bit for bit.
+/// internal steps — the same ones, so the same trajectory bit for bit. The communication
+/// step is 1e-3 s, so that an h_max of 1e-3 taken as it is would make one internal step
+/// where the π cable's bound makes ten of 1e-4 s.
 #[test]
 fn an_h_max_beyond_the_pi_cables_bound_is_accepted_and_the_plant_takes_its_own_steps() {
     let fmu = open_plant();
@@ -391,7 +393,7 @@ fn an_h_max_beyond_the_pi_cables_bound_is_accepted_and_the_plant_takes_its_own_s
         assert_ok(&s, st, "fmi2SetInteger(cable_model = 1)");
         set_reals(&mut s, &[vr(&fmu, "h_max")], &[h_max]);
         initialize(&mut s);
-        run(&mut s, 0.0, H, 300, drive(Inputs::of(&fmu)), nothing);
+        run(&mut s, 0.0, 10.0 * H, 30, drive(Inputs::of(&fmu)), nothing);
         get_reals(&mut s, &vrs).iter().map(|x| x.to_bits()).collect::<Vec<_>>()
     };
     let (a, b) = (outputs(1e-4), outputs(1e-3));

@@ -10,7 +10,7 @@ use csifoc::controller::{ControllerEvent, FaultCode, Mode};
 use csifoc::master::scenario::Scenario;
 use csifoc::metrics::{StartupMetrics, Timeline};
 use csifoc::plant::{CableModel, InverterModel, RectifierModel};
-use csifoc::sim::{SimConfig, Trace, simulate};
+use csifoc::sim::{LoopTrace, SimConfig, simulate};
 use csifoc::{packager, study};
 use std::f64::consts::PI;
 use std::sync::OnceLock;
@@ -96,7 +96,7 @@ fn cases() -> Vec<(String, SimConfig)> {
 /// A simulated case with its figures.
 struct Run {
     name: String,
-    trace: Trace,
+    trace: LoopTrace,
     m: StartupMetrics,
 }
 
@@ -124,15 +124,15 @@ fn run(name: &str) -> &'static Run {
     runs().iter().find(|r| r.name == name).unwrap_or_else(|| panic!("no case {name}"))
 }
 
-fn last_mode(tr: &Trace) -> Mode {
+fn last_mode(tr: &LoopTrace) -> Mode {
     Mode::from_i32(*tr.mode.last().unwrap() as i32).unwrap()
 }
 
-fn restarts(tr: &Trace) -> Vec<&ControllerEvent> {
+fn restarts(tr: &LoopTrace) -> Vec<&ControllerEvent> {
     tr.events.iter().filter(|e| matches!(e, ControllerEvent::Restart { .. })).collect()
 }
 
-fn faults(tr: &Trace) -> Vec<&ControllerEvent> {
+fn faults(tr: &LoopTrace) -> Vec<&ControllerEvent> {
     tr.events.iter().filter(|e| matches!(e, ControllerEvent::Fault { .. })).collect()
 }
 

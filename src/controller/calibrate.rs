@@ -1,4 +1,4 @@
-//! Zero-current calibration at the start of align (DESIGN §4.3): before any current flows
+//! Zero-current calibration at the start of align (docs/design.md §4.3): before any current flows
 //! the seven measurements (`i_a`, `i_b`, `i_c`, `v_a`, `v_b`, `v_c`, `i_dc`) read only their
 //! sensors' offsets and noise, so over `t_calibrate` the controller takes
 //!

@@ -1,4 +1,4 @@
-//! The controller's own sample clock (DESIGN §4): sample instants `t0 + k·Ts` with an
+//! The controller's own sample clock (docs/design.md §4): sample instants `t0 + k·Ts` with an
 //! integer counter, so a master that accumulates `t` in floating point neither loses nor
 //! doubles a sample.
 //!

@@ -1,4 +1,4 @@
-//! Current control in the control frame with filter-capacitor compensation (DESIGN §4):
+//! Current control in the control frame with filter-capacitor compensation (docs/design.md §4):
 //! `i_w* = i_s* + PI(i_s* − i_s) + jω C_filter v_c`.
 //!
 //! Owns only the current-loop integrator; the modulation `m = i_w*/i_dc` and its limit are
@@ -45,7 +45,7 @@ impl CurrentControl {
         if !self.limited {
             self.integ = (self.integ + err.scale(g.ki * g.ts)).limit(g.integ_max).0;
         }
-        // DESIGN §4: i_w* = i_s* + jω C_o v_c, plus the PI correction.
+        // docs/design.md §4: i_w* = i_s* + jω C_o v_c, plus the PI correction.
         i_ref + err.scale(g.kp) + self.integ + v_meas.mul_j().scale(omega * g.c_filter)
     }
 

@@ -1,10 +1,10 @@
-//! DC-link current regulation on `duty_dc` (DESIGN §4, §7).
+//! DC-link current regulation on `duty_dc` (docs/design.md §4, §7).
 //!
 //! `m = i_w*/i_dc` makes the CSI a constant-power load on the DC link (a fast unstable
-//! pole, DESIGN §7). This block therefore (1) predicts `i_dc` at the instant the new
+//! pole, docs/design.md §7). This block therefore (1) predicts `i_dc` at the instant the new
 //! modulation takes effect (one-cycle computation delay), so `m` is formed from the
 //! predicted current; (2) feeds forward the CSI DC-side voltage
-//! `v_inv = 1.5 Re(m·conj(v_c))` (DESIGN §3) computed from its own modulation and the
+//! `v_inv = 1.5 Re(m·conj(v_c))` (docs/design.md §3) computed from its own modulation and the
 //! measured capacitor voltage, and the `R_dc` drop; (3) closes a PI on the remaining
 //! current error. Owns only its PI integrator and the record of what is being applied; it
 //! does not form `i_w*` or choose the reference.
@@ -13,7 +13,7 @@ use super::pi::Pi;
 use super::transforms::Cplx;
 use serde::{Deserialize, Serialize};
 
-/// Factor of the CSI DC-side power balance `v_inv = 1.5 (m_α v_α + m_β v_β)` (DESIGN §3).
+/// Factor of the CSI DC-side power balance `v_inv = 1.5 (m_α v_α + m_β v_β)` (docs/design.md §3).
 const POWER_FACTOR: f64 = 1.5;
 
 /// Model and gains of the DC-link loop.
@@ -62,7 +62,7 @@ impl DcLink {
 
     /// DC-link current (A) expected at the instant a new output takes effect: the
     /// measurement itself without delay, else one Euler step of
-    /// `L_dc di_dc/dt = duty·v_rect − v_inv − R_dc i_dc` (DESIGN §3) over the interval
+    /// `L_dc di_dc/dt = duty·v_rect − v_inv − R_dc i_dc` (docs/design.md §3) over the interval
     /// already committed, with `v_c` advanced half a sample along `e^{jωt}`.
     pub fn predict(&self, i_dc: f64, v: Cplx, omega: f64, p: &DcLinkModel) -> f64 {
         if !p.delay {
@@ -104,7 +104,7 @@ impl DcLink {
         d_ff: f64,
         p: &DcLinkModel,
     ) -> f64 {
-        // DESIGN §3: v_inv = 1.5 Re(m·conj(v)) at the middle of the application interval.
+        // docs/design.md §3: v_inv = 1.5 Re(m·conj(v)) at the middle of the application interval.
         let v_mid = v * lead;
         let ff = POWER_FACTOR * m.dot(v_mid) + p.r_dc * i_hat - d_ff;
         let u = self.pi.update(i_ref - i_hat, p.kp, p.ki, p.ts, -p.v_rect - ff, p.v_rect - ff);

@@ -6,7 +6,7 @@
 //! modulation `m = i_w*/i_dc`, the DC-link regulator — would pass that noise on to the
 //! inverter current and so to the motor current. The plant between two samples is
 //! however almost deterministic: the controller knows the modulation and the duty it
-//! applied, and the models of DESIGN §3. Two Kalman filters therefore predict the
+//! applied, and the models of docs/design.md §3. Two Kalman filters therefore predict the
 //! measurements from those models and correct the prediction with the samples by their
 //! steady-state gains, so what reaches the control law is the model's smooth estimate,
 //! pulled to the sensors only as far as the model's uncertainty warrants:
@@ -42,7 +42,7 @@ use nalgebra::{Matrix2, Matrix3, Matrix3x2, Matrix4, SMatrix, SVector};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
-/// Factor of the CSI DC-side power balance `v_inv = 1.5 (m_α v_α + m_β v_β)` (DESIGN §3).
+/// Factor of the CSI DC-side power balance `v_inv = 1.5 (m_α v_α + m_β v_β)` (docs/design.md §3).
 const POWER_FACTOR: f64 = 1.5;
 
 /// Harmonics of the grid frequency in the 6-pulse rectifier's ripple that the DC filter
@@ -361,7 +361,7 @@ impl MeasurementEstimator {
 
     /// DC-link current (A) predicted for the next sample instant from this one's
     /// estimate and the commands applied in between (the instant a new modulation takes
-    /// effect, DESIGN §7).
+    /// effect, docs/design.md §7).
     pub fn predict_i_dc(&self, v_mid: Cplx, g: &EstimatorGains, v_rect: f64) -> f64 {
         self.dc_prediction(self.now, v_mid, g, v_rect)
     }

@@ -6,12 +6,12 @@
 //! only the surface measurements of [`ControllerInputs`] and produces the CSI modulation
 //! and DC-link duty of [`ControllerOutputs`].
 //!
-//! Blocks (one submodule each): [`transforms`] (Clarke/Park, DESIGN §2), [`observer`]
+//! Blocks (one submodule each): [`transforms`] (Clarke/Park, docs/design.md §2), [`observer`]
 //! (back-EMF on surface quantities with `R_est = R_s + R_c`, `L_est = L_s + L_c`),
 //! [`pll`] (`theta_est`, speed), [`current`] (control-frame current loop with
 //! filter-capacitor compensation `i_w* = i_s* + jω C_filter v_c`), [`dclink`] (PI on
 //! `duty_dc` with CSI DC-side voltage feed-forward and one-cycle-delay compensation,
-//! DESIGN §7), [`pi`] (speed PI with anti-windup), [`po`] (perturb and observe on
+//! docs/design.md §7), [`pi`] (speed PI with anti-windup), [`po`] (perturb and observe on
 //! `theta_comp`, design choices in its module doc), [`rident`] (the lumped resistance
 //! identified at standstill over the end of align, which replaces `R_est` in the observer
 //! and in `u_q'` from then on), [`estimator`] (with `estimator = true`: a steady-state
@@ -20,19 +20,19 @@
 //! [`params`] (every gain and limit). Once sensorless the PLL and the speed filter use
 //! `pll_bandwidth_sensorless` and `speed_filter_bandwidth_sensorless`.
 //!
-//! Sequencer (DESIGN §4; times from the rising edge of `enable`):
+//! Sequencer (docs/design.md §4; times from the rising edge of `enable`):
 //! `Stopped → Align → If → Compensate → Terminal2 → Terminal3 → Sensorless`, or with
 //! `transition = Direct`: `… → If → Sensorless` at `t_terminal2`. A terminal switch whose
 //! precondition fails (compensator not converged, EMF below `e_min_switch`) waits and
 //! emits [`ControllerEvent::GuardWaiting`] once. In terminal 3 the speed PI is closed
 //! bumplessly (integrator preset to `i_start·cos(theta_comp)`, reference preset to the
-//! estimated speed) with the torque command divided by `cos(theta_comp)` (DESIGN §7),
+//! estimated speed) with the torque command divided by `cos(theta_comp)` (docs/design.md §7),
 //! and the P&O maximizes `u_q' = (v_q − R_est i_q)/ω̂_e − L_est i_d` in the control frame
 //! (the `L_est i_d` cross-coupling term is zero in steady state since `i_d* = 0`; it
 //! keeps the current loop's transients after each move out of the objective). Its final
 //! symmetric probe locates the maximum through the objective's slope
 //! `u_d' = (v_d − R_est i_d)/ω̂_e + L_est i_q ≈ ψ_f sin(theta_ctrl − theta_e)
-//! = −∂u_q'/∂theta_comp`, which does not depend on `R` while `i_d = 0` (DESIGN §7) and
+//! = −∂u_q'/∂theta_comp`, which does not depend on `R` while `i_d = 0` (docs/design.md §7) and
 //! is first order in the angle error (details in [`po`]). When the search has converged
 //! the mode becomes `Sensorless` and `theta_comp` stays where it ended (the observer's
 //! `R`-induced bias vanishes with `i_d = 0`, so it needs no further tracking).
@@ -44,7 +44,7 @@
 //! `Fault`; it stays latched (mode 7, `fault` code kept) until `enable` goes false and
 //! then true again, which is a fresh start.
 //!
-//! Timing (DESIGN §4): [`Controller::do_step`] runs every sample instant `t0 + k·Ts` in
+//! Timing (docs/design.md §4): [`Controller::do_step`] runs every sample instant `t0 + k·Ts` in
 //! `[t, t+h)`. The command computed from the measurements of sample k is always computed
 //! for the interval in which the plant applies it, [t_{k+1}, t_{k+2}) (one cycle of
 //! computation delay, as on the DSP): the modulation angle is advanced by 1.5 samples of
@@ -116,7 +116,7 @@ const RESTART_ALIGN_STEP: f64 = 2.0 * PI / 3.0;
 /// (`po_accept`).
 const PO_RETRIES_MAX: u32 = 2;
 
-/// The first align step's park check uses this fraction of `align_park_emf` (DESIGN §4.6):
+/// The first align step's park check uses this fraction of `align_park_emf` (docs/design.md §4.6):
 /// far from the vector only part of the turning rotor's EMF lies across it.
 const FIRST_PARK_FRACTION: f64 = 0.5;
 
@@ -171,7 +171,7 @@ impl Mode {
         })
     }
 
-    /// Short lower-case name as in DESIGN §4.
+    /// Short lower-case name as in docs/design.md §4.
     pub fn name(self) -> &'static str {
         match self {
             Mode::Stopped => "stopped",
@@ -242,7 +242,7 @@ impl FaultCode {
     }
 }
 
-/// Measurements and commands of one sample (DESIGN §4 inputs).
+/// Measurements and commands of one sample (docs/design.md §4 inputs).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct ControllerInputs {
     /// Line current into the cable, phase a (A).
@@ -266,7 +266,7 @@ pub struct ControllerInputs {
     pub enable: bool,
 }
 
-/// Outputs (DESIGN §4), valid from the last sample instant.
+/// Outputs (docs/design.md §4), valid from the last sample instant.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ControllerOutputs {
     /// CSI modulation, phase a (–).
@@ -913,7 +913,7 @@ impl Controller {
 
     /// The control cycle proper.
     fn cycle(&mut self, tk: f64, inp: &ControllerInputs, ev: &mut Vec<ControllerEvent>) {
-        // Invalid input (DESIGN §4 step 7): latch the fault, safe outputs.
+        // Invalid input (docs/design.md §4 step 7): latch the fault, safe outputs.
         if let Some((name, value)) = first_invalid(inp) {
             if self.mode != Mode::Fault {
                 let detail = format!("input `{name}` = {value} is not finite or outside its range");
@@ -934,7 +934,7 @@ impl Controller {
                 } else if !inp.enable {
                     self.restart_at = None;
                 } else if self.restart_at.is_some_and(|t| tk + clock::CLOCK_TOLERANCE * self.params.ts >= t) {
-                    // automatic restart (DESIGN §4.7), aligning 120° further on
+                    // automatic restart (docs/design.md §4.7), aligning 120° further on
                     let after = self.fault;
                     self.restarts += 1;
                     let (attempt, of) = (self.restarts, self.params.restart_attempts);
@@ -954,7 +954,7 @@ impl Controller {
                 }
             }
         }
-        // Over-current (DESIGN §4 step 7): any phase current or i_dc above i_max.
+        // Over-current (docs/design.md §4 step 7): any phase current or i_dc above i_max.
         if self.mode != Mode::Fault {
             let peak = [inp.i_a, inp.i_b, inp.i_c, inp.i_dc].iter().fold(0.0f64, |m, x| m.max(x.abs()));
             if peak > self.params.i_max {
@@ -992,7 +992,7 @@ impl Controller {
         }
         let o = &self.tuning.cal.offsets;
         let y: [f64; calibrate::CHANNELS] = std::array::from_fn(|k| raw[k] - o[k]);
-        // Clarke of the surface measurements (DESIGN §2).
+        // Clarke of the surface measurements (docs/design.md §2).
         let i_raw = clarke(y[0], y[1], y[2]);
         let v_raw = clarke(y[3], y[4], y[5]);
         let i_dc_raw = y[6];
@@ -1014,7 +1014,7 @@ impl Controller {
             None => (i_raw, v_raw, i_dc_raw),
         };
 
-        // Back-EMF observer (DESIGN §4: e = v_c − R i_s − L_est di_s/dt, R identified or
+        // Back-EMF observer (docs/design.md §4: e = v_c − R i_s − L_est di_s/dt, R identified or
         // R_est) and PLL, on the samples themselves: the observer filters in its own
         // synchronous frame, and the estimator's EMF turns with the PLL's own speed, a
         // loop its gains were not computed for (module doc of `estimator`).
@@ -1042,15 +1042,15 @@ impl Controller {
         self.omega_f += speed_a * (self.pll.omega() - self.omega_f);
         let n_est = self.omega_f * self.derived.rpm_per_rad;
 
-        // Sequencer (DESIGN §4 steps 1–6).
+        // Sequencer (docs/design.md §4 steps 1–6).
         self.sequence(tk, tau, e_mag, n_est, ev);
 
-        // Align vector (DESIGN §4.6): two steps, first theta_align + align_first_offset,
+        // Align vector (docs/design.md §4.6): two steps, first theta_align + align_first_offset,
         // then turned onto theta_align; the virtual frame's d axis 90° behind it.
         if self.mode == Mode::Align {
             self.theta_v = wrap(self.align_angle(tau) - FRAC_PI_2);
         }
-        // Virtual frame (DESIGN §4 step 2): θ* = ∫ω*, ω* ramped at ramp_rate to if_speed.
+        // Virtual frame (docs/design.md §4 step 2): θ* = ∫ω*, ω* ramped at ramp_rate to if_speed.
         let theta_star = self.theta_v;
         let omega_star = self.omega_v;
         if self.mode != Mode::Align {
@@ -1058,7 +1058,7 @@ impl Controller {
         }
         self.theta_v = wrap(self.theta_v + omega_star * ts);
 
-        // I-f stabilizer (DESIGN §4.5): θ_if = θ* − if_damping·(ω̂_e − ω*), with the PLL's
+        // I-f stabilizer (docs/design.md §4.5): θ_if = θ* − if_damping·(ω̂_e − ω*), with the PLL's
         // own speed (the least lag), faded in from half of `if_damping_speed` to all of it
         // (the PLL locks on the EMF first); it damps the rotor's hunting about θ*.
         let p = &self.params;
@@ -1072,7 +1072,7 @@ impl Controller {
             theta_star
         };
 
-        // Compensator (DESIGN §4 step 3): dθ_comp/dt = k·wrap(θ* − θ_est − θ_comp), on the
+        // Compensator (docs/design.md §4 step 3): dθ_comp/dt = k·wrap(θ* − θ_est − θ_comp), on the
         // virtual angle itself: the stabilizer's shift averages to zero, and its noise
         // stays out of θ_comp.
         if self.mode == Mode::Compensate {
@@ -1081,7 +1081,7 @@ impl Controller {
             self.comp_err = wrap(theta_star - theta_est - self.theta_comp);
         }
 
-        // Control angle and current reference per mode (DESIGN §4 steps 1–6).
+        // Control angle and current reference per mode (docs/design.md §4 steps 1–6).
         let p = &self.params;
         let (theta_ctrl, omega_base, iq_fixed) = match self.mode {
             Mode::Align => (theta_star, 0.0, Some(p.i_start * self.align_level(tau))),
@@ -1098,7 +1098,7 @@ impl Controller {
         let i_dq = park(i, rot);
         let v_dq = park(v, rot);
 
-        // Align damping (DESIGN §4.6): the EMF across the align vector, e_d = v_d − R i_d
+        // Align damping (docs/design.md §4.6): the EMF across the align vector, e_d = v_d − R i_d
         // (low-passed), is the turning rotor's; a d current −align_damping·e_d brakes it.
         // R is the standstill fit R̂ = ⟨v·i⟩/⟨|i|²⟩ running over the same low-pass (the
         // swing's EMF lies across the current and averages out), so that an error of R_est
@@ -1144,19 +1144,19 @@ impl Controller {
         };
         let omega_ctrl = omega_base + theta_comp_rate;
 
-        // Current loop in the control frame (DESIGN §4): i_w* = i_s* + jω C_filter v_c.
+        // Current loop in the control frame (docs/design.md §4): i_w* = i_s* + jω C_filter v_c.
         let p = &self.params;
         let gains = CurrentGains { kp: p.current_kp, ki: p.current_ki, integ_max: p.i_max, c_filter: p.c_filter, ts };
         let i_ref = Cplx::new(id_ref, iq_ref);
         let i_w = self.cur.update(i_ref, i_dq, v_dq, omega_ctrl, &gains);
 
-        // DC-link reference (DESIGN §4): i_dc_ref = |i_w*|/m_target, floor i_dc_min.
+        // DC-link reference (docs/design.md §4): i_dc_ref = |i_w*|/m_target, floor i_dc_min.
         self.i_dc_ref = (i_w.norm() / p.m_target).max(p.i_dc_min);
         // Computed for application one cycle later in either arrangement (module doc);
         // `computation_delay` only shifts the output below.
         let model = self.dc_model(true);
 
-        // Modulation (DESIGN §4): m = i_w*/i_dc with i_dc predicted at application, |m| ≤ 1,
+        // Modulation (docs/design.md §4): m = i_w*/i_dc with i_dc predicted at application, |m| ≤ 1,
         // rotated to the middle of the interval in which it is applied.
         // One sine and cosine for the three rotations along omega_ctrl: half a sample (the
         // prediction of i_dc) and the lead of `model.lead()` samples (1.5 = three halves with
@@ -1172,7 +1172,7 @@ impl Controller {
         self.cur.set_limited(limited);
         let m_ab = inv_park(m_dq, rot * lead);
 
-        // DC-link PI with v_inv feed-forward and delay compensation (DESIGN §7).
+        // DC-link PI with v_inv feed-forward and delay compensation (docs/design.md §7).
         let duty = self.dc.duty_rot(self.i_dc_ref, i_hat, m_ab, v, lead, d_ff, &model);
         if est_gains!(self).is_some() {
             self.est.set_command(Applied { m: m_ab, duty });
@@ -1209,7 +1209,7 @@ impl Controller {
             fault: self.fault,
         };
 
-        // Loss of synchronism (DESIGN §4 step 7).
+        // Loss of synchronism (docs/design.md §4 step 7).
         self.check_sync(tk, e_mag, n_est, omega_star, ev);
     }
 
@@ -1225,7 +1225,7 @@ impl Controller {
         let (t_first, ts) = (p.t_align_first, p.ts);
         match self.mode {
             Mode::Align if p.align_first_offset != 0.0 && tau >= t_first && tau < t_first + ts => {
-                // Park check of the first step (DESIGN §4.6): the vector turns onto
+                // Park check of the first step (docs/design.md §4.6): the vector turns onto
                 // theta_align only once the rotor has come to rest at the first vector (a
                 // heavy rotor with a large breakaway torque is still on its way); the
                 // timeline waits with it, up to t_align_extend. Only the EMF across the
@@ -1253,7 +1253,7 @@ impl Controller {
                 }
             }
             Mode::Align if tau >= t_align => {
-                // Park check (DESIGN §4.6): the rotor is at rest when the EMF across the
+                // Park check (docs/design.md §4.6): the rotor is at rest when the EMF across the
                 // align vector has died away; align is held up to t_align_extend for it.
                 let (e_d, e_park, extend_max) = (self.align_e_d.abs(), p.align_park_emf, p.t_align_extend);
                 let over = tau - t_align;
@@ -1335,7 +1335,7 @@ impl Controller {
                 }
             }
             Mode::Terminal3 => {
-                // Acceptance (DESIGN §4.5): at the optimum u_d' ≈ ψ_f sin(θ_ctrl − θ_e)
+                // Acceptance (docs/design.md §4.5): at the optimum u_d' ≈ ψ_f sin(θ_ctrl − θ_e)
                 // vanishes; a search that ended where it does not (noise misled its climb)
                 // starts again from there, in the direction u_d' gives.
                 let g = self.po.slope_at_centre();
@@ -1396,7 +1396,7 @@ impl Controller {
         }
     }
 
-    /// Terminal 2's current (DESIGN §4.4): `iq* = i_start + terminal2_speed_kp (n* − n̂)/cos θ_comp`,
+    /// Terminal 2's current (docs/design.md §4.4): `iq* = i_start + terminal2_speed_kp (n* − n̂)/cos θ_comp`,
     /// the fixed start current plus a proportional speed feedback toward the virtual speed,
     /// divided by `cos θ_comp` like the speed PI's torque current.
     fn terminal2_iq(&self, omega_star: f64, n_est: f64) -> f64 {
@@ -1409,7 +1409,7 @@ impl Controller {
         (p.i_start + p.terminal2_speed_kp * (n_star - n_est) / cos_comp).clamp(-p.iq_max, p.iq_max)
     }
 
-    /// Speed PI (DESIGN §4, §7): torque current from the speed error, divided by
+    /// Speed PI (docs/design.md §4, §7): torque current from the speed error, divided by
     /// `cos(theta_comp)` because the control frame leads the rotor by `theta_comp`.
     fn speed_cycle(&mut self, speed_ref: f64, n_est: f64) -> f64 {
         let cos_comp = self.comp_rot().re;
@@ -1421,7 +1421,7 @@ impl Controller {
         (i_t / cos_comp.max(p.cos_min)).clamp(-p.iq_max, p.iq_max)
     }
 
-    /// P&O cycle of terminal 3 (DESIGN §4 step 5): observes
+    /// P&O cycle of terminal 3 (docs/design.md §4 step 5): observes
     /// `u_q' = (v_q − R_est i_q)/ω̂_e` in the control frame and slews `theta_comp` toward
     /// the search target. Returns the rate of `theta_comp` (rad/s).
     fn po_cycle(&mut self, v_dq: Cplx, i_dq: Cplx) -> f64 {
@@ -1429,11 +1429,11 @@ impl Controller {
         let cfg = self.po_config();
         let at_target = self.theta_comp == self.po.target();
         if self.omega_f.abs() > 0.0 {
-            // DESIGN §4 step 5: u_q' = (v_q − R_est i_q)/ω̂_e in the control frame, less
+            // docs/design.md §4 step 5: u_q' = (v_q − R_est i_q)/ω̂_e in the control frame, less
             // the cross-coupling drop L_est i_d (zero in steady state, as i_d* = 0; it
             // removes the current loop's transients from the objective). Its slope
             // −∂u_q'/∂theta_comp is u_d' = (v_d − R_est i_d)/ω̂_e + L_est i_q ≈ ψ_f sin Δ,
-            // independent of R when i_d = 0 (DESIGN §7), used by the final probe.
+            // independent of R when i_d = 0 (docs/design.md §7), used by the final probe.
             let inv_w = 1.0 / self.omega_f;
             let r = self.r_used();
             let u_q = (v_dq.im - r * i_dq.im) * inv_w - p.l_est * i_dq.re;
@@ -1551,7 +1551,7 @@ impl Controller {
     }
 
     /// Latches a fault; a loss of synchronism or an over-current with restarts left
-    /// schedules an automatic restart `restart_delay` later (DESIGN §4.7).
+    /// schedules an automatic restart `restart_delay` later (docs/design.md §4.7).
     fn enter_fault(&mut self, tk: f64, code: FaultCode, detail: String, ev: &mut Vec<ControllerEvent>) {
         ev.push(ControllerEvent::Fault { time: tk, code, detail });
         let p = &self.params;
@@ -1591,7 +1591,7 @@ impl Controller {
         self.pll = Pll::default();
         self.omega_f = 0.0;
         self.omega_stab = 0.0;
-        // DESIGN §4 step 2: the virtual frame starts 90° behind the parked rotor.
+        // docs/design.md §4 step 2: the virtual frame starts 90° behind the parked rotor.
         self.theta_v = wrap(self.align_base - FRAC_PI_2);
         self.omega_v = 0.0;
         self.theta_comp = 0.0;
@@ -1617,7 +1617,7 @@ impl Controller {
         }
     }
 
-    /// The align vector's angle at `tau` (DESIGN §4.6): `theta_align + align_first_offset`
+    /// The align vector's angle at `tau` (docs/design.md §4.6): `theta_align + align_first_offset`
     /// until `t_align_first`, then turned onto `theta_align` over `t_align_slew`
     /// (`align_base` is `theta_align` turned on by the restarts).
     fn align_angle(&self, tau: f64) -> f64 {
@@ -1632,7 +1632,7 @@ impl Controller {
         }
     }
 
-    /// The align current at `tau` as a fraction of `i_start` (DESIGN §4.6): it ramps at
+    /// The align current at `tau` as a fraction of `i_start` (docs/design.md §4.6): it ramps at
     /// `i_start / t_align_ramp` after the calibration, in two steps to
     /// `align_first_current` until the vector has turned onto `theta_align` (a rotor far
     /// from the vector swings less), then on to 1.

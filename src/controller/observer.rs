@@ -1,11 +1,11 @@
-//! Back-EMF observer on the surface quantities (DESIGN §4): the lumped voltage model
+//! Back-EMF observer on the surface quantities (docs/design.md §4): the lumped voltage model
 //! `e = v_c − R_est i_s − L_est di_s/dt` evaluated over each sample interval, followed by
 //! a low-pass filter in the frame rotating at the estimated electrical speed (so the
 //! filter has no phase lag at the fundamental).
 //!
 //! Owns only its own state (previous samples, the estimate); it does not touch the PLL,
 //! the control frame or the modulation. Both axes are updated from values of the same
-//! instants (complex arithmetic, DESIGN §7), never α first then β.
+//! instants (complex arithmetic, docs/design.md §7), never α first then β.
 
 use super::transforms::Cplx;
 use serde::{Deserialize, Serialize};
@@ -61,7 +61,7 @@ impl EmfObserver {
             self.primed = true;
             return self.e_hat;
         }
-        // DESIGN §3/§4: e = v_c − (R_s+R_c) i_s − (L_s+L_c) di_s/dt, trapezoidal over
+        // docs/design.md §3/§4: e = v_c − (R_s+R_c) i_s − (L_s+L_c) di_s/dt, trapezoidal over
         // [k−1, k] (second-order accurate at the mid-point k − ½).
         let e_mid =
             (v + self.v_prev).scale(0.5) - (i + self.i_prev).scale(0.5 * m.r) - (i - self.i_prev).scale(m.l / m.ts);

@@ -1,4 +1,4 @@
-//! Controller parameters (DESIGN §4): the paper's timeline and the estimates of the
+//! Controller parameters (docs/design.md §4): the paper's timeline and the estimates of the
 //! plant, plus every gain, limit and threshold of the controller, with their validation.
 //!
 //! Owns the parameter set and its checks only; the FMI binding exposes each field as an
@@ -9,7 +9,7 @@ use serde::{Deserialize, Serialize};
 use std::f64::consts::{FRAC_PI_2, PI, TAU};
 use std::fmt;
 
-/// Startup transition of DESIGN §4 (FMU integer parameter `transition`).
+/// Startup transition of docs/design.md §4 (FMU integer parameter `transition`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Transition {
     /// 0: the paper's method — compensator, terminal 2, terminal 3 with P&O correction.
@@ -184,7 +184,7 @@ pub struct ControllerParams {
     /// DC-link resistance estimate `R_dc` (Ω) (feed-forward).
     pub r_dc_est: f64,
 
-    // --- Startup timeline (DESIGN §4; times from the rising edge of `enable`) ---------
+    // --- Startup timeline (docs/design.md §4; times from the rising edge of `enable`) ---------
     /// Start current: align current and I-f q-axis current `i_start` (A).
     pub i_start: f64,
     /// End of the align stage `t_align` (s).
@@ -703,7 +703,7 @@ impl ControllerParams {
         }
         positive("t_align", p.t_align, "the align time (s)")?;
         positive("t_align_ramp", p.t_align_ramp, "the align current ramp time (s)")?;
-        // Align (DESIGN §4.6): calibration, current ramp and the turn of the two-step vector
+        // Align (docs/design.md §4.6): calibration, current ramp and the turn of the two-step vector
         // end before the resistance fit's window.
         // (a tolerance of 1e-9 t_align for sums of decimal times)
         let slack = 1e-9 * p.t_align;

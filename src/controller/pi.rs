@@ -1,4 +1,4 @@
-//! Discrete PI regulator with clamping anti-windup (speed PI and DC-link PI of DESIGN §4).
+//! Discrete PI regulator with clamping anti-windup (speed PI and DC-link PI of docs/design.md §4).
 //!
 //! Owns only its integrator state; gains, limits and the sample period are passed in on
 //! every call so the block stays a pure state machine (serializable, no parameters kept).

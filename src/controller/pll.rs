@@ -1,4 +1,4 @@
-//! Phase-locked loop on the estimated back-EMF (DESIGN §4): gives `theta_est` and the
+//! Phase-locked loop on the estimated back-EMF (docs/design.md §4): gives `theta_est` and the
 //! electrical speed estimate.
 //!
 //! Owns only the PLL state (angle, speed, integrator); takes `ê_αβ` from the observer and

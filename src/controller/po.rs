@@ -1,4 +1,4 @@
-//! Perturb-and-observe search of terminal 3 (DESIGN §4 step 5, §7): moves a set point `x`
+//! Perturb-and-observe search of terminal 3 (docs/design.md §4 step 5, §7): moves a set point `x`
 //! (the controller uses it for `theta_comp`) to maximize a measured objective `u` (the
 //! controller feeds `u_q'`), with a second measurement `g` available for the final
 //! probe (the controller feeds `u_d'`, which is `−∂u_q'/∂theta_comp`).
@@ -7,7 +7,7 @@
 //! [`PerturbObserve::target`], says when it got there, and feeds one pair of
 //! measurements per sample.
 //!
-//! Design choices (DESIGN §7 lists what worked on the prototype):
+//! Design choices (docs/design.md §7 lists what worked on the prototype):
 //! - **Settle, then average.** The angle moves to each new target at a limited slew rate
 //!   (by the caller); once it is there the search waits `settle` samples (currents and
 //!   speed loop settle; the torque command divided by `cos(theta_comp)` keeps the speed

@@ -1,4 +1,4 @@
-//! Complex space vectors, the Clarke and Park transforms and angle wrapping (DESIGN §2).
+//! Complex space vectors, the Clarke and Park transforms and angle wrapping (docs/design.md §2).
 //!
 //! Owns the coordinate conventions every other controller block uses; holds no state and
 //! must not depend on any other controller block.
@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 
 use std::ops::{Add, AddAssign, Mul, Neg, Sub};
 
-/// √3, used by the Clarke transform (DESIGN §2).
+/// √3, used by the Clarke transform (docs/design.md §2).
 const SQRT3: f64 = 1.732_050_807_568_877_2;
 
 /// A space vector `re + j·im`: (α, β) in the stationary frame or (d, q) in a rotating one.
@@ -130,7 +130,7 @@ impl Mul<f64> for Cplx {
     }
 }
 
-/// Amplitude-invariant Clarke transform (DESIGN §2):
+/// Amplitude-invariant Clarke transform (docs/design.md §2):
 /// `x_α = (2x_a − x_b − x_c)/3`, `x_β = (x_b − x_c)/√3`.
 pub fn clarke(a: f64, b: f64, c: f64) -> Cplx {
     Cplx { re: (2.0 * a - b - c) / 3.0, im: (b - c) / SQRT3 }
@@ -143,7 +143,7 @@ pub fn inv_clarke(x: Cplx) -> (f64, f64, f64) {
     (x.re, -0.5 * x.re + h, -0.5 * x.re - h)
 }
 
-/// Park transform with the rotation `rot = e^{jθ}` (DESIGN §2):
+/// Park transform with the rotation `rot = e^{jθ}` (docs/design.md §2):
 /// `x_d = x_α cosθ + x_β sinθ`, `x_q = −x_α sinθ + x_β cosθ`, i.e. `x·e^{−jθ}`.
 pub fn park(x: Cplx, rot: Cplx) -> Cplx {
     x * rot.conj()
@@ -154,7 +154,7 @@ pub fn inv_park(x: Cplx, rot: Cplx) -> Cplx {
     x * rot
 }
 
-/// Wraps an angle to [−π, π) (DESIGN §2 output convention).
+/// Wraps an angle to [−π, π) (docs/design.md §2 output convention).
 pub use csifoc_math::wrap;
 
 #[cfg(test)]
@@ -192,7 +192,7 @@ mod tests {
         // α = 1 seen from a frame at +90° lies on −q.
         let x = park(Cplx::new(1.0, 0.0), Cplx::expj(PI / 2.0));
         assert!(close(x.re, 0.0) && close(x.im, -1.0));
-        // DESIGN §2 formulas at θ = 30°.
+        // docs/design.md §2 formulas at θ = 30°.
         let th = PI / 6.0;
         let (s, c) = th.sin_cos();
         let x = park(Cplx::new(2.0, 5.0), Cplx::expj(th));

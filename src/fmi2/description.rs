@@ -36,7 +36,7 @@ struct Fmd {
     #[serde(rename = "@numberOfEventIndicators")]
     event_indicators: u32,
     #[serde(rename = "CoSimulation")]
-    co_simulation: CoSim,
+    co_simulation: CoSimulationElement,
     #[serde(rename = "UnitDefinitions")]
     units: UnitDefs,
     #[serde(rename = "LogCategories")]
@@ -50,7 +50,7 @@ struct Fmd {
 }
 
 #[derive(Serialize)]
-struct CoSim {
+struct CoSimulationElement {
     #[serde(rename = "@modelIdentifier")]
     model_identifier: &'static str,
     #[serde(rename = "@needsExecutionTool")]
@@ -366,7 +366,7 @@ fn build(info: &ModelInfo, table: &[VarDecl], guid: String) -> Result<Fmd, Strin
         generation_tool: GENERATION_TOOL,
         naming: "flat",
         event_indicators: 0,
-        co_simulation: CoSim {
+        co_simulation: CoSimulationElement {
             model_identifier: info.model_identifier,
             needs_execution_tool: false,
             variable_step: true,

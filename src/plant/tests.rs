@@ -104,7 +104,7 @@ fn defaults_equal_design_table() {
     assert_eq!(p.r_dc, 0.1);
     assert_eq!(p.theta0, 0.3);
     assert_eq!(p.cable_model, CableModel::Series);
-    // h_max is an upper bound on the internal step (DESIGN §3 as redefined by the speed
+    // h_max is an upper bound on the internal step (docs/design.md §3 as redefined by the speed
     // issue): 1e-4 s gives one exponential-RK4 step per 100 µs communication step for the
     // series cable; the π cable's own bound, 1.07e-4 s, leaves it one step too.
     assert_eq!(p.h_max, 1e-4);

@@ -221,19 +221,16 @@ def test_paper_two_fmus_in_fmpy_agree_with_the_reference_plant(fmpy_runs, refere
 # loop delay as Gauss–Seidel with the delay on, and the controller computes the same
 # command in both (controller module doc): test_jacobi.py holds libcosim to the fmpy
 # Gauss–Seidel pair within 1e-9 of range (rounding of libcosim's time steps). Here it is
-# compared with the reference plant, a different plant: the tolerances below were
-# measured when the two computations still differed; the measurements were: the trajectory stays
-# close — ≤ 0.16 rpm (at the terminal-3 transient), ≤ 0.025 A in i_d/i_q, ≤ 0.1 A in
-# i_dc (first ms), ≤ 0.006 rad in theta_e; in the baseline's direct switch at 3.0 s (a
-# 76-rpm transient, i_q swinging by amperes) ≤ 0.15 rpm and ≤ 0.1 A in i_q. Figures
-# ≤ 0.05 rpm apart, angle_err 0.12° vs 0.04° (the missing angle lead: one sample at 30 Hz
-# is 1.08° on the modulation), t_conv on the same sample, sensorless one sample earlier.
-# The tolerances allow ~3× that: a fraction of an rpm and a fraction of a degree. It
-# must reach the paper's figures itself.
-LIBCOSIM_FIGURE_TOL = {"dn_t12": 0.5, "dn_t23": 0.5, "dn_switch": 0.5, "di_osc": 0.02,
-                       "t_conv": 0.05, "angle_err": 0.3}
-LIBCOSIM_TRACE_TOL = {"speed": 0.5, "i_d": 0.3, "i_q": 0.3, "theta_e": 0.02,
-                      "theta_ctrl": 0.02}
+# compared with the reference plant, a different implementation of the plant (Python,
+# tests/python/reference_plant.py). Measured on 22 Dec 2026: the traces within 2.3e-5 rpm
+# (method) and 6.8e-5 rpm (baseline, at its direct switch) in speed, 2.1e-6 / 3.9e-5 A in
+# i_d/i_q, 6e-7 rad in theta_e and 1.1e-6 rad in theta_ctrl (from 1 ms on); the figures
+# within 1e-4 rpm, 1.2e-10 A in di_osc, 3.6e-5 deg in angle_err, t_conv on the same
+# sample. The tolerances are about 3× that. It must reach the paper's figures itself.
+LIBCOSIM_FIGURE_TOL = {"dn_t12": 1e-3, "dn_t23": 1e-3, "dn_switch": 1e-3, "di_osc": 1e-9,
+                       "t_conv": 1e-3, "angle_err": 1e-4}
+LIBCOSIM_TRACE_TOL = {"speed": 2e-4, "i_d": 1e-5, "i_q": 1.2e-4, "theta_e": 2e-6,
+                      "theta_ctrl": 3e-6}
 
 
 def test_paper_two_fmus_in_libcosim_agree_with_the_reference_plant(libcosim_runs, reference_runs):

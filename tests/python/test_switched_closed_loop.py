@@ -30,12 +30,12 @@ NOISE = {"currents": 0.25, "voltages": 5.0, "i_dc": 0.25, "seed": 7}
 #: the controller for noisy sensors, as in scenarios/switched.toml: its defaults (the
 #: calibration at the start of align measures the noise and chooses the estimator)
 NOISY_SENSORS: dict = {}
-#: trace agreement over the whole run, of each signal's range. Measured: within 2.4e-7
-#: (i_q). Until the plant FMU kept its step ends on the switching periods' boundaries as
+#: trace agreement over the whole run, of each signal's range. Measured (22 Dec 2026, the
+#: controller's defaults): within 8.8e-7 (i_q at 1.26 s); the bound is about 3× that. Until the plant FMU kept its step ends on the switching periods' boundaries as
 #: its elapsed time drifted (docs/performance.md), from 2.15 s on each period latched the
 #: modulation of the step before its own, and the traces parted by up to 7.5e-2 of range
 #: (duty_dc during the P&O search); only [0, 2 s) was asserted then.
-TRACE_TOL_OF_RANGE = 1e-3
+TRACE_TOL_OF_RANGE = 3e-6
 COMPARED = ("speed", "i_d", "i_q", "i_dc", "theta_e", "theta_ctrl", "m_a", "duty_dc")
 
 

@@ -11,7 +11,7 @@ and the agreement of the plant FMU with it.
   per segment, over 20 ms stretches with breakaway, DC-link clamp and release.
 * The plant FMU with ``inverter_model = 1``, ``rectifier_model = 1`` against the reference
   for the open-loop profile of ``test_plant_fmu.py`` at a communication step equal to
-  ``T_sw = 1e-4`` for 2 s, within 1e-3 of each signal's range.  ``v_dc`` (the ``v_inv``
+  ``T_sw = 1e-4`` for 2 s, within ``FMU_TOLERANCE`` of each signal's range.  ``v_dc`` (the ``v_inv``
   of the segment starting at the output instant) is 0 at nearly every instant, and
   discontinuous where the leading zero segment vanishes (|m| = 1 near θ_s = 30°): there
   a zero segment of ~1e-13 s decides it, and the reading that skips segments shorter
@@ -317,7 +317,11 @@ def test_fast_integrator_agrees_with_dop853_per_segment(cable_model, t_offset):
 
 
 # ------------------------------------------------ agreement with the plant FMU
-FMU_TOLERANCE = 1e-3
+#: agreement of each signal with the reference, of its range, per cable model. Measured
+#: (22 Dec 2026): 6.8e-7 with the series cable (i_dc); 2.6e-4 with the π cable (torque,
+#: i_q: classic RK4 at ω h ≈ 2.2 damps the cable's 12 kHz L_c–C_c mode, which the
+#: reference resolves; docs/performance.md). The bounds are about 3× that.
+FMU_TOLERANCE = {0: 2e-6, 1: 8e-4}
 FMU_T_END = 2.0
 SWITCH_PARAMS = ("inverter_model", "T_sw", "rectifier_model")
 
@@ -399,6 +403,7 @@ def test_switched_fmu_agrees_with_reference_plant_for_open_loop_inputs(plant_fmu
           f"(either reading accepted)")
     for name in OUTPUT_NAMES:
         assert np.all(np.isfinite(fmu[name])), name
-    bad = {n: r for n, r in rows.items() if not r["rel"] <= FMU_TOLERANCE}
-    assert not bad, (f"signals outside {FMU_TOLERANCE:g} of range:\n"
+    tol = FMU_TOLERANCE[cable_model]
+    bad = {n: r for n, r in rows.items() if not r["rel"] <= tol}
+    assert not bad, (f"signals outside {tol:g} of range:\n"
                      + format_switched_table(cable_model, bad))
