@@ -455,28 +455,14 @@ fn value_lines(text: &str, v: &toml::Spanned<toml::de::DeValue<'_>>, path: &str,
 /// The name closest to `name` among `candidates` by edit distance (case-insensitive),
 /// when it is close enough to be a likely typo.
 pub fn closest_name<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<&'a str> {
-    let lower: Vec<char> = name.to_lowercase().chars().collect();
-    let limit = lower.len().div_ceil(3).max(1);
+    let lower = name.to_lowercase();
+    let limit = lower.chars().count().div_ceil(3).max(1);
     candidates
         .into_iter()
-        .map(|c| (edit_distance(&lower, &c.to_lowercase().chars().collect::<Vec<_>>()), c))
+        .map(|c| (strsim::levenshtein(&lower, &c.to_lowercase()), c))
         .filter(|(d, _)| *d <= limit)
         .min_by_key(|(d, _)| *d)
         .map(|(_, c)| c)
-}
-
-/// Levenshtein distance (insertions, deletions, substitutions).
-fn edit_distance(a: &[char], b: &[char]) -> usize {
-    let mut prev: Vec<usize> = (0..=b.len()).collect();
-    let mut cur = vec![0; b.len() + 1];
-    for (i, ca) in a.iter().enumerate() {
-        cur[0] = i + 1;
-        for (j, cb) in b.iter().enumerate() {
-            cur[j + 1] = (prev[j] + usize::from(ca != cb)).min(prev[j + 1] + 1).min(cur[j] + 1);
-        }
-        std::mem::swap(&mut prev, &mut cur);
-    }
-    prev[b.len()]
 }
 
 /// The TOML parser's message, with the closest key for an unknown one
