@@ -33,6 +33,7 @@ pub mod models {
 }
 
 pub mod bench;
+mod csv_rows;
 pub mod master;
 pub mod metrics;
 pub mod packager;

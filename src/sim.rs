@@ -12,6 +12,7 @@
 //! `theta_e` refer to the same instant.
 
 use crate::controller::{Controller, ControllerError, ControllerEvent, ControllerInputs, ControllerParams};
+use crate::csv_rows::{CsvRows, NumberForm};
 use crate::metrics::{StartupMetrics, Timeline, startup_metrics};
 use crate::plant::{Plant, PlantError, PlantInputs, PlantParams};
 use rand::SeedableRng;
@@ -227,27 +228,12 @@ impl LoopTrace {
 
     /// Writes the columns as CSV with a header line, every value in Rust's `{}` form.
     pub fn write_csv<W: Write>(&self, w: W) -> io::Result<()> {
-        use std::fmt::Write as _;
         let cols = self.columns();
-        let mut out = csv::Writer::from_writer(w);
-        out.write_record(cols.iter().map(|(n, _)| *n))?;
-        let mut text = String::new();
-        let mut ends = Vec::with_capacity(cols.len());
+        let mut out = CsvRows::new(w, cols.iter().map(|(n, _)| *n), NumberForm::Display)?;
         for r in 0..self.len() {
-            text.clear();
-            ends.clear();
-            for (_, c) in &cols {
-                write!(text, "{}", c[r]).expect("writing to a String cannot fail");
-                ends.push(text.len());
-            }
-            let mut start = 0;
-            out.write_record(ends.iter().map(|&end| {
-                let field = &text[start..end];
-                start = end;
-                field
-            }))?;
+            out.row(cols.iter().map(|(_, c)| c[r]))?;
         }
-        out.flush()
+        out.finish()
     }
 
     /// The docs/design.md §5 figures of this trace.

@@ -20,6 +20,7 @@
 //! Owns: [`CoSim`], [`Trace`], the start-value/connection/event plumbing. Must not know
 //! any model: everything goes through variable names of the modelDescriptions.
 
+use crate::csv_rows::{CsvRows, NumberForm};
 use crate::fmi2::Status;
 use csifoc_fmi2_import::Fmu2Instance;
 
@@ -169,27 +170,11 @@ impl Trace {
     /// Write as CSV: a header with the names, then one line per row with every value in
     /// Rust's round-trip `{:?}` form.
     pub fn write_csv<W: std::io::Write>(&self, w: W) -> Result<(), csv::Error> {
-        use std::fmt::Write as _;
-        let mut out = csv::Writer::from_writer(w);
-        out.write_record(&self.names)?;
-        let mut text = String::new();
-        let mut ends = Vec::with_capacity(self.stride());
+        let mut out = CsvRows::new(w, &self.names, NumberForm::Debug)?;
         for r in self.rows() {
-            text.clear();
-            ends.clear();
-            for x in r {
-                write!(text, "{x:?}").expect("writing to a String cannot fail");
-                ends.push(text.len());
-            }
-            let mut start = 0;
-            out.write_record(ends.iter().map(|&end| {
-                let field = &text[start..end];
-                start = end;
-                field
-            }))?;
+            out.row(r.iter().copied())?;
         }
-        out.flush()?;
-        Ok(())
+        Ok(out.finish()?)
     }
 }
 
