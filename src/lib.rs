@@ -13,10 +13,18 @@
 //! - [`fmi2_import`] (`src/fmi2-import`): the importer side of the C ABI (libloading),
 //!   used by the master and the tests.
 //!
-//! Modules of this crate (the tool, never inside an FMU): [`sim`] and [`metrics`] (a direct
-//! non-FMI closed loop and the startup figures of docs/design.md §5), [`master`] (the FMI
-//! co-simulation master and scenarios), [`packager`] (FMU archives), [`study`] (the main
-//! job: runs, figures, tables) and [`bench`].
+//! The tool (never inside an FMU), one crate per role:
+//! - [`master`] (`src/master`, crate `csifoc-master`): open and unpack FMUs, co-simulate,
+//!   scenarios (with their `[study]` table) and the shipped scenarios ([`shipped`]).
+//! - [`packager`] (`src/packager`, crate `csifoc-packager`): build the FMUs, write archives.
+//! - [`study`] (`src/study`, crate `csifoc-study`): the main job — runs, [`metrics`] (the
+//!   startup figures of docs/design.md §5), figures, report, Monte Carlo.
+//! - this package (`csifoc`): the CLI binary (`src/main.rs`), [`sim`] (a direct non-FMI
+//!   closed loop of the plant and the controller, for the tests) and [`bench`].
+//!
+//! This library is a facade: it re-exports every crate of the workspace under one name
+//! (`csifoc::master`, `csifoc::study`, ...) for the CLI, the bench and the integration tests;
+//! what each crate compiles is in its own Cargo.toml (`cargo tree -e normal -p <crate>`).
 
 #![forbid(unsafe_code)]
 
@@ -32,11 +40,11 @@ pub mod models {
     pub use csifoc_model_plant as plant;
 }
 
+pub use csifoc_master as master;
+pub use csifoc_master::shipped;
+pub use csifoc_packager as packager;
+pub use csifoc_study as study;
+pub use csifoc_study::metrics;
+
 pub mod bench;
-mod csv_rows;
-pub mod master;
-pub mod metrics;
-pub mod packager;
-pub mod shipped;
 pub mod sim;
-pub mod study;

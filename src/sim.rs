@@ -12,7 +12,7 @@
 //! `theta_e` refer to the same instant.
 
 use crate::controller::{Controller, ControllerError, ControllerEvent, ControllerInputs, ControllerParams};
-use crate::csv_rows::{CsvRows, NumberForm};
+use crate::master::csv_rows::{CsvRows, NumberForm};
 use crate::metrics::{StartupMetrics, Timeline, startup_metrics};
 use crate::plant::{Plant, PlantError, PlantInputs, PlantParams};
 use rand::SeedableRng;

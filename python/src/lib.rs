@@ -14,11 +14,11 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 
-use csifoc::master::scenario::{ScalarValue, Scenario};
-use csifoc::master::{Fmu, ModelDescription, fmu};
-use csifoc::packager;
-use csifoc::study;
-use csifoc::study::monte_carlo::{self, Execution, Record};
+use csifoc_master::scenario::{ScalarValue, Scenario};
+use csifoc_master::{Fmu, ModelDescription, fmu};
+use csifoc_packager as packager;
+use csifoc_study as study;
+use csifoc_study::monte_carlo::{self, Execution, Record};
 use pyo3::create_exception;
 use pyo3::exceptions::PyException;
 use pyo3::prelude::*;

@@ -21,7 +21,7 @@
 //! any model: everything goes through variable names of the modelDescriptions.
 
 use crate::csv_rows::{CsvRows, NumberForm};
-use crate::fmi2::Status;
+use csifoc_fmi2::Status;
 use csifoc_fmi2_import::Fmu2Instance;
 
 use super::fmu::{Fmu, FmuError, ScalarType};

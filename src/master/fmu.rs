@@ -448,7 +448,7 @@ mod tests {
 
     #[test]
     fn generated_model_descriptions_parse_back_with_every_variable() {
-        for s in crate::packager::fmus() {
+        for s in csifoc_packager::fmus() {
             let md = ModelDescription::parse(&(s.description)().unwrap()).unwrap();
             assert_eq!(md.model_identifier, s.info.model_identifier);
             assert_eq!(md.guid, (s.guid)());

@@ -1,14 +1,26 @@
-//! A generic FMI 2.0 Co-Simulation master: opens any FMI 2.0 CS FMU ([`fmu`]), and runs
-//! connected FMUs at a fixed communication step.
+//! csifoc-master — a generic FMI 2.0 Co-Simulation master: opens any FMI 2.0 CS FMU
+//! ([`fmu`], archives unpacked by [`unpack`]), and runs connected FMUs at a fixed
+//! communication step ([`cosim`]), as a scenario says ([`scenario`], with its `[study]`
+//! table in [`scenario::study_table`]; the shipped ones in [`shipped`]).
 //!
 //! Owns: importer-side logic (archives, modelDescription reading, connections, stepping,
-//! recording) and the scenario format with its checks against the modelDescriptions
-//! ([`scenario`]). Must not know our models' equations; it drives FMUs only through FMI.
+//! recording) and the scenario format with its checks against the modelDescriptions.
+//! Must not know our models' equations (it drives FMUs only through FMI), nor draw figures,
+//! write reports or build FMUs (`csifoc-study`, `csifoc-packager`); it depends on neither.
+//!
+//! Module order (no cycles): [`unpack`] ← [`fmu`] ← [`cosim`] ← [`scenario`] ←
+//! [`scenario::study_table`] (a child module: the `[study]` table is part of the scenario
+//! format; the parent only holds the table as written and calls its checks) ← [`shipped`].
+
+#![forbid(unsafe_code)]
 
 pub mod cosim;
+#[doc(hidden)]
+pub mod csv_rows;
 pub mod fmu;
 pub mod scenario;
-pub mod study_table;
+pub mod shipped;
 pub mod unpack;
 
 pub use fmu::{Fmu, FmuError, ModelDescription};
+pub use scenario::study_table;

@@ -35,7 +35,7 @@
 //! | `[[events]]` | array of tables | none | timed sets of inputs and tunable parameters, see below |
 //! | `[variants.<name>]` | table | none | an extra run beside the main one (`method`): `"instance.variable" = value` start values over `[parameters]`; `<name>` is a plain folder name (it names `trace-<name>.csv`), not `method` |
 //! | `[metrics]` | table | none | the docs/design.md §5 startup figures: `n_ref` (float, rpm, **required**), `until` (float, s, default `stop_time`: the end of the startup window) |
-//! | `[study]` | table | none | a Monte Carlo study of the main run: runs, seed, distributions, pass criteria ([`super::study_table`], docs/studies.md); `csifoc run` ignores it |
+//! | `[study]` | table | none | a Monte Carlo study of the main run: runs, seed, distributions, pass criteria ([`study_table`], docs/studies.md); `csifoc run` ignores it |
 //!
 //! An event is `time` (float, s, **required**, within the run), `set` (`"instance.variable"`,
 //! **required**) and `value` (number or boolean, **required**), applied at the first
@@ -90,6 +90,8 @@ use serde::{Deserialize, Serialize};
 
 use super::cosim::{CoSimConfig, TimedSet, Value, VarRef};
 use super::fmu::{self, Fmu, FmuError, ModelDescription, ScalarType, Variable};
+
+pub mod study_table;
 
 /// A TOML scalar.
 #[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
@@ -226,9 +228,9 @@ pub struct Scenario {
     /// The startup figures (docs/design.md §5) to compute, if any.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub metrics: Option<MetricsSpec>,
-    /// A Monte Carlo study of the main run ([`super::study_table`]), if any.
+    /// A Monte Carlo study of the main run ([`study_table`]), if any.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub study: Option<super::study_table::StudyTable>,
+    pub study: Option<study_table::StudyTable>,
     /// Where each key was written, for messages.
     #[serde(skip)]
     source: Source,
@@ -720,7 +722,7 @@ impl Scenario {
     }
 
     /// Check every name, where it is set and every value against the FMUs' modelDescriptions
-    /// (see the module documentation); the FMUs as [`crate::study`] opens them.
+    /// (see the module documentation); the FMUs as the study (`csifoc-study`) opens them.
     pub fn check(&self, instances: &[(String, &Fmu)]) -> Result<(), ScenarioError> {
         let models: Vec<(&str, &ModelDescription)> = instances.iter().map(|(n, f)| (n.as_str(), &f.md)).collect();
         self.check_models(&models)
@@ -1069,7 +1071,7 @@ value = 600
 
     fn golden(id: &str) -> ModelDescription {
         let text =
-            std::fs::read_to_string(format!("{}/modelDescription/{id}.xml", env!("CARGO_MANIFEST_DIR"))).unwrap();
+            std::fs::read_to_string(format!("{}/../../modelDescription/{id}.xml", env!("CARGO_MANIFEST_DIR"))).unwrap();
         ModelDescription::parse(&text).unwrap()
     }
 

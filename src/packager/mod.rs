@@ -1,10 +1,13 @@
-//! The FMU packager: builds each model's cdylib for the requested platforms ([`platform`]),
+//! csifoc-packager — the FMU packager: builds each model's cdylib for the requested platforms ([`platform`]),
 //! checks every binary ([`binary`]) and writes deterministic `.fmu` archives
 //! (modelDescription.xml, `binaries/<platform>/<id>.{so,dll,dylib}`, documentation generated
 //! from the variable table, resources with the parameter defaults).
 //!
 //! Owns: the list of FMUs this project ships, archive layout, the golden modelDescription
-//! files. Must not know model equations; it only reads each model's table and info.
+//! files. Must not know model equations; it only reads each model's table and info. Must not
+//! open or run FMUs (`csifoc-master`) nor know studies (`csifoc-study`).
+
+#![forbid(unsafe_code)]
 
 pub mod binary;
 pub mod platform;
@@ -17,10 +20,10 @@ use std::path::{Path, PathBuf};
 use zip::write::SimpleFileOptions;
 use zip::{CompressionMethod, DateTime, ZipWriter};
 
-use crate::fmi2::description::{GENERATION_TOOL, guid, model_description, real_text};
-use crate::fmi2::{LogCategory, Model, ModelInfo, VarDecl, VarType};
-use crate::models::controller::ControllerModel;
-use crate::models::plant::PlantModel;
+use csifoc_fmi2::description::{GENERATION_TOOL, guid, model_description, real_text};
+use csifoc_fmi2::{LogCategory, Model, ModelInfo, VarDecl, VarType};
+use csifoc_model_controller::ControllerModel;
+use csifoc_model_plant::PlantModel;
 pub use platform::{Platform, PlatformChoice};
 
 /// One FMU this project ships.
@@ -219,7 +222,7 @@ pub fn parameter_csv(spec: &FmuSpec) -> Result<String, PackError> {
     let mut w = csv::Writer::from_writer(Vec::new());
     let mut write = |rec: [&str; 7]| w.write_record(rec).map_err(|e| PackError::Zip(e.to_string()));
     write(["name", "valueReference", "type", "start", "unit", "min", "max"])?;
-    for (vr, v) in spec.table.iter().enumerate().filter(|(_, v)| v.causality == crate::fmi2::Causality::Parameter) {
+    for (vr, v) in spec.table.iter().enumerate().filter(|(_, v)| v.causality == csifoc_fmi2::Causality::Parameter) {
         write([
             v.name,
             &vr.to_string(),
@@ -393,7 +396,7 @@ mod tests {
 
     #[test]
     fn golden_model_descriptions_match_the_generated_ones() {
-        if let Err(e) = golden_model_descriptions(Path::new(env!("CARGO_MANIFEST_DIR")), false) {
+        if let Err(e) = golden_model_descriptions(Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../..")), false) {
             panic!("{e}");
         }
     }

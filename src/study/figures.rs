@@ -14,8 +14,8 @@ use plotters::style::RGBColor;
 
 use super::RunResult;
 use super::plots::{Band, Envelope, Figure, Line, Panel, Width, write};
-use crate::master::cosim::Trace;
 use crate::metrics::wrap;
+use csifoc_master::cosim::Trace;
 
 /// Colours of the runs: method, baseline, then further variants.
 const RUN_COLORS: [RGBColor; 5] = [

@@ -1,13 +1,19 @@
-//! The main job: build the FMUs when stale, run a scenario's variants through the Rust FMI
+//! csifoc-study — the main job: build the FMUs when stale, run a scenario's variants through the Rust FMI
 //! master, compute the startup and step figures, write trace.csv, metrics.json, the
 //! figures (SVG and PNG at one and two paper columns) and report.html, and print the table
 //! (beside the paper's numbers for the paper scenario).
 //!
 //! Owns: what a study produces and where (`target/run/<scenario>/`). Must not hold model
-//! equations nor FMI plumbing: it drives the FMUs only through `master`.
+//! equations nor FMI plumbing: it drives the FMUs only through `csifoc-master`, builds them
+//! only through `csifoc-packager`, and knows nothing of the CLI. Also holds [`metrics`] (the
+//! startup and step figures of docs/design.md §5, over any trace) and the Monte Carlo
+//! studies ([`monte_carlo`]).
+
+#![forbid(unsafe_code)]
 
 pub mod figures;
 pub mod font;
+pub mod metrics;
 pub mod monte_carlo;
 pub mod plots;
 pub mod report;
@@ -18,11 +24,11 @@ use std::time::Instant;
 
 use serde::Serialize;
 
-use crate::master::cosim::{CoSim, Trace, VarRef};
-use crate::master::scenario::Scenario;
-use crate::master::{Fmu, FmuError};
 use crate::metrics::{StartupMetrics, Step, StepKind, StepMetrics, Timeline, startup_metrics, step_metrics};
-use crate::packager;
+use csifoc_master::cosim::{CoSim, Trace, VarRef};
+use csifoc_master::scenario::Scenario;
+use csifoc_master::{Fmu, FmuError};
+use csifoc_packager as packager;
 
 /// Errors of a study, each saying what to fix.
 #[derive(Debug)]
@@ -243,7 +249,7 @@ fn steps_of(s: &Scenario, fmus: &[(String, &Fmu)], variant: Option<&str>, startu
     let (sr, lt) = (format!("{ci}.speed_ref"), format!("{pi}.load_torque"));
     let mut n_ref = start_value(s, ci, cf, "speed_ref", variant).unwrap_or(f64::NAN);
     let mut load = pf.and_then(|f| start_value(s, pi, f, "load_torque", variant)).unwrap_or(0.0);
-    let mut events: Vec<&crate::master::scenario::Event> =
+    let mut events: Vec<&csifoc_master::scenario::Event> =
         s.events.iter().filter(|e| e.until.is_none() && (e.set == sr || e.set == lt)).collect();
     events.sort_by(|a, b| a.time.total_cmp(&b.time));
     let mut out: Vec<Step> = Vec::new();
@@ -589,7 +595,7 @@ pub fn write_outputs(scenario: &Scenario, results: &[RunResult], out: &Path) -> 
 /// The shipped scenario (`scenarios/*.toml`, compiled in) that parses to `scenario`:
 /// (name, text).
 fn find_source(scenario: &Scenario) -> Option<(String, String)> {
-    crate::shipped::all().find_map(|s| {
+    csifoc_master::shipped::all().find_map(|s| {
         let parsed = s.scenario().ok()?;
         same_content(&parsed, scenario).then(|| (s.origin(), s.text.to_string()))
     })

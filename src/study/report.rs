@@ -10,8 +10,8 @@ use std::fmt::Write as _;
 use std::path::PathBuf;
 
 use super::{PAPER_DI_OSC, PAPER_DN_T23, PAPER_T_CONV, Provenance, RunResult, startup_figures, step_figures};
-use crate::master::scenario::Scenario;
 use crate::metrics::{DEFINITIONS, StepKind, definition};
+use csifoc_master::scenario::Scenario;
 
 /// HTML-escape text.
 pub fn esc(s: &str) -> String {

@@ -157,7 +157,7 @@ def test_rust_master_trace_agrees_with_fmpy_to_1e_9(rust_run, variant):
 
 @pytest.mark.parametrize("variant", ["method", "baseline"])
 def test_rust_figures_equal_metrics_py_on_the_same_run(rust_run, variant):
-    """Cross-check of the two implementations of docs/design.md §5 (src/metrics.rs and
+    """Cross-check of the two implementations of docs/design.md §5 (src/study/metrics.rs and
     metrics.py, written independently from the text): the Rust figures in metrics.json
     (full-rate trace) equal metrics.py's on the full-rate fmpy run of the same FMUs."""
     out, fmus, _ = rust_run

@@ -5,9 +5,9 @@
 //! lines). The title, a caption with the counts (runs, failed, without a value) and the
 //! legend sit in their own rows above the chart, never over the data.
 //!
-//! Owns: the layout (in points, the style of [`crate::study::plots`]), the bins, the
+//! Owns: the layout (in points, the style of [`crate::plots`]), the bins, the
 //! ticks (linear or logarithmic) and the drawing with plotters (SVG backend, and the
-//! bitmap backend encoded to PNG with the embedded font of [`crate::study::font`]).
+//! bitmap backend encoded to PNG with the embedded font of [`crate::font`]).
 //! Must not compute anything about the drive nor judge a run: it draws what it is given
 //! (values, pass/fail flags and limits come from the study).
 
@@ -21,11 +21,9 @@ use plotters::style::FontTransform;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use plotters_bitmap::BitMapBackend;
 
+use crate::font::{self, Fonted, SIZE_PER_EM};
 use crate::metrics::percentile;
-use crate::study::font::{self, Fonted, SIZE_PER_EM};
-use crate::study::plots::{
-    PX_PER_PT, Width, dash, encode_png, pack_rows, pad_range, px, text_style, tick_label, wrap_lines,
-};
+use crate::plots::{PX_PER_PT, Width, dash, encode_png, pack_rows, pad_range, px, text_style, tick_label, wrap_lines};
 
 /// A pass limit drawn on a figure (a vertical line on a histogram, a horizontal one on a
 /// scatter).
@@ -76,7 +74,7 @@ pub struct Scatter<'a> {
     pub y_limits: Vec<Limit>,
 }
 
-/// Font sizes [pt] (as in [`crate::study::plots`]): every text at least 8 pt.
+/// Font sizes [pt] (as in [`crate::plots`]): every text at least 8 pt.
 const TEXT_PT: f64 = 8.0;
 const TITLE_PT: f64 = 9.0;
 /// Height of a text row (caption, legend, limit labels) [pt].
@@ -109,14 +107,14 @@ const AXIS: RGBColor = RGBColor(90, 90, 90);
 pub const NO_VALUE_NOTE: &str = "no run has a value";
 
 /// Write the histogram `h` at one paper column as `<stem>.svg` and `<stem>.png` (300
-/// dpi) into `dir`; returns both paths (SVG first, as [`crate::study::plots::write`]).
+/// dpi) into `dir`; returns both paths (SVG first, as [`crate::plots::write`]).
 pub fn write_histogram(dir: &Path, stem: &str, h: &Histogram) -> Result<Vec<PathBuf>, String> {
     let fig = histogram_figure(h)?;
     render(dir, stem, &fig)
 }
 
 /// Write the scatter `s` at one paper column as `<stem>.svg` and `<stem>.png` (300 dpi)
-/// into `dir`; returns both paths (SVG first, as [`crate::study::plots::write`]).
+/// into `dir`; returns both paths (SVG first, as [`crate::plots::write`]).
 pub fn write_scatter(dir: &Path, stem: &str, s: &Scatter) -> Result<Vec<PathBuf>, String> {
     let fig = scatter_figure(s)?;
     render(dir, stem, &fig)
@@ -857,7 +855,7 @@ fn draw_chart<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, f: &Fig, s: f64
 }
 
 /// Draw `f` as `<stem>.svg` (sized in inches, so it prints at the column width) and
-/// `<stem>.png` (300 dpi) into `dir`, as [`crate::study::plots::write`] does.
+/// `<stem>.png` (300 dpi) into `dir`, as [`crate::plots::write`] does.
 fn render(dir: &Path, stem: &str, f: &Fig) -> Result<Vec<PathBuf>, String> {
     let s = PX_PER_PT;
     let (w_pt, h_pt) = (Fig::width(), f.height);

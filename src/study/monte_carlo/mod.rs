@@ -1,5 +1,5 @@
 //! Monte Carlo studies of a scenario's main run (its `[study]` table,
-//! [`crate::master::study_table`]): one run per draw ([`run_case`]), judged against the pass
+//! [`csifoc_master::study_table`]): one run per draw ([`run_case`]), judged against the pass
 //! criteria into a [`Record`], and the results of all the records ([`write_results`]):
 //! `runs.csv`, `summary.json`, the figures and `worst/` — the worst runs as ordinary
 //! scenario files that `csifoc run` reproduces exactly.
@@ -19,10 +19,10 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use crate::master::cosim::VarRef;
-use crate::master::scenario::{ScalarValue, Scenario};
-use crate::master::study_table::{METRICS, Quantity, Study, controller_and_plant};
-use crate::master::{Fmu, ModelDescription};
+use csifoc_master::cosim::VarRef;
+use csifoc_master::scenario::{ScalarValue, Scenario};
+use csifoc_master::study_table::{METRICS, Quantity, Study, controller_and_plant};
+use csifoc_master::{Fmu, ModelDescription};
 
 use super::StudyError;
 
@@ -171,7 +171,7 @@ pub fn run_case(
 
 /// Where a study writes by default: `target/study/<name>/`.
 pub fn default_out(scenario: &Scenario) -> PathBuf {
-    crate::packager::target_dir().join("study").join(&scenario.name)
+    csifoc_packager::target_dir().join("study").join(&scenario.name)
 }
 
 /// How the study was executed (for `summary.json`'s `execution`, which alone depends on it).

@@ -10,9 +10,9 @@
 use std::fmt::Write as _;
 
 use super::summary::Summary;
+use crate::fmt_value;
 use crate::metrics::definition;
-use crate::study::fmt_value;
-use crate::study::report::{STYLE, base64, esc};
+use crate::report::{STYLE, base64, esc};
 
 /// What the study's page adds to the run report's style: figures side by side, pass/fail
 /// colours, the headline.

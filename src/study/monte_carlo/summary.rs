@@ -6,9 +6,9 @@
 
 use serde::Serialize;
 
-use crate::master::scenario::Scenario;
-use crate::master::study_table::{Bound, Quantity, Study};
 use crate::metrics;
+use csifoc_master::scenario::Scenario;
+use csifoc_master::study_table::{Bound, Quantity, Study};
 
 use super::{Execution, Record};
 

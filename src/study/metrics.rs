@@ -252,7 +252,7 @@ pub fn step_metrics(time: &[f64], speed: &[f64], step: &Step) -> StepMetrics {
 }
 
 /// Wraps an angle to [−π, π).
-pub use crate::math::wrap;
+pub use csifoc_math::wrap;
 
 /// Indices whose time lies in `[t0, t1)` (or `[t0, t1]` when `closed`).
 fn window(time: &[f64], t0: f64, t1: f64, closed: bool) -> impl Iterator<Item = usize> + '_ {
@@ -458,7 +458,7 @@ mod tests {
 
     #[test]
     fn docs_metrics_md_states_every_definition_as_the_code_does() {
-        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/docs/metrics.md");
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../docs/metrics.md");
         let doc = std::fs::read_to_string(path).expect("docs/metrics.md");
         for d in &DEFINITIONS {
             let row = format!(

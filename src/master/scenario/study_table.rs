@@ -53,9 +53,9 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution as _, Normal, weighted::WeightedIndex};
 use serde::Deserialize;
 
-use super::cosim::VarRef;
-use super::fmu::{ModelDescription, ScalarType};
-use super::scenario::{ScalarValue, Scenario, ScenarioError, closest_name};
+use super::{ScalarValue, Scenario, ScenarioError, closest_name};
+use crate::cosim::VarRef;
+use crate::fmu::{ModelDescription, ScalarType};
 
 /// Most runs a study may ask for.
 pub const MAX_RUNS: i64 = 1_000_000;
@@ -398,7 +398,7 @@ impl Scenario {
                 return Err(self.unknown_instance(&format!("study.{path}"), key, &r.instance));
             }
             let distribution: Distribution = v.clone().try_into().map_err(|e: toml::de::Error| {
-                self.invalid(&format!("study.{path}"), key, super::scenario::with_suggestion(e.message()))
+                self.invalid(&format!("study.{path}"), key, super::with_suggestion(e.message()))
             })?;
             if let Some(m) = distribution.problem() {
                 return bad(&path, key, m);
@@ -573,7 +573,7 @@ impl Scenario {
 
     /// The value a run starts `r` with unless the study draws it: the scenario's start value,
     /// else the modelDescription's.
-    fn nominal(&self, r: &VarRef, var: &super::fmu::Variable) -> Option<f64> {
+    fn nominal(&self, r: &VarRef, var: &crate::fmu::Variable) -> Option<f64> {
         match self.parameters.get(&r.instance).and_then(|m| m.get(&r.variable)) {
             Some(v) => Some(v.as_f64()),
             None => var.start.as_deref()?.parse().ok(),

@@ -5,7 +5,7 @@
 //! (`scenarios/<name>.toml`, as in the repository). Must not hold scenario rules
 //! (`master::scenario`).
 
-use crate::master::scenario::{Scenario, ScenarioError};
+use crate::scenario::{Scenario, ScenarioError};
 
 include!(concat!(env!("OUT_DIR"), "/shipped_scenarios.rs"));
 
@@ -46,7 +46,7 @@ mod tests {
 
     #[test]
     fn every_file_of_scenarios_is_shipped_with_its_text() {
-        let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios");
+        let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios");
         let mut files: Vec<std::path::PathBuf> = std::fs::read_dir(dir)
             .unwrap()
             .flatten()

@@ -1,6 +1,7 @@
-//! Build script of the `csifoc` tool: compiles the shipped scenarios (`scenarios/*.toml`)
-//! into the tool (`csifoc::shipped`), so `csifoc run paper` and `csifoc scenarios` work in
-//! any directory, not only in the checkout the tool was built in.
+//! Build script of `csifoc-master`: compiles the shipped scenarios (`scenarios/*.toml` at the
+//! workspace root) into the master (`csifoc_master::shipped`, re-exported as
+//! `csifoc::shipped`), so `csifoc run paper` and `csifoc scenarios` work in any directory,
+//! not only in the checkout the tool was built in.
 
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -10,7 +11,7 @@ fn main() {
     let out = PathBuf::from(std::env::var_os("OUT_DIR").expect("cargo sets OUT_DIR"));
 
     // the scenarios: a directory given to rerun-if-changed is scanned for any change
-    let dir = root.join("scenarios");
+    let dir = root.join("..").join("..").join("scenarios");
     println!("cargo::rerun-if-changed={}", dir.display());
     let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
         .unwrap_or_else(|e| panic!("{}: {e}", dir.display()))

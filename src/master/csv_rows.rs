@@ -10,7 +10,7 @@ use std::io;
 
 /// How each value is written.
 #[derive(Clone, Copy, Debug)]
-pub(crate) enum NumberForm {
+pub enum NumberForm {
     /// Rust's `{}` (shortest form that reads back; `1e21`, `NaN`, `inf`).
     Display,
     /// Rust's round-trip `{:?}` (always with a decimal point or exponent: `1.0`).
@@ -18,7 +18,7 @@ pub(crate) enum NumberForm {
 }
 
 /// A CSV writer of a header and rows of numbers.
-pub(crate) struct CsvRows<W: io::Write> {
+pub struct CsvRows<W: io::Write> {
     out: csv::Writer<W>,
     form: NumberForm,
     text: String,
@@ -27,7 +27,7 @@ pub(crate) struct CsvRows<W: io::Write> {
 
 impl<W: io::Write> CsvRows<W> {
     /// Starts the file with its header line.
-    pub(crate) fn new<I, T>(w: W, header: I, form: NumberForm) -> Result<Self, csv::Error>
+    pub fn new<I, T>(w: W, header: I, form: NumberForm) -> Result<Self, csv::Error>
     where
         I: IntoIterator<Item = T>,
         T: AsRef<[u8]>,
@@ -38,7 +38,7 @@ impl<W: io::Write> CsvRows<W> {
     }
 
     /// One row.
-    pub(crate) fn row(&mut self, values: impl IntoIterator<Item = f64>) -> Result<(), csv::Error> {
+    pub fn row(&mut self, values: impl IntoIterator<Item = f64>) -> Result<(), csv::Error> {
         self.text.clear();
         self.ends.clear();
         for x in values {
@@ -58,7 +58,7 @@ impl<W: io::Write> CsvRows<W> {
     }
 
     /// Flushes what is written.
-    pub(crate) fn finish(mut self) -> io::Result<()> {
+    pub fn finish(mut self) -> io::Result<()> {
         self.out.flush()
     }
 }
