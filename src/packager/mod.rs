@@ -335,7 +335,11 @@ pub fn build_host(out_dir: &Path) -> Result<Vec<PathBuf>, PackError> {
 /// Bring the archives for this machine in `out_dir` up to date, as `csifoc run` does in a
 /// checkout: cargo builds the FMU crates (a no-op when nothing changed: cargo decides what
 /// is stale), and an archive is rewritten only when it is missing, older than its binary,
-/// or different from what the packager writes now (a changed template or description).
+/// or its other files differ from what the packager writes now (a changed template or
+/// description). The binaries are judged by time only: an archive of every platform
+/// (`build --platforms all`) holds the cross-built linux64 binary (glibc 2.17), whose bytes
+/// differ from this machine's cargo build of the same sources, and is kept as it is when
+/// it is newer than that build.
 /// Returns the archives rewritten.
 pub fn update_host(out_dir: &Path) -> Result<Vec<PathBuf>, PackError> {
     let root = checkout("building the FMUs")?;
@@ -356,12 +360,37 @@ pub fn update_host(out_dir: &Path) -> Result<Vec<PathBuf>, PackError> {
             (Some(a), Some(l)) => a < l,
             _ => true,
         };
-        if older || fs::read(&out).ok().as_deref() != Some(bytes.as_slice()) {
+        if older || !fs::read(&out).is_ok_and(|held| archive_holds(&held, &bytes)) {
             write_file(&out, &bytes)?;
             written.push(out);
         }
     }
     Ok(written)
+}
+
+/// Whether the archive `held` contains every entry of the archive `fresh` outside
+/// `binaries/`, each with the same bytes (its binaries are judged by time, above), but for
+/// the documentation page, which lists the archive's platforms (what it documents comes
+/// from the same variable table as modelDescription.xml, which is compared).
+fn archive_holds(held: &[u8], fresh: &[u8]) -> bool {
+    let open = |b: &[u8]| zip::ZipArchive::new(std::io::Cursor::new(b.to_vec())).ok();
+    let (Some(mut held), Some(mut fresh)) = (open(held), open(fresh)) else {
+        return false;
+    };
+    let read = |z: &mut zip::ZipArchive<std::io::Cursor<Vec<u8>>>, name: &str| -> Option<Vec<u8>> {
+        let mut e = z.by_name(name).ok()?;
+        let mut v = Vec::new();
+        std::io::Read::read_to_end(&mut e, &mut v).ok()?;
+        Some(v)
+    };
+    let Ok(names) = fresh.file_names().map(|n| n.map(|n| n.into_owned())).collect::<Result<Vec<String>, _>>() else {
+        return false;
+    };
+    let judged = |n: &&String| !n.starts_with("binaries/") && n.as_str() != "documentation/index.html";
+    names.iter().filter(judged).all(|n| {
+        let want = read(&mut fresh, n);
+        want.is_some() && read(&mut held, n) == want
+    })
 }
 
 /// Path of a model's golden modelDescription in the checkout `root`.
@@ -392,6 +421,35 @@ pub fn golden_model_descriptions(root: &Path, update: bool) -> Result<Vec<PathBu
 
 #[cfg(test)]
 mod tests {
+
+    /// A zip of `(name, bytes)` entries.
+    fn zip_of(entries: &[(&str, &[u8])]) -> Vec<u8> {
+        let mut w = zip::ZipWriter::new(std::io::Cursor::new(Vec::new()));
+        for (name, bytes) in entries {
+            w.start_file(*name, zip::write::SimpleFileOptions::default()).unwrap();
+            std::io::Write::write_all(&mut w, bytes).unwrap();
+        }
+        w.finish().unwrap().into_inner()
+    }
+
+    #[test]
+    fn an_archive_of_more_platforms_holds_the_host_archive_unless_its_description_changed() {
+        let host = zip_of(&[
+            ("modelDescription.xml", b"<fmi/>"),
+            ("binaries/linux64/m.so", b"host build"),
+            ("documentation/index.html", b"linux64"),
+        ]);
+        let all = zip_of(&[
+            ("modelDescription.xml", b"<fmi/>"),
+            ("binaries/linux64/m.so", b"cross build"),
+            ("binaries/win64/m.dll", b"dll"),
+            ("documentation/index.html", b"linux64, win64"),
+        ]);
+        assert!(archive_holds(&all, &host), "binaries and the platform list are not compared");
+        let changed = zip_of(&[("modelDescription.xml", b"<fmi new/>"), ("binaries/linux64/m.so", b"host build")]);
+        assert!(!archive_holds(&all, &changed), "a changed modelDescription must rewrite the archive");
+        assert!(!archive_holds(b"not a zip", &host));
+    }
     use super::*;
 
     #[test]
