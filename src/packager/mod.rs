@@ -332,15 +332,14 @@ pub fn build_host(out_dir: &Path) -> Result<Vec<PathBuf>, PackError> {
     build(out_dir, &[Platform::Host])
 }
 
-/// Bring the archives for this machine in `out_dir` up to date, as `csifoc run` does in a
-/// checkout: cargo builds the FMU crates (a no-op when nothing changed: cargo decides what
-/// is stale), and an archive is rewritten only when it is missing, older than its binary,
-/// or its other files differ from what the packager writes now (a changed template or
-/// description). The binaries are judged by time only: an archive of every platform
-/// (`build --platforms all`) holds the cross-built linux64 binary (glibc 2.17), whose bytes
-/// differ from this machine's cargo build of the same sources, and is kept as it is when
-/// it is newer than that build.
-/// Returns the archives rewritten.
+/// Bring the archives in `out_dir` up to date, as `csifoc run` does in a checkout, for
+/// the platforms each already holds: an archive of this machine only (or none yet) is
+/// rebuilt for this machine; one that also holds win64 (`build --platforms all` or
+/// `linux64,win64`) for linux64 and win64 again. Cargo (and cargo-zigbuild) decide what is
+/// stale — a no-op when nothing changed — and an archive is rewritten only when its bytes
+/// differ from what the packager makes of the built binaries (the build is deterministic).
+/// Without the cross toolchain such an archive is rebuilt for this machine only, and
+/// the message says so. Returns the archives rewritten.
 pub fn update_host(out_dir: &Path) -> Result<Vec<PathBuf>, PackError> {
     let root = checkout("building the FMUs")?;
     let specs = fmus();
@@ -348,19 +347,30 @@ pub fn update_host(out_dir: &Path) -> Result<Vec<PathBuf>, PackError> {
     if specs.iter().any(|s| !archive_of(s).is_file()) {
         eprintln!("building the FMUs into {} ...", out_dir.display());
     }
+    // the platforms the archives hold now: cross-built when any holds win64
+    let cross = specs.iter().any(|s| fs::read(archive_of(s)).is_ok_and(|b| archive_has(&b, "binaries/win64/")));
+    let mut platforms = vec![Platform::Host];
+    if cross {
+        let wanted = [Platform::Linux64, Platform::Win64];
+        if platform::check_toolchains(&root, &wanted).is_ok() {
+            platforms = wanted.to_vec();
+        } else {
+            eprintln!(
+                "{}: the archives hold win64 binaries but the cross toolchain is missing \
+                 (tools/install-toolchains.sh); rebuilding them for this machine only",
+                out_dir.display()
+            );
+        }
+    }
     let packages: Vec<&str> = specs.iter().map(|s| s.package).collect();
-    platform::cargo_build(&root, &packages, &[Platform::Host])?;
-    let modified = |p: &Path| fs::metadata(p).and_then(|m| m.modified()).ok();
+    platform::cargo_build(&root, &packages, &platforms)?;
     let mut written = Vec::new();
     for s in &specs {
         let out = archive_of(s);
-        let library = Platform::Host.built_library(s.info.model_identifier);
-        let bytes = archive(s, &[(Platform::Host, library.clone())])?;
-        let older = match (modified(&out), modified(&library)) {
-            (Some(a), Some(l)) => a < l,
-            _ => true,
-        };
-        if older || !fs::read(&out).is_ok_and(|held| archive_holds(&held, &bytes)) {
+        let id = s.info.model_identifier;
+        let binaries: Vec<(Platform, PathBuf)> = platforms.iter().map(|&p| (p, p.built_library(id))).collect();
+        let bytes = archive(s, &binaries)?;
+        if fs::read(&out).ok().as_deref() != Some(bytes.as_slice()) {
             write_file(&out, &bytes)?;
             written.push(out);
         }
@@ -368,29 +378,10 @@ pub fn update_host(out_dir: &Path) -> Result<Vec<PathBuf>, PackError> {
     Ok(written)
 }
 
-/// Whether the archive `held` contains every entry of the archive `fresh` outside
-/// `binaries/`, each with the same bytes (its binaries are judged by time, above), but for
-/// the documentation page, which lists the archive's platforms (what it documents comes
-/// from the same variable table as modelDescription.xml, which is compared).
-fn archive_holds(held: &[u8], fresh: &[u8]) -> bool {
-    let open = |b: &[u8]| zip::ZipArchive::new(std::io::Cursor::new(b.to_vec())).ok();
-    let (Some(mut held), Some(mut fresh)) = (open(held), open(fresh)) else {
-        return false;
-    };
-    let read = |z: &mut zip::ZipArchive<std::io::Cursor<Vec<u8>>>, name: &str| -> Option<Vec<u8>> {
-        let mut e = z.by_name(name).ok()?;
-        let mut v = Vec::new();
-        std::io::Read::read_to_end(&mut e, &mut v).ok()?;
-        Some(v)
-    };
-    let Ok(names) = fresh.file_names().map(|n| n.map(|n| n.into_owned())).collect::<Result<Vec<String>, _>>() else {
-        return false;
-    };
-    let judged = |n: &&String| !n.starts_with("binaries/") && n.as_str() != "documentation/index.html";
-    names.iter().filter(judged).all(|n| {
-        let want = read(&mut fresh, n);
-        want.is_some() && read(&mut held, n) == want
-    })
+/// Whether the archive `bytes` has an entry whose name starts with `prefix`.
+fn archive_has(bytes: &[u8], prefix: &str) -> bool {
+    zip::ZipArchive::new(std::io::Cursor::new(bytes))
+        .is_ok_and(|z| z.file_names().any(|n| n.is_ok_and(|n| n.starts_with(prefix))))
 }
 
 /// Path of a model's golden modelDescription in the checkout `root`.
@@ -433,22 +424,11 @@ mod tests {
     }
 
     #[test]
-    fn an_archive_of_more_platforms_holds_the_host_archive_unless_its_description_changed() {
-        let host = zip_of(&[
-            ("modelDescription.xml", b"<fmi/>"),
-            ("binaries/linux64/m.so", b"host build"),
-            ("documentation/index.html", b"linux64"),
-        ]);
-        let all = zip_of(&[
-            ("modelDescription.xml", b"<fmi/>"),
-            ("binaries/linux64/m.so", b"cross build"),
-            ("binaries/win64/m.dll", b"dll"),
-            ("documentation/index.html", b"linux64, win64"),
-        ]);
-        assert!(archive_holds(&all, &host), "binaries and the platform list are not compared");
-        let changed = zip_of(&[("modelDescription.xml", b"<fmi new/>"), ("binaries/linux64/m.so", b"host build")]);
-        assert!(!archive_holds(&all, &changed), "a changed modelDescription must rewrite the archive");
-        assert!(!archive_holds(b"not a zip", &host));
+    fn an_archive_with_win64_binaries_is_told_from_a_host_one() {
+        let host = zip_of(&[("modelDescription.xml", b"<fmi/>"), ("binaries/linux64/m.so", b"so")]);
+        let all = zip_of(&[("binaries/linux64/m.so", b"so"), ("binaries/win64/m.dll", b"dll")]);
+        assert!(archive_has(&all, "binaries/win64/") && !archive_has(&host, "binaries/win64/"));
+        assert!(!archive_has(b"not a zip", "binaries/"));
     }
     use super::*;
 
