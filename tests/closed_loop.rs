@@ -364,12 +364,12 @@ fn on_the_switched_noisy_plant_the_method_reaches_the_paper() {
     }
     // the paper: dn_t23 <= 11 rpm, di_osc <= 0.09 A, t_conv <= 0.7 s; issue 19's targets
     // for noise seed 0: dn_t23 <= 1.3 rpm, di_osc <= 0.06 A, t_conv <= 0.36 s. The bounds
-    // sit near what the run achieves (22 Dec 2026, in the messages; docs/demanding-plant.md)
-    assert!(m.dn_t23 <= 1.0, "dn_t23 = {} rpm (achieved 0.70; target 1.3)", m.dn_t23);
-    assert!(m.di_osc <= 0.06, "di_osc = {} A (achieved 0.048; target 0.06)", m.di_osc);
+    // sit near what the run achieves (25 Dec 2026, in the messages; docs/demanding-plant.md)
+    assert!(m.dn_t23 <= 1.0, "dn_t23 = {} rpm (achieved 0.75; target 1.3)", m.dn_t23);
+    assert!(m.di_osc <= 0.06, "di_osc = {} A (achieved 0.054; target 0.06)", m.di_osc);
     let t_conv = m.t_conv.expect("frames never converged");
-    assert!(t_conv <= 0.2, "t_conv = {t_conv} s (achieved 0.150; target 0.36)");
-    assert!(m.angle_err_deg <= 0.1, "angle_err = {} deg (achieved 0.062)", m.angle_err_deg);
+    assert!(t_conv <= 0.2, "t_conv = {t_conv} s (achieved 0.174; target 0.36)");
+    assert!(m.angle_err_deg <= 0.1, "angle_err = {} deg (achieved 0.083)", m.angle_err_deg);
     // the method's speed dip at the switch stays far below the baseline's
     assert!(run("demanding baseline").m.dn_switch > 10.0 * m.dn_switch);
 }

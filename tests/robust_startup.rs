@@ -28,6 +28,26 @@ fn demanding(mut c: SimConfig) -> SimConfig {
     c
 }
 
+/// Run 6154 of the demanding study (tests/data/monte-carlo-demanding-failed/) with the
+/// sensor noise of `noise_seed`.
+fn heavy_rotor_far_from_the_first_vector(noise_seed: u32) -> SimConfig {
+    let mut c = demanding(SimConfig::default());
+    let p = &mut c.plant;
+    (p.r_c, p.l_c, p.c_c, p.psi_f) =
+        (17.486344293260284, 0.010632444335097805, 1.1643619141475142e-7, 0.7158722150015845);
+    (p.j, p.k_pump, p.t_break) = (0.19662676383241615, 0.016199455823686194, 4.129491998724275);
+    (p.theta0, p.v_grid, p.noise_seed) = (-2.0720531523577734, 499.504991273547, noise_seed);
+    (p.gain_error_i_a, p.gain_error_i_b, p.gain_error_i_c) =
+        (0.007401421125226345, -0.01704399375264841, -0.011447859985395619);
+    (p.gain_error_v_a, p.gain_error_v_b, p.gain_error_v_c) =
+        (0.010506823644970895, 0.01639310757441471, 0.006658650534376056);
+    (p.offset_i_a, p.offset_i_b, p.offset_i_c) = (-0.09066445481499064, -0.40478211086064286, 0.2527433850567151);
+    (p.offset_v_a, p.offset_v_b, p.offset_v_c) = (-0.5195911933105446, -4.6220685708191445, -3.883781120672447);
+    (p.gain_error_i_dc, p.offset_i_dc) = (-0.005940562306749744, -0.4252365614060927);
+    c.load_torque = vec![(0.0, 0.25184533992939384)];
+    c
+}
+
 /// Rotor angles within 1e-3 rad of ±π: opposite the align vector of the paper's one-step
 /// alignment (`theta_align` = 0), where it gives no torque.
 const OPPOSITE: [f64; 2] = [PI - 9e-4, -PI + 9e-4];
@@ -60,25 +80,15 @@ fn cases() -> Vec<(String, SimConfig)> {
     // Run 6154 of the demanding study (tests/data/monte-carlo-demanding-failed/): a heavy
     // rotor (J ×2.6) with twice the breakaway torque, 151° from the first align vector,
     // that has not reached it when the vector would turn; without the first step's park
-    // check it stops opposite theta_align and faults in I-f.
+    // check it may stop opposite theta_align and fault in I-f. Whether it does depends on
+    // the sensor noise: with the ziggurat noise (25 Dec 2026) it faults for 5 of the noise
+    // seeds 1–39 (2, 10, 17, 23, 26) and starts with the study's own seed, so these cases
+    // use noise seed 2; with the park checks it starts for all of them.
     for (extend, name) in [
         (None, "heavy rotor far from the first vector"),
         (Some(0.0), "heavy rotor far from the first vector, no park checks"),
     ] {
-        let mut c = demanding(SimConfig::default());
-        let p = &mut c.plant;
-        (p.r_c, p.l_c, p.c_c, p.psi_f) =
-            (17.486344293260284, 0.010632444335097805, 1.1643619141475142e-7, 0.7158722150015845);
-        (p.j, p.k_pump, p.t_break) = (0.19662676383241615, 0.016199455823686194, 4.129491998724275);
-        (p.theta0, p.v_grid, p.noise_seed) = (-2.0720531523577734, 499.504991273547, 1944666811);
-        (p.gain_error_i_a, p.gain_error_i_b, p.gain_error_i_c) =
-            (0.007401421125226345, -0.01704399375264841, -0.011447859985395619);
-        (p.gain_error_v_a, p.gain_error_v_b, p.gain_error_v_c) =
-            (0.010506823644970895, 0.01639310757441471, 0.006658650534376056);
-        (p.offset_i_a, p.offset_i_b, p.offset_i_c) = (-0.09066445481499064, -0.40478211086064286, 0.2527433850567151);
-        (p.offset_v_a, p.offset_v_b, p.offset_v_c) = (-0.5195911933105446, -4.6220685708191445, -3.883781120672447);
-        (p.gain_error_i_dc, p.offset_i_dc) = (-0.005940562306749744, -0.4252365614060927);
-        c.load_torque = vec![(0.0, 0.25184533992939384)];
+        let mut c = heavy_rotor_far_from_the_first_vector(2);
         if let Some(t) = extend {
             c.controller.t_align_extend = t;
         }
@@ -237,7 +247,7 @@ fn the_calibration_measures_the_offsets_and_the_noise_and_turns_the_estimator_on
 
 /// Runs every scenario file of `tests/data/<folder>` through the FMUs (as the study wrote
 /// them) and checks each ends sensorless without a restart, within the given bounds;
-/// `achieved` (the figures of 22 Dec 2026) goes into the messages.
+/// `achieved` (the figures of 25 Dec 2026, with the ziggurat noise) goes into the messages.
 fn run_failed_draws(folder: &str, count: usize, dn_t23_max: f64, angle_max: f64, achieved: &str) {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data").join(folder);
     let mut files: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().path()).collect();
@@ -262,7 +272,7 @@ fn run_failed_draws(folder: &str, count: usize, dn_t23_max: f64, angle_max: f64,
 /// four worst by dn_t23 that reached sensorless (heavy rotor, light pump; 26–55 rpm).
 #[test]
 fn the_draws_the_1000_pump_study_failed_before_now_pass_through_the_fmus() {
-    run_failed_draws("monte-carlo-failed", 9, 1.0, 0.75, "dn_t23 <= 0.48 rpm, angle <= 0.50 deg");
+    run_failed_draws("monte-carlo-failed", 9, 0.8, 0.75, "dn_t23 <= 0.38 rpm, angle <= 0.51 deg");
 }
 
 /// The draws of scenarios/monte-carlo-demanding.toml that failed on the way (the study's
@@ -273,7 +283,7 @@ fn the_draws_the_1000_pump_study_failed_before_now_pass_through_the_fmus() {
 /// the second and faulted (`fault-*`).
 #[test]
 fn the_draws_the_demanding_study_failed_now_pass_through_the_fmus() {
-    run_failed_draws("monte-carlo-demanding-failed", 8, 5.0, 1.0, "dn_t23 <= 3.79 rpm, angle <= 0.75 deg");
+    run_failed_draws("monte-carlo-demanding-failed", 8, 5.0, 0.65, "dn_t23 <= 4.71 rpm, angle <= 0.32 deg");
 }
 
 #[test]
@@ -289,4 +299,11 @@ fn the_second_align_step_waits_until_the_rotor_has_parked_at_the_first() {
     // and without the park checks the same rotor faults (the check is what starts it)
     let unchecked = &run("heavy rotor far from the first vector, no park checks").trace;
     assert!(!faults(unchecked).is_empty(), "{:?}", unchecked.mode_sequence());
+    // with the checks it starts whatever the noise: the seeds 1–12 (without them, 2 and 10
+    // fault)
+    for seed in 1..=12 {
+        let tr = simulate(&heavy_rotor_far_from_the_first_vector(seed)).unwrap();
+        assert!(faults(&tr).is_empty() && restarts(&tr).is_empty(), "noise seed {seed}: {:#?}", tr.events);
+        assert_eq!(last_mode(&tr), Mode::Sensorless, "noise seed {seed}: {:?}", tr.mode_sequence());
+    }
 }

@@ -24,11 +24,13 @@ execution:
   when the worker holding it dies), every run depends on it, and a worker writes the
   bytes once to its own content-addressed cache
   ``<tempdir>/csifoc-fmu-cache/<sha256>/<file name>`` (:func:`fmu_cache_dir`);
-* one task per run, with a key fixed by the study and the run's index; a run whose
-  simulation fails (``SimulationError``) and a task Dask gives up on (``KilledWorker``
-  after repeated worker deaths, ...) are both recorded as ``{"index": i, "error": ...}``
-  (failures are results, never lost); a worker that dies mid-study costs nothing but
-  time, Dask runs its tasks again elsewhere;
+* one task per group of consecutive runs (:func:`runs_per_task`: 1 for a small study, up
+  to 20, so that the scheduler's few milliseconds per task are spread over seconds of
+  simulation), with a key fixed by the study and the runs' indices; a run whose
+  simulation fails (``SimulationError``) or raises, and the runs of a task Dask gives up
+  on (``KilledWorker`` after repeated worker deaths, ...), are recorded as ``{"index": i,
+  "error": ...}`` (failures are results, never lost); a worker that dies mid-study costs
+  nothing but time, Dask runs its tasks again elsewhere;
 * the progress bar on stderr (runs done, failures so far, time left);
 * handing the records to ``write_study`` in the order of their index, so that the
   results do not depend on the number of workers or the order in which runs finish.
@@ -140,19 +142,40 @@ def _identity(x: Any) -> Any:
 _RELEASE_AT_EXIT = False
 
 
-def _run_case(text: str, origin: str, index: int, values: list, specs: list, *archives: bytes) -> str:
-    """One run, on a worker: the FMU archives into the local cache, then the simulation.
-    ``specs`` are (instance, sha256, file name) in stepping order, ``archives`` their bytes.
-    Returns the run's record (JSON text); a failed simulation is a record too."""
+def _run_cases(text: str, origin: str, first: int, draws: list, specs: list, *archives: bytes) -> list[str]:
+    """Runs ``first``, ``first + 1``, ... (one per entry of ``draws``) on a worker: the FMU
+    archives into the local cache, then the simulations, one after the other. ``specs`` are
+    (instance, sha256, file name) in stepping order, ``archives`` their bytes. Returns each
+    run's record (JSON text); a run that raises is a record too (``error``: a failed
+    simulation's message, or the exception's type and message), and the others still run."""
     fmus = {inst: cached_fmu(sha, name, data) for (inst, sha, name), data in zip(specs, archives)}
     global _RELEASE_AT_EXIT
     if not _RELEASE_AT_EXIT:  # the FMUs this process opened are unpacked in temporary folders
         atexit.register(_native.release_fmus)
         _RELEASE_AT_EXIT = True
-    try:
-        return _native.study_case(text, origin, index, list(values), fmus)
-    except SimulationError as e:
-        return json.dumps({"index": index, "error": str(e)})
+    records = []
+    for index, values in enumerate(draws, start=first):
+        try:
+            records.append(_native.study_case(text, origin, index, list(values), fmus))
+        except SimulationError as e:
+            records.append(json.dumps({"index": index, "error": str(e)}))
+        except Exception as e:  # noqa: BLE001 - recorded, like a task that raised
+            records.append(json.dumps({"index": index, "error": f"{type(e).__name__}: {e}"}))
+    return records
+
+
+#: the most runs one task carries: enough to spread the scheduler's work per task (a few
+#: milliseconds) over seconds of simulation, few enough that a lost worker loses little
+RUNS_PER_TASK_MAX = 20
+#: tasks per worker at least, so that the workers finish together and the bar moves
+TASKS_PER_WORKER_MIN = 16
+
+
+def runs_per_task(runs: int, workers: int) -> int:
+    """How many consecutive runs one task carries: ``runs`` over 16 tasks per worker, at
+    least 1 and at most 20 (a study of 40 runs on 2 workers runs one run per task, one of
+    10,000 runs 20)."""
+    return max(1, min(RUNS_PER_TASK_MAX, runs // (max(workers, 1) * TASKS_PER_WORKER_MIN)))
 
 
 # ------------------------------------------------------------------------------------
@@ -372,8 +395,9 @@ def _failed(record: dict) -> bool:
     return "error" in record or record.get("pass") is False
 
 
-def _execute(client: Any, plan: dict, progress: Progress, on_record: Callable | None) -> list[str]:
-    """Runs every draw of ``plan`` on ``client``'s cluster; the records by index."""
+def _execute(client: Any, plan: dict, progress: Progress, on_record: Callable | None, workers: int) -> list[str]:
+    """Runs every draw of ``plan`` on ``client``'s cluster, :func:`runs_per_task` consecutive
+    draws per task; the records by index."""
     import dask
     from distributed import as_completed
 
@@ -394,36 +418,43 @@ def _execute(client: Any, plan: dict, progress: Progress, on_record: Callable | 
     total = plan["runs"]
     records: list[str | None] = [None] * total
     outstanding: dict[str, Any] = {}
-    index_of: dict[str, int] = {}
+    runs_of: dict[str, range] = {}
+    per_task = runs_per_task(total, workers)
     try:
-        for i, values in enumerate(plan["draws"]):
-            key = f"{prefix}-{i}"
-            outstanding[key] = client.submit(_run_case, plan["text"], plan["origin"], i, values, specs, *blobs,
+        for first in range(0, total, per_task):
+            ran = range(first, min(first + per_task, total))
+            key = f"{prefix}-{ran.start}" if len(ran) == 1 else f"{prefix}-{ran.start}-{ran.stop - 1}"
+            outstanding[key] = client.submit(_run_cases, plan["text"], plan["origin"], first,
+                                             plan["draws"][ran.start:ran.stop], specs, *blobs,
                                              key=key, pure=False, retries=0)
-            index_of[key] = i
+            runs_of[key] = ran
         progress.begin()
         done = as_completed(list(outstanding.values()), with_results=True, raise_errors=False, loop=client.loop)
         for future, result in done:
-            i = index_of[future.key]
+            ran = runs_of[future.key]
             outstanding.pop(future.key, None)
             if future.status == "finished":
-                text = result if isinstance(result, str) else json.dumps(result)
+                texts = [r if isinstance(r, str) else json.dumps(r) for r in result]
+                if len(texts) != len(ran):
+                    texts = [json.dumps({"index": i, "error": f"the task of runs {ran.start}-{ran.stop - 1} "
+                                         f"returned {len(texts)} records"}) for i in ran]
             elif future.status == "error":
                 exc = result[1] if isinstance(result, tuple) else result
-                text = json.dumps({"index": i, "error": f"{type(exc).__name__}: {exc}"})
+                texts = [json.dumps({"index": i, "error": f"{type(exc).__name__}: {exc}"}) for i in ran]
             else:  # cancelled: not a result of the model, the study is incomplete
-                raise StudyError(f"run {i} ({future.key}) was cancelled on the scheduler "
+                raise StudyError(f"runs {ran.start}-{ran.stop - 1} ({future.key}) were cancelled on the scheduler "
                                  f"(restarted, or cancelled by another client): the study is incomplete")
             del future
-            try:
-                record = json.loads(text)
-            except ValueError:
-                record = {"index": i, "error": f"study_case returned no JSON record: {text[:200]!r}"}
-                text = json.dumps(record)
-            records[i] = text
-            progress.update(_failed(record))
-            if on_record is not None:
-                on_record(record, progress.done, total)
+            for i, text in zip(ran, texts):
+                try:
+                    record = json.loads(text)
+                except ValueError:
+                    record = {"index": i, "error": f"study_case returned no JSON record: {text[:200]!r}"}
+                    text = json.dumps(record)
+                records[i] = text
+                progress.update(_failed(record))
+                if on_record is not None:
+                    on_record(record, progress.done, total)
     except BaseException:
         with suppress(Exception), _dask_quiet():
             client.cancel(list(outstanding.values()))
@@ -476,7 +507,7 @@ def run_study(scenario: str | PathLike, *, client: Any = None, scheduler: str | 
         else:
             nworkers = _wait_for_workers(c, workers, where, err if progress else None)
         t0 = time.monotonic()
-        records = _execute(c, plan, bar, on_record)
+        records = _execute(c, plan, bar, on_record, nworkers)
         wall = time.monotonic() - t0
     info = json.dumps({"scheduler": where, "workers": nworkers, "wall_s": round(wall, 3)})
     # the results of what ran: the plan's text, FMU archives and number of runs

@@ -36,7 +36,7 @@
 
 use super::network::{Block, EtdCoeffs, network_matrix, network_size};
 use super::params::{CableModel, InverterModel, PlantError, PlantParams, RectifierModel};
-use super::sensors::{Calibration, Channel, gaussian, measure};
+use super::sensors::{Calibration, Channel, SampleKey, measure};
 use super::state::{I_DC, IM_A, IM_B, IS_A, IS_B, PSI_A, PSI_B, PlantState, THETA, V_A, V_B, VM_A, VM_B, W_M};
 use super::switching::{Dwell, SEGMENTS, Switching, VECTORS, switch_vector};
 use serde::{Deserialize, Serialize};
@@ -1148,15 +1148,13 @@ impl Plant {
         if p.ideal_sensors() {
             return o; // what the sensors give then, bit for bit
         }
-        let (seed, sample, bits) = (p.noise_seed, self.state.sample, p.adc_bits);
+        let (key, bits) = (SampleKey::new(p.noise_seed, self.state.sample), p.adc_bits);
         let cal = |gain_error, offset| Calibration { gain_error, offset };
         // y = ADC((1 + g)·x + o + σ·n)
-        let current = |x: f64, ch: Channel, cal: Calibration| {
-            measure(x, cal, p.noise_i, || gaussian(seed, sample, ch), p.i_fs, bits)
-        };
-        let voltage = |x: f64, ch: Channel, cal: Calibration| {
-            measure(x, cal, p.noise_v, || gaussian(seed, sample, ch), p.v_fs, bits)
-        };
+        let current =
+            |x: f64, ch: Channel, cal: Calibration| measure(x, cal, p.noise_i, || key.gaussian(ch), p.i_fs, bits);
+        let voltage =
+            |x: f64, ch: Channel, cal: Calibration| measure(x, cal, p.noise_v, || key.gaussian(ch), p.v_fs, bits);
         PlantOutputs {
             i_a: current(o.i_a, Channel::IA, cal(p.gain_error_i_a, p.offset_i_a)),
             i_b: current(o.i_b, Channel::IB, cal(p.gain_error_i_b, p.offset_i_b)),

@@ -1256,6 +1256,57 @@ fn measurement_noise_has_the_set_standard_deviation_and_zero_mean() {
 }
 
 #[test]
+fn the_ziggurat_draws_the_standard_normal_distribution_tails_included() {
+    // 4,000,000 draws (one channel, consecutive samples) binned at 0.01 over ±6: their
+    // Kolmogorov–Smirnov distance from Φ at the bins' edges (4.2e-4 here), their χ² (741
+    // over 732 bins), and the draws beyond the base
+    // layer's edge R = 3.654 (the tail's own sampler): how many, and how far beyond R
+    let n: u64 = 4_000_000;
+    let (lo, width, bins) = (-6.0, 0.01, 1200);
+    let mut counts = vec![0u64; bins];
+    let r = 3.654_152_885_361_009;
+    let (mut beyond, mut excess) = (0u64, 0.0);
+    for k in 0..n {
+        let x = gaussian(11, k, Channel::VB);
+        counts[(((x - lo) / width).floor().max(0.0) as usize).min(bins - 1)] += 1;
+        if x.abs() > r {
+            beyond += 1;
+            excess += x.abs() - r;
+        }
+    }
+    let phi = |x: f64| 0.5 * libm::erfc(-x / std::f64::consts::SQRT_2);
+    let mut below = 0u64;
+    let mut d: f64 = 0.0;
+    for (b, c) in counts.iter().enumerate() {
+        below += c;
+        d = d.max((below as f64 / n as f64 - phi(lo + (b + 1) as f64 * width)).abs());
+    }
+    let critical = 1.63 / (n as f64).sqrt(); // the 1 % critical value, 8.2e-4
+    // χ² over the bins that expect at least 20 draws (their wedges carry the shape)
+    let (mut chi2, mut df) = (0.0, 0);
+    for (b, &c) in counts.iter().enumerate() {
+        let e = n as f64 * (phi(lo + (b + 1) as f64 * width) - phi(lo + b as f64 * width));
+        if e >= 20.0 {
+            chi2 += (c as f64 - e).powi(2) / e;
+            df += 1;
+        }
+    }
+    let bound = df as f64 + 4.0 * (2.0 * df as f64).sqrt(); // 4 σ above the mean df (732 bins: 885)
+    assert!(chi2 < bound, "χ² {chi2:.0} over {df} bins, bound {bound:.0}");
+    assert!(d < critical, "KS distance {d:.2e} (critical {critical:.2e})");
+    let expected = n as f64 * 2.0 * (1.0 - phi(r)); // 1033
+    let beyond = beyond as f64;
+    assert!((beyond - expected).abs() < 4.0 * expected.sqrt(), "{beyond} draws beyond R, expected {expected:.1}");
+    // E[|x| − R given |x| > R] = φ(R)/(1 − Φ(R)) − R = 0.2456, standard deviation 0.23
+    let mean_excess = excess / beyond;
+    let tail_mean = libm::exp(-0.5 * r * r) / (2.0 * std::f64::consts::PI).sqrt() / (1.0 - phi(r)) - r;
+    assert!(
+        (mean_excess - tail_mean).abs() < 4.0 * 0.23 / beyond.sqrt(),
+        "mean excess beyond R {mean_excess:.4}, expected {tail_mean:.4}"
+    );
+}
+
+#[test]
 fn noise_is_reproducible_from_the_seed_and_differs_between_seeds_samples_and_channels() {
     let run = |seed: u32| {
         let mut plant = Plant::new(noisy(0.5, 2.0, 0, seed)).unwrap();

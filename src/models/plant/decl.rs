@@ -176,8 +176,9 @@ x &#8614; q&middot;clamp(round(x/q), &minus;2<sup>b&minus;1</sup>, 2<sup>b&minus
 from zero). The plant starts at rest, so the initial measurements (also in initialization mode) are ADC(o + &sigma;&middot;n).</li>
 <li>A new sample per output per communication point: the outputs after the k-th fmi2DoStep carry sample k, the initial
 outputs sample 0. n is standard normal from a counter-based generator: key = SplitMix64(SplitMix64(SplitMix64(noise_seed)
-&oplus; k) &oplus; channel) with channel 0..6 = i_a, i_b, i_c, v_a, v_b, v_c, i_dc; u<sub>1</sub> = (&lfloor;key/2<sup>11</sup>&rfloor;
-+ 1)&middot;2<sup>&minus;53</sup>, u<sub>2</sub> = &lfloor;SplitMix64(key)/2<sup>11</sup>&rfloor;&middot;2<sup>&minus;53</sup>,
-n = &radic;(&minus;2 ln u<sub>1</sub>)&middot;cos(2&pi; u<sub>2</sub>). The counter is part of the FMU state, so
+&oplus; k) &oplus; channel) with channel 0..6 = i_a, i_b, i_c, v_a, v_b, v_c, i_dc, and n drawn by the ziggurat method
+(Marsaglia and Tsang, 256 layers, R = 3.6541528853610088) from the SplitMix64 stream seeded with the key: its first word
+w gives the layer (w mod 256), the sign (bit 8) and u = &lfloor;w/2<sup>11</sup>&rfloor;&middot;2<sup>&minus;53</sup>; the
+wedges and the tail beyond R take further words. The counter is part of the FMU state, so
 fmi2GetFMUstate/SetFMUstate and serialization reproduce the noise exactly, on every platform.</li>
 </ul>"#;
