@@ -349,11 +349,11 @@ pub fn update_host(out_dir: &Path) -> Result<Vec<PathBuf>, PackError> {
     }
     // the platforms the archives hold now: cross-built when any holds win64
     let cross = specs.iter().any(|s| fs::read(archive_of(s)).is_ok_and(|b| archive_has(&b, "binaries/win64/")));
-    let mut platforms = vec![Platform::Host];
+    let (mut platforms, mut zigbuild) = (vec![Platform::Host], None);
     if cross {
         let wanted = [Platform::Linux64, Platform::Win64];
-        if platform::check_toolchains(&root, &wanted).is_ok() {
-            platforms = wanted.to_vec();
+        if let Ok(zb) = platform::check_toolchains(&root, &wanted) {
+            (platforms, zigbuild) = (wanted.to_vec(), zb);
         } else {
             eprintln!(
                 "{}: the archives hold win64 binaries but the cross toolchain is missing \
@@ -363,7 +363,7 @@ pub fn update_host(out_dir: &Path) -> Result<Vec<PathBuf>, PackError> {
         }
     }
     let packages: Vec<&str> = specs.iter().map(|s| s.package).collect();
-    platform::cargo_build(&root, &packages, &platforms)?;
+    platform::cargo_build_with(&root, &packages, &platforms, zigbuild)?;
     let mut written = Vec::new();
     for s in &specs {
         let out = archive_of(s);

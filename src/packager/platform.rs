@@ -276,6 +276,17 @@ pub const FMU_PROFILE: &str = "fmu-release";
 /// call.
 pub fn cargo_build(root: &Path, packages: &[&str], platforms: &[Platform]) -> Result<(), PackError> {
     let zb = check_toolchains(root, platforms)?;
+    cargo_build_with(root, packages, platforms, zb)
+}
+
+/// [`cargo_build`] with the toolchains already checked: `zb` is what [`check_toolchains`]
+/// returned for `platforms`.
+pub fn cargo_build_with(
+    root: &Path,
+    packages: &[&str],
+    platforms: &[Platform],
+    zb: Option<PathBuf>,
+) -> Result<(), PackError> {
     let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
     if platforms.contains(&Platform::Host) {
         let mut cmd = Command::new(&cargo);

@@ -101,7 +101,9 @@ impl Run<'_> {
     }
 }
 
-/// `a − b` unwrapped, in degrees.
+/// `a − b` unwrapped, in degrees, and shifted by whole turns so that its last finite value
+/// lies in [−180°, 180°): an estimate that locks late (θ_est before the observer has
+/// converged) then ends near its true error instead of a turn away from it.
 pub fn angle_error_deg(a: &[f64], b: &[f64]) -> Vec<f64> {
     let mut out = Vec::with_capacity(a.len());
     let mut prev: Option<f64> = None;
@@ -112,9 +114,10 @@ pub fn angle_error_deg(a: &[f64], b: &[f64]) -> Vec<f64> {
             _ => w,
         };
         prev = Some(v);
-        out.push(v.to_degrees());
+        out.push(v);
     }
-    out
+    let turns = out.iter().rev().find(|v| v.is_finite()).map_or(0.0, |&last| last - wrap(last));
+    out.iter().map(|v| (v - turns).to_degrees()).collect()
 }
 
 fn diff(a: &[f64], b: &[f64]) -> Vec<f64> {
@@ -257,17 +260,18 @@ pub fn write_all(results: &[RunResult], ctx: &Context, out: &Path) -> Result<Vec
             dashed: false,
         };
         if let Some(v) = r.c("theta_virtual") {
-            // the virtual frame is only meaningful until the control leaves I-f
-            let mut e = angle_error_deg(&v, &te);
+            // the virtual frame is only meaningful until the control leaves I-f (masked
+            // before the error is formed, so that it ends within a half turn there)
+            let mut v = v;
             let leave = r.bands.iter().find(|b| b.label != "stopped" && b.label != "align" && b.label != "I-f");
             if let Some(b) = leave {
-                for (x, t) in e.iter_mut().zip(&r.t) {
+                for (x, t) in v.iter_mut().zip(&r.t) {
                     if *t > b.t0 {
                         *x = f64::NAN;
                     }
                 }
             }
-            p.lines.push(gray(RGBColor(150, 150, 150), "theta_virtual - theta_e", e));
+            p.lines.push(gray(RGBColor(150, 150, 150), "theta_virtual - theta_e", angle_error_deg(&v, &te)));
         }
         if let Some(es) = r.c("theta_est") {
             p.lines.push(gray(RGBColor(40, 150, 60), "theta_est - theta_e", angle_error_deg(&es, &te)));
@@ -488,7 +492,22 @@ mod tests {
         for w in e.windows(2) {
             assert!((w[1] - w[0] - 0.1f64.to_degrees()).abs() < 1e-9, "{w:?}");
         }
-        assert!(e[99] > 500.0);
+        assert!(e[99] - e[0] > 500.0);
+        // shifted by whole turns so that it ends within a half turn: 9.9 rad − 4π
+        assert!((e[99] - (9.9 - 4.0 * std::f64::consts::PI).to_degrees()).abs() < 1e-9, "{}", e[99]);
+    }
+
+    #[test]
+    fn an_estimate_that_locks_a_turn_away_ends_at_its_true_error() {
+        // the estimate slips one turn behind while unlocked, then holds 3.5° ahead
+        let b: Vec<f64> = vec![0.0; 60];
+        let a: Vec<f64> = (0..60)
+            .map(|k| if k < 40 { wrap(-(k as f64) * 2.0 * std::f64::consts::PI / 40.0) } else { 3.5f64.to_radians() })
+            .collect();
+        let e = angle_error_deg(&a, &b);
+        assert!((e[59] - 3.5).abs() < 1e-9, "{}", e[59]);
+        // while it slipped: −270° a turn up, continuous into the end
+        assert!((e[30] - 90.0).abs() < 1e-9, "{}", e[30]);
     }
 
     #[test]
