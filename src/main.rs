@@ -68,6 +68,20 @@ enum Cmd {
     },
     /// List the shipped scenarios (scenarios/*.toml, compiled in) with their descriptions.
     Scenarios,
+    /// Write an SSP 1.0 system package (SystemStructure.ssd, the FMUs, a parameter set per
+    /// variant, the default experiment) of each scenario into target/ssp/<scenario>.ssp (or
+    /// --out DIR), for tools that import SSP (docs/exchange.md). Runs in any directory.
+    Ssp {
+        /// Scenario files or names of shipped ones (default: every shipped scenario).
+        scenarios: Vec<PathBuf>,
+        /// Output folder (default: target/ssp of the checkout, or of the current directory
+        /// outside one).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Take the FMUs from this folder as they are (default as for `run`).
+        #[arg(long)]
+        fmu_dir: Option<PathBuf>,
+    },
     /// Benchmark: controller ns per control cycle, plant and closed-loop real-time factors
     /// (Rust master, and fmpy when the test venv .venv exists).
     Bench {
@@ -108,6 +122,7 @@ fn main() -> ExitCode {
             .map_err(Into::into),
         Cmd::Run { scenario, out, fmu_dir, set, quiet } => run(scenario, out, fmu_dir, &set, quiet),
         Cmd::Scenarios => list_scenarios(),
+        Cmd::Ssp { scenarios, out, fmu_dir } => write_ssps(scenarios, out, fmu_dir),
         Cmd::Bench { study: false } => csifoc::bench::run().map(|table| print!("{table}")).map_err(Into::into),
         Cmd::Bench { study: true } => bench_study(),
         Cmd::ModelDescriptions { check } => model_descriptions(check),
@@ -204,6 +219,35 @@ fn bench_study() -> Result<(), Box<dyn std::error::Error>> {
 /// The scenario of `run`, with where it comes from and its text: the file given, or a
 /// shipped one (compiled in) by its name — `run speed-steps` is the shipped
 /// `scenarios/speed-steps.toml` when there is no file `speed-steps` — by default `paper`.
+/// `csifoc ssp`: one package per scenario, each written only when its bytes change.
+fn write_ssps(
+    scenarios: Vec<PathBuf>,
+    out: Option<PathBuf>,
+    fmu_dir: Option<PathBuf>,
+) -> Result<(), Box<dyn std::error::Error>> {
+    let given: Vec<Option<PathBuf>> = if scenarios.is_empty() {
+        shipped::all().map(|s| Some(PathBuf::from(s.name))).collect()
+    } else {
+        scenarios.into_iter().map(Some).collect()
+    };
+    let fmu_dir = csifoc::study::fmus_for_run(fmu_dir)?;
+    let out = out.unwrap_or_else(|| packager::target_dir().join("ssp"));
+    std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
+    for g in given {
+        let (sc, origin, _) = load_scenario(g)?;
+        sc.check_fmus(&fmu_dir)?;
+        let opened = csifoc::study::open_fmus(&sc, &fmu_dir)?;
+        let refs: Vec<(String, &csifoc::master::Fmu)> = opened.iter().map(|(n, f)| (n.clone(), f)).collect();
+        let bytes = csifoc::master::ssp::ssp_package(&sc, &refs).map_err(|e| format!("{origin}: {e}"))?;
+        let path = out.join(format!("{}.ssp", sc.name));
+        if std::fs::read(&path).ok().as_deref() != Some(bytes.as_slice()) {
+            std::fs::write(&path, &bytes).map_err(|e| format!("{}: {e}", path.display()))?;
+        }
+        println!("wrote {} ({origin})", path.display());
+    }
+    Ok(())
+}
+
 fn load_scenario(given: Option<PathBuf>) -> Result<(Scenario, String, String), Box<dyn std::error::Error>> {
     let shipped = match &given {
         None => shipped::find("paper"),

@@ -577,3 +577,22 @@ impl<'a> CoSim<'a> {
         Ok(())
     }
 }
+
+/// Connect every output of one instance to the identically named input of another (how
+/// `csifoc run` wires a scenario's instances, and the connections of its SSP package).
+pub fn connect_by_name(instances: &[(String, &Fmu)]) -> Vec<(VarRef, VarRef)> {
+    let mut out = Vec::new();
+    for (src, sf) in instances {
+        for v in sf.md.variables.iter().filter(|v| v.causality == "output") {
+            for (dst, df) in instances.iter().filter(|(d, _)| d != src) {
+                if df.md.variables.iter().any(|w| w.causality == "input" && w.name == v.name) {
+                    out.push((
+                        VarRef { instance: src.clone(), variable: v.name.clone() },
+                        VarRef { instance: dst.clone(), variable: v.name.clone() },
+                    ));
+                }
+            }
+        }
+    }
+    out
+}

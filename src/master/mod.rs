@@ -1,7 +1,8 @@
 //! csifoc-master — a generic FMI 2.0 Co-Simulation master: opens any FMI 2.0 CS FMU
 //! ([`fmu`], archives unpacked by [`unpack`]), and runs connected FMUs at a fixed
 //! communication step ([`cosim`]), as a scenario says ([`scenario`], with its `[study]`
-//! table in [`scenario::study_table`]; the shipped ones in [`shipped`]).
+//! table in [`scenario::study_table`]; the shipped ones in [`shipped`]), and writes a
+//! scenario as an SSP 1.0 system package ([`ssp`]).
 //!
 //! Owns: importer-side logic (archives, modelDescription reading, connections, stepping,
 //! recording) and the scenario format with its checks against the modelDescriptions.
@@ -10,7 +11,8 @@
 //!
 //! Module order (no cycles): [`unpack`] ← [`fmu`] ← [`cosim`] ← [`scenario`] ←
 //! [`scenario::study_table`] (a child module: the `[study]` table is part of the scenario
-//! format; the parent only holds the table as written and calls its checks) ← [`shipped`].
+//! format; the parent only holds the table as written and calls its checks) ← [`shipped`];
+//! [`scenario`] ← [`ssp`].
 
 #![forbid(unsafe_code)]
 
@@ -20,6 +22,7 @@ pub mod csv_rows;
 pub mod fmu;
 pub mod scenario;
 pub mod shipped;
+pub mod ssp;
 pub mod unpack;
 
 pub use fmu::{Fmu, FmuError, ModelDescription};

@@ -25,6 +25,7 @@ use std::time::Instant;
 use serde::Serialize;
 
 use crate::metrics::{StartupMetrics, Step, StepKind, StepMetrics, Timeline, startup_metrics, step_metrics};
+pub use csifoc_master::cosim::connect_by_name;
 use csifoc_master::cosim::{CoSim, Trace, VarRef};
 use csifoc_master::scenario::Scenario;
 use csifoc_master::{Fmu, FmuError};
@@ -188,24 +189,6 @@ fn fmu_info(instance: &str, f: &Fmu) -> FmuInfo {
         generation_tool: tool.unwrap_or_else(|| "unknown".into()),
         fmi_version: f.md.fmi_version.clone(),
     }
-}
-
-/// Connect every output of one instance to the identically named input of another.
-pub fn connect_by_name(instances: &[(String, &Fmu)]) -> Vec<(VarRef, VarRef)> {
-    let mut out = Vec::new();
-    for (src, sf) in instances {
-        for v in sf.md.variables.iter().filter(|v| v.causality == "output") {
-            for (dst, df) in instances.iter().filter(|(d, _)| d != src) {
-                if df.md.variables.iter().any(|w| w.causality == "input" && w.name == v.name) {
-                    out.push((
-                        VarRef { instance: src.clone(), variable: v.name.clone() },
-                        VarRef { instance: dst.clone(), variable: v.name.clone() },
-                    ));
-                }
-            }
-        }
-    }
-    out
 }
 
 fn start_value(s: &Scenario, inst: &str, fmu: &Fmu, var: &str, variant: Option<&str>) -> Option<f64> {

@@ -1,0 +1,142 @@
+"""The SSP 1.0 system packages of `csifoc ssp` (src/master/ssp.rs, docs/exchange.md).
+
+Every package of the shipped scenarios is checked against the SSP 1.0 schemas (the
+normative XSDs as fmpy ships them), and the paper scenario's package is run where a
+partner runs it: in OSP libcosim (``CosimExecution.from_ssp_file``: wiring, parameter
+set and step from the package) against the same two FMUs wired by hand in libcosim, and
+in fmpy (``fmpy.ssp.simulation.simulate_ssp`` with the package's parameter sets) against
+the same FMUs stepped as fmpy's SSP master steps them (Jacobi, tests/python/cosim.py).
+"""
+
+import subprocess
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from conftest import REPO_ROOT, fmu_dir
+from cosim import _time_series, run_two_fmus_fmpy_jacobi, run_two_fmus_libcosim
+
+SCENARIOS = sorted(p.stem for p in (REPO_ROOT / "scenarios").glob("*.toml"))
+PLANT_OUTPUTS = ("i_a", "i_b", "i_c", "v_a", "v_b", "v_c", "i_dc", "theta_e", "speed", "torque", "i_d", "i_q")
+
+
+def _schema_dir() -> Path:
+    import fmpy.ssp
+
+    return Path(fmpy.ssp.__file__).parent / "schema"
+
+
+@pytest.fixture(scope="module")
+def packages(tmp_path_factory):
+    out = tmp_path_factory.mktemp("ssp")
+    exe = REPO_ROOT / "target" / "release" / "csifoc"
+    assert exe.is_file(), f"{exe} missing: run `cargo build --release` first"
+    r = subprocess.run([str(exe), "ssp", "--out", str(out), "--fmu-dir", str(fmu_dir())],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    return out
+
+
+def test_every_shipped_scenario_has_a_package_and_the_same_bytes_twice(packages, tmp_path):
+    assert sorted(p.stem for p in packages.glob("*.ssp")) == SCENARIOS
+    exe = REPO_ROOT / "target" / "release" / "csifoc"
+    r = subprocess.run([str(exe), "ssp", "paper", "--out", str(tmp_path), "--fmu-dir", str(fmu_dir())],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert (tmp_path / "paper.ssp").read_bytes() == (packages / "paper.ssp").read_bytes()
+
+
+@pytest.mark.parametrize("scenario", SCENARIOS)
+def test_the_package_is_valid_against_the_ssp_1_0_schemas(packages, scenario):
+    import xmlschema
+
+    ssd_schema = xmlschema.XMLSchema(str(_schema_dir() / "SystemStructureDescription.xsd"))
+    ssv_schema = xmlschema.XMLSchema(str(_schema_dir() / "SystemStructureParameterValues.xsd"))
+    with zipfile.ZipFile(packages / f"{scenario}.ssp") as z:
+        names = z.namelist()
+        ssd_schema.validate(z.read("SystemStructure.ssd"))
+        ssvs = [n for n in names if n.endswith(".ssv")]
+        assert ssvs, names
+        for n in ssvs:
+            ssv_schema.validate(z.read(n))
+        # every FMU and parameter set the description names is in the archive
+        ssd = z.read("SystemStructure.ssd").decode()
+        for ref in ("resources/CsiFocController.fmu", "resources/CsiPmsmPlant.fmu", "resources/method/plant.ssv"):
+            assert f'"{ref}"' in ssd and ref in names, ref
+        # exact prefixes and version (what libcosim and ecos match literally)
+        assert '<ssd:SystemStructureDescription version="1.0"' in ssd
+        assert "<osp:FixedStepAlgorithm baseStepSize=" in ssd
+
+
+def _libcosim_from_ssp(path: Path, n: int):
+    from libcosimpy.CosimEnums import CosimVariableCausality, CosimVariableType
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    from libcosimpy.CosimObserver import CosimObserver
+
+    log_output_level(CosimLogLevel.WARNING)
+    ex = CosimExecution.from_ssp_file(ssp_path=str(path))
+    idx = {s.name.decode(): s.index for s in ex.slave_infos()}
+    observer = CosimObserver.create_time_series(buffer_size=n + 10)
+    assert ex.add_observer(observer=observer)
+    observed = {}
+    for inst in ("controller", "plant"):
+        for v in ex.slave_variables(idx[inst]):
+            if CosimVariableCausality(v.causality) != CosimVariableCausality.OUTPUT:
+                continue
+            ty = CosimVariableType(v.type)
+            if ty not in (CosimVariableType.REAL, CosimVariableType.INTEGER):
+                continue
+            assert observer.start_time_series(idx[inst], v.reference, ty)
+            observed[(inst, v.name.decode())] = (v.reference, ty)
+    step_ns = 100_000
+    assert ex.simulate_until(target_time=n * step_ns)
+    res = {}
+    for (inst, name), (vr, ty) in observed.items():
+        _, steps, values = _time_series(observer, idx[inst], vr, ty, n + 1)
+        assert np.array_equal(steps, np.arange(n + 1)), (inst, name)
+        res[name] = values[:n] if inst == "plant" else values[1:n + 1]
+    return res
+
+
+def test_the_paper_package_runs_in_libcosim_as_the_fmus_wired_by_hand(packages, controller_fmu, plant_fmu):
+    # libcosim takes the wiring, the first parameter set (method) and the 100 us step from
+    # the package; the reference is the same FMUs connected by hand in libcosim, with the
+    # controller's default computation_delay (the package sets no controller value)
+    n = 50_000
+    got = _libcosim_from_ssp(packages / "paper.ssp", n)
+    ref = run_two_fmus_libcosim(controller_fmu.path, plant_fmu.path, computation_delay=True)
+    for name in PLANT_OUTPUTS + ("mode", "theta_ctrl"):
+        assert np.array_equal(got[name], ref[name][:n]), f"{name}: max deviation {np.max(np.abs(got[name] - ref[name][:n]))}"
+    assert got["mode"][-1] == 6 and abs(got["speed"][-1] - 300.0) < 1.0
+
+
+def test_the_paper_package_runs_in_fmpy_with_each_parameter_set(packages, controller_fmu, plant_fmu):
+    # fmpy's simulate_ssp steps every component with the inputs of the step before (Jacobi)
+    # and reads a parameter set only when given one; 3.2 s of the paper scenario (past
+    # terminal 2, where the baseline departs from the method), the main
+    # set and the baseline set, each against the same FMUs in fmpy's Jacobi stepping
+    from fmpy.ssp.simulation import simulate_ssp
+    from fmpy.ssp.ssd import read_ssv
+
+    stop, h = 3.2, 1e-4
+    path = packages / "paper.ssp"
+    runs = {}
+    with zipfile.ZipFile(path) as z:
+        for set_name, cparams in (("method", {}), ("baseline", {"transition": 1})):
+            ssv = Path(packages / f"{set_name}.ssv")
+            ssv.write_bytes(z.read(f"resources/{set_name}.ssv"))
+            res = simulate_ssp(str(path), stop_time=stop, step_size=h, parameter_set=read_ssv(str(ssv)))
+            ref = run_two_fmus_fmpy_jacobi(controller_fmu.path, plant_fmu.path, controller_params=cparams, stop=stop)
+            n = min(len(res), len(ref["time"]))
+            assert n >= int(round(stop / h)) - 1, (len(res), len(ref["time"]))
+            for name in ("speed", "i_a", "i_dc", "theta_e"):
+                # fmpy records the connectors after the step: row k is the state at t_k + h
+                got = np.asarray(res[f"plant.{name}"][: n - 1], dtype=float)
+                want = np.asarray(ref[name][1:n], dtype=float)
+                assert np.array_equal(got, want), f"{set_name}, {name}: max deviation {np.max(np.abs(got - want))}"
+            runs[set_name] = res
+    # the baseline set changes the run (the controller's transition = 1)
+    assert not np.array_equal(runs["method"]["controller.theta_ctrl"], runs["baseline"]["controller.theta_ctrl"])
