@@ -118,13 +118,13 @@ def _load_ecospy():
     return ecospy
 
 
-def run_two_fmus_ecos(controller_fmu, plant_fmu, stop=cosim.STOP, h=cosim.H):
+def run_two_fmus_ecos(controller_fmu, plant_fmu, stop=cosim.STOP, h=cosim.H, controller_params=None):
     """Both FMUs in ecos (ecospy), which always steps Jacobi, connected by name, the
-    controller with ``computation_delay = False``. A row per communication point, read
-    before the step: the plant's outputs there and the commands it holds for the step."""
+    controller with ``controller_params`` (default ``computation_delay = False``). A row
+    per communication point, read before the step: the plant's outputs there and the
+    commands it holds for the step."""
     ecospy = _load_ecospy()
-    cols = [c for c in PLANT_COLUMNS if c != "m_limited"] + list(COMMANDS)
-    rows = np.empty((cosim._n_steps(stop, h), len(cols)))
+    params = {"computation_delay": False} if controller_params is None else controller_params
     with ecospy.EcosSimulationStructure() as ss:
         ss.add_model("controller", controller_fmu)
         ss.add_model("plant", plant_fmu)
@@ -132,14 +132,22 @@ def run_two_fmus_ecos(controller_fmu, plant_fmu, stop=cosim.STOP, h=cosim.H):
             ss.make_real_connection(f"plant::{n}", f"controller::{n}")
         for n in COMMANDS:
             ss.make_real_connection(f"controller::{n}", f"plant::{n}")
-        ss.add_parameter_set("jacobi", {"controller::computation_delay": False})
+        ss.add_parameter_set("run", {f"controller::{k}": v for k, v in params.items()})
         with ecospy.EcosSimulation(structure=ss, step_size=h) as sim:
-            sim.init(parameter_set="jacobi")
-            ids = [f"plant::{c}" for c in cols]
-            for k in range(len(rows)):
-                rows[k] = [sim.get_real(i) for i in ids]
-                sim.step()
-            sim.terminate()
+            return ecos_rows(sim, "run", stop, h)
+
+
+def ecos_rows(sim, parameter_set, stop=cosim.STOP, h=cosim.H):
+    """Initialize the ecos simulation ``sim`` with ``parameter_set`` and step it to
+    ``stop``: :func:`run_two_fmus_ecos`'s rows."""
+    cols = [c for c in PLANT_COLUMNS if c != "m_limited"] + list(COMMANDS)
+    rows = np.empty((cosim._n_steps(stop, h), len(cols)))
+    sim.init(parameter_set=parameter_set)
+    ids = [f"plant::{c}" for c in cols]
+    for k in range(len(rows)):
+        rows[k] = [sim.get_real(i) for i in ids]
+        sim.step()
+    sim.terminate()
     return {c: rows[:, j] for j, c in enumerate(cols)}
 
 

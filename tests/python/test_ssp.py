@@ -5,7 +5,9 @@ normative XSDs as fmpy ships them), and the paper scenario's package is run wher
 partner runs it: in OSP libcosim (``CosimExecution.from_ssp_file``: wiring, parameter
 set and step from the package) against the same two FMUs wired by hand in libcosim, and
 in fmpy (``fmpy.ssp.simulation.simulate_ssp`` with the package's parameter sets) against
-the same FMUs stepped as fmpy's SSP master steps them (Jacobi, tests/python/cosim.py).
+the same FMUs stepped as fmpy's SSP master steps them (Jacobi, tests/python/cosim.py), and
+in ecos (``EcosSimulation(ssp_path=...)``, each parameter set by name) against the same
+FMUs connected by hand in ecos.
 """
 
 import subprocess
@@ -17,6 +19,7 @@ import pytest
 
 from conftest import REPO_ROOT, fmu_dir
 from cosim import _time_series, run_two_fmus_fmpy_jacobi, run_two_fmus_libcosim
+from test_jacobi import _load_ecospy, ecos_rows, run_two_fmus_ecos
 
 SCENARIOS = sorted(p.stem for p in (REPO_ROOT / "scenarios").glob("*.toml"))
 PLANT_OUTPUTS = ("i_a", "i_b", "i_c", "v_a", "v_b", "v_c", "i_dc", "theta_e", "speed", "torque", "i_d", "i_q")
@@ -140,3 +143,20 @@ def test_the_paper_package_runs_in_fmpy_with_each_parameter_set(packages, contro
             runs[set_name] = res
     # the baseline set changes the run (the controller's transition = 1)
     assert not np.array_equal(runs["method"]["controller.theta_ctrl"], runs["baseline"]["controller.theta_ctrl"])
+
+
+def test_the_paper_package_runs_in_ecos_with_each_parameter_set_by_name(packages, controller_fmu, plant_fmu):
+    # ecos reads the components, connections and the parameter sets by their names; 3.2 s
+    # of the paper scenario with the main set and the baseline set, each against the same
+    # FMUs connected by hand in ecos with the same controller values
+    ecospy = _load_ecospy()
+    stop, h = 3.2, 1e-4
+    runs = {}
+    for set_name, cparams in (("method", {}), ("baseline", {"transition": 1})):
+        with ecospy.EcosSimulation(ssp_path=str(packages / "paper.ssp"), step_size=h) as sim:
+            got = ecos_rows(sim, set_name, stop, h)
+        ref = run_two_fmus_ecos(controller_fmu.path, plant_fmu.path, stop=stop, h=h, controller_params=cparams)
+        for name, want in ref.items():
+            assert np.array_equal(got[name], want), f"{set_name}, {name}: max deviation {np.max(np.abs(got[name] - want))}"
+        runs[set_name] = got
+    assert not np.array_equal(runs["method"]["m_a"], runs["baseline"]["m_a"]), "the baseline set changes the run"
