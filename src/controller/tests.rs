@@ -1,6 +1,7 @@
 //! Controller-level unit tests on synthetic measurements (no plant).
 
 use super::*;
+use std::f64::consts::PI;
 
 fn idle_inputs(enable: bool) -> ControllerInputs {
     ControllerInputs { speed_ref: 300.0, enable, ..ControllerInputs::default() }

@@ -8,7 +8,7 @@
 //!   `L_s di_m/dt = v_m − R_s i_m`;
 //!
 //! and the forcing (inverter current `i_w` into the filter node, back-EMF `e` on the motor
-//! branch) is handled explicitly by the integrator in `model.rs`. α and β share `A`.
+//! branch) is handled explicitly by the integrator in `model/stepper.rs`. α and β share `A`.
 //!
 //! Owns: `NET` (the largest block size), [`network_matrix`], [`EtdCoeffs`] and the recipe
 //! of the matrix exponential they are computed with (`csifoc_math::expm`: scaling and

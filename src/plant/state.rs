@@ -2,7 +2,7 @@
 //! RK4 integrator works on.
 //!
 //! Owns: `PlantState` (private to the plant) and the array layouts of the two cable models.
-//! Must not touch: the equations (in `model.rs`), parameters, FMI.
+//! Must not touch: the equations (in `model/equations.rs`), parameters, FMI.
 
 use super::switching::Switching;
 use serde::{Deserialize, Serialize};
