@@ -8,6 +8,10 @@ times the controller's mode changed, and the wall time. A scenario the master re
 (syntax, an unknown variable, a value out of range, an FMU that refuses a call) raises
 :class:`SimulationError` with the master's message.
 
+A scenario may also be given by the name of a shipped one (``simulate("paper")``;
+:func:`scenarios` lists them). The FMUs are those of :func:`fmu_dir`: the ones a wheel
+carries (``csifoc/fmus/``), else ``$CSIFOC_FMU_DIR``, else the checkout's ``target/fmu``.
+
 Monte Carlo studies of a scenario's ``[study]`` table run on Dask with
 ``python -m csifoc.study SCENARIO`` or :func:`csifoc.study.run_study` (docs/studies.md).
 """
@@ -16,14 +20,47 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from os import PathLike, fspath
+from pathlib import Path
 from typing import Any, Mapping
 
 import numpy as np
 
+from . import _native
 from ._native import SimulationError
 from ._native import simulate as _simulate
 
-__all__ = ["Run", "SimulationError", "simulate"]
+__all__ = ["Run", "SimulationError", "fmu_dir", "fmu_path", "scenarios", "simulate"]
+
+#: the FMUs a wheel carries (absent in a checkout, where they are built into target/fmu)
+_PACKAGED_FMUS = Path(__file__).resolve().parent / "fmus"
+
+
+def _default_fmu_dir() -> Path:
+    if any(_PACKAGED_FMUS.glob("*.fmu")):
+        return _PACKAGED_FMUS
+    return Path(_native.default_fmu_dir())
+
+
+def fmu_dir() -> Path:
+    """The folder the FMUs are taken from by default: the ones this package carries (a
+    wheel), else ``$CSIFOC_FMU_DIR``, else the checkout's ``target/fmu``."""
+    return _default_fmu_dir()
+
+
+def fmu_path(model_identifier: str) -> str:
+    """The path of an FMU of :func:`fmu_dir` by its model identifier
+    (``"CsiFocController"``, ``"CsiPmsmPlant"``); raises ``FileNotFoundError`` naming the
+    folder when it is not there."""
+    p = fmu_dir() / f"{model_identifier}.fmu"
+    if not p.is_file():
+        have = sorted(f.stem for f in p.parent.glob("*.fmu"))
+        raise FileNotFoundError(f"{p}: no FMU {model_identifier!r} there (it has: {', '.join(have) or 'none'})")
+    return str(p)
+
+
+def scenarios() -> dict[str, str]:
+    """The shipped scenarios (compiled into the package): name -> description."""
+    return dict(_native.scenarios())
 
 
 @dataclass
@@ -56,7 +93,7 @@ def simulate(scenario: str | PathLike, set: Mapping[str, Any] | None = None, var
     (default: the scenario itself, "method")."""
     text = fspath(scenario) if isinstance(scenario, PathLike) else scenario
     overrides = [f"{k}={_value(v)}" for k, v in (set or {}).items()]
-    runs = _simulate(text, overrides, None if fmu_dir is None else fspath(fmu_dir))
+    runs = _simulate(text, overrides, fspath(fmu_dir) if fmu_dir is not None else str(_default_fmu_dir()))
     want = variant or "method"
     for r in runs:
         if r["name"] == want:

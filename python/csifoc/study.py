@@ -283,6 +283,10 @@ def plan_study(scenario: str | PathLike, *, fmu_dir: str | PathLike | None = Non
     """The study's plan (``csifoc._native.study_plan``): the checked scenario, the draws of
     every run, the FMU archives. Raises :class:`SimulationError` (``file:line: ...``) for any
     mistake in the scenario or its ``[study]`` table; nothing has run yet."""
+    if fmu_dir is None:
+        from . import fmu_dir as default_fmu_dir  # the wheel's FMUs, else the checkout's
+
+        fmu_dir = default_fmu_dir()
     return _native_function("study_plan")(_text(scenario), _opt(fmu_dir), runs)
 
 

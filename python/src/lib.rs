@@ -15,7 +15,7 @@ use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 
 use csifoc_master::scenario::{ScalarValue, Scenario};
-use csifoc_master::{Fmu, ModelDescription, fmu};
+use csifoc_master::{Fmu, ModelDescription, fmu, shipped};
 use csifoc_packager as packager;
 use csifoc_study as study;
 use csifoc_study::monte_carlo::{self, Execution, Record};
@@ -39,11 +39,35 @@ fn source(scenario: &str) -> Result<(String, String), String> {
     if is_text {
         return Ok((scenario.to_string(), "<scenario text>".to_string()));
     }
+    // the name of a shipped scenario (compiled in), unless a file of that name is here
+    if !p.exists()
+        && let Some(s) = shipped::find(scenario)
+    {
+        return Ok((s.text.to_string(), s.origin()));
+    }
     match std::fs::read_to_string(p) {
         Ok(t) => Ok((t, scenario.to_string())),
         // the master's own message for a file it cannot read
         Err(_) => Err(Scenario::load(p).err().map_or_else(|| format!("{scenario}: cannot read"), |e| e.to_string())),
     }
+}
+
+/// The shipped scenarios (compiled in): `(name, description)` in the order of their names.
+#[pyfunction]
+fn scenarios() -> PyResult<Vec<(String, String)>> {
+    shipped::all()
+        .map(|s| {
+            let sc = s.scenario().map_err(|e| SimulationError::new_err(e.to_string()))?;
+            Ok((s.name.to_string(), sc.description))
+        })
+        .collect()
+}
+
+/// Where the FMUs are taken from when no folder is given: `$CSIFOC_FMU_DIR`, else the
+/// checkout's `target/fmu` (or `target/fmu` of the current directory outside one).
+#[pyfunction]
+fn default_fmu_dir() -> PathBuf {
+    std::env::var_os("CSIFOC_FMU_DIR").map_or_else(packager::fmu_dir, PathBuf::from)
 }
 
 /// Scenario from a path, or from TOML text when `scenario` is not a file.
@@ -292,6 +316,8 @@ fn write_study(
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(scenarios, m)?)?;
+    m.add_function(wrap_pyfunction!(default_fmu_dir, m)?)?;
     m.add_function(wrap_pyfunction!(study_plan, m)?)?;
     m.add_function(wrap_pyfunction!(study_case, m)?)?;
     m.add_function(wrap_pyfunction!(write_study, m)?)?;
