@@ -8,9 +8,10 @@
 //! Must not know our models' equations (it drives FMUs only through FMI), nor draw figures,
 //! write reports or build FMUs (`csifoc-study`, `csifoc-packager`); it depends on neither.
 //!
-//! Module order (no cycles): [`unpack`] ← [`fmu`] ← [`cosim`] ← [`scenario`] ←
-//! [`scenario::study_table`] (a child module: the `[study]` table is part of the scenario
-//! format; the parent only holds the table as written and calls its checks) ← [`shipped`].
+//! Module order (no cycles): [`unpack`] ← [`fmu`] ← [`cosim`] ← [`scenario`] ← [`shipped`].
+//! Inside [`scenario`] its modules have an order of their own (see its "Modules"): the
+//! `[study]` table's types ([`scenario::study_table`]) sit below the scenario that holds the
+//! table, and the study's checks and draws above both, so no two import each other.
 
 #![forbid(unsafe_code)]
 

@@ -1,13 +1,18 @@
 //! The `[study]` table of a scenario: a Monte Carlo study of its main run — how many runs,
 //! the seed, the parameters to vary with their distributions, the pass criteria and how
-//! many of the worst runs to keep — its checks, and the draws.
+//! many of the worst runs to keep — as written and as checked, and one draw of each
+//! distribution.
 //!
-//! Owns: the table's format ([`StudyTable`], [`Distribution`], [`Criterion`]), its checks
-//! and their messages (file:line and the key, as every scenario message: the rules that
-//! need no FMU in [`Scenario::parse`], the rest in [`Scenario::check_models`]), and the
-//! draws ([`Scenario::study_draws`]): every run's values, drawn up front from the seed, the
-//! same on every platform and whatever runs them. Must not run anything: `study::monte_carlo`
-//! runs the draws and judges them.
+//! Owns: the table's format ([`StudyTable`], [`Distribution`], [`Criterion`]; the checked
+//! [`Study`]), what each distribution's numbers must be and how it draws one value, and which
+//! quantities a criterion may name. Must not touch: the scenario that holds the table (it
+//! knows only `value`, see [`super`]) nor run anything: its checks and their messages
+//! (file:line and the key, as every scenario message) are in `study_check` — the rules that
+//! need no FMU in [`Scenario::parse`](super::Scenario::parse), the rest in
+//! [`Scenario::check_models`](super::Scenario::check_models) — and the draws in
+//! `study_draws` ([`Scenario::study_draws`](super::Scenario::study_draws)): every run's
+//! values, drawn up front from the seed, the same on every platform and whatever runs them;
+//! `study::monte_carlo` runs the draws and judges them.
 //!
 //! # Keys
 //!
@@ -48,14 +53,14 @@
 //! dn_t23 = { max = 11.0 }
 //! ```
 
-use rand::{Rng, SeedableRng};
+use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution as _, Normal, weighted::WeightedIndex};
 use serde::Deserialize;
 
-use super::{ScalarValue, Scenario, ScenarioError, closest_name};
+use super::value::ScalarValue;
 use crate::cosim::VarRef;
-use crate::fmu::{ModelDescription, ScalarType};
+use crate::fmu::ModelDescription;
 
 /// Most runs a study may ask for.
 pub const MAX_RUNS: i64 = 1_000_000;
@@ -89,10 +94,10 @@ pub struct StudyTable {
     #[serde(default = "default_rank_by")]
     pub rank_by: String,
     /// `instance.variable` → distribution, in table order (checked and typed by
-    /// [`Scenario::study`]).
+    /// [`Scenario::study`](super::Scenario::study)).
     #[serde(default)]
     pub vary: toml::Table,
-    /// quantity → bound (checked and typed by [`Scenario::study`]).
+    /// quantity → bound (checked and typed by [`Scenario::study`](super::Scenario::study)).
     #[serde(default)]
     pub pass: toml::Table,
 }
@@ -170,7 +175,7 @@ impl Distribution {
     }
 
     /// What is wrong with its numbers, if anything (needs no FMU).
-    fn problem(&self) -> Option<String> {
+    pub(super) fn problem(&self) -> Option<String> {
         let finite = |xs: &[f64]| xs.iter().all(|x| x.is_finite());
         match self {
             Distribution::Uniform { low, high, .. } => {
@@ -218,7 +223,7 @@ impl Distribution {
     }
 
     /// Draw one value (the factor, when relative) from `rng`.
-    fn draw(&self, rng: &mut ChaCha8Rng, nominal: f64) -> ScalarValue {
+    pub(super) fn draw(&self, rng: &mut ChaCha8Rng, nominal: f64) -> ScalarValue {
         let scale = |x: f64| if self.relative() { nominal * x } else { x };
         match self {
             Distribution::Uniform { low, high, .. } => ScalarValue::Float(scale(rng.random_range(*low..*high))),
@@ -266,7 +271,7 @@ pub enum Quantity {
 }
 
 impl Quantity {
-    fn parse(name: &str) -> Option<Quantity> {
+    pub(super) fn parse(name: &str) -> Option<Quantity> {
         if METRICS.contains(&name) {
             return Some(Quantity::Metric(name.into()));
         }
@@ -337,10 +342,10 @@ impl Criterion {
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
-struct BoundTable {
-    max: Option<f64>,
-    min: Option<f64>,
-    equals: Option<f64>,
+pub(super) struct BoundTable {
+    pub(super) max: Option<f64>,
+    pub(super) min: Option<f64>,
+    pub(super) equals: Option<f64>,
 }
 
 /// A checked study.
@@ -358,303 +363,6 @@ pub struct Study {
     pub vary: Vec<Vary>,
     /// The pass criteria, in table order.
     pub pass: Vec<Criterion>,
-}
-
-impl Scenario {
-    /// The scenario's study, typed and checked as far as it can be without FMUs; `None`
-    /// without a `[study]` table.
-    pub fn study(&self) -> Result<Option<Study>, ScenarioError> {
-        let Some(t) = &self.study else { return Ok(None) };
-        let bad = |path: &str, key: &str, m: String| Err(self.invalid(&format!("study.{path}"), key, m));
-        if !(1..=MAX_RUNS).contains(&t.runs) {
-            return bad("runs", "runs", format!("{} runs: a study needs 1 to {MAX_RUNS} runs", t.runs));
-        }
-        if t.seed < 0 {
-            return bad("seed", "seed", format!("{} must be a whole number >= 0", t.seed));
-        }
-        if t.worst < 0 {
-            return bad("worst", "worst", format!("{} must be a whole number >= 0", t.worst));
-        }
-        if !self.variants.is_empty() {
-            let first = self.variants.keys().next().cloned().unwrap_or_default();
-            return Err(self.invalid(
-                &format!("variants.{first}"),
-                "variants",
-                "a study varies the scenario's main run; a study scenario may not have [variants] (put the \
-                 variant's values in [parameters] of a scenario of its own)"
-                    .into(),
-            ));
-        }
-        let Some(rank_by) = Quantity::parse(&t.rank_by) else {
-            return bad("rank_by", "rank_by", self.unknown_quantity(&t.rank_by));
-        };
-        let mut vary = Vec::new();
-        for (key, v) in &t.vary {
-            let path = format!("vary.{key}");
-            let Some(r) = VarRef::parse(key) else {
-                return bad(&path, key, format!("`{key}` must be written \"instance.variable\", e.g. \"plant.R_c\""));
-            };
-            if !self.fmus.contains_key(&r.instance) {
-                return Err(self.unknown_instance(&format!("study.{path}"), key, &r.instance));
-            }
-            let distribution: Distribution = v.clone().try_into().map_err(|e: toml::de::Error| {
-                self.invalid(&format!("study.{path}"), key, super::with_suggestion(e.message()))
-            })?;
-            if let Some(m) = distribution.problem() {
-                return bad(&path, key, m);
-            }
-            vary.push(Vary { key: r, distribution });
-        }
-        let mut pass = Vec::new();
-        for (key, v) in &t.pass {
-            let path = format!("pass.{key}");
-            let Some(quantity) = Quantity::parse(key) else {
-                return bad(&path, key, self.unknown_quantity(key));
-            };
-            if let Quantity::Final(r) = &quantity
-                && !self.fmus.contains_key(&r.instance)
-            {
-                return Err(self.unknown_instance(&format!("study.{path}"), key, &r.instance));
-            }
-            let b: BoundTable = v.clone().try_into().map_err(|e: toml::de::Error| {
-                self.invalid(
-                    &format!("study.{path}"),
-                    key,
-                    format!("{}; write {key} = {{ max = x }}, {{ min = x }} or {{ equals = x }}", e.message()),
-                )
-            })?;
-            let bounds: Vec<Bound> = [b.max.map(Bound::Max), b.min.map(Bound::Min), b.equals.map(Bound::Equals)]
-                .into_iter()
-                .flatten()
-                .collect();
-            if bounds.is_empty() {
-                return bad(
-                    &path,
-                    key,
-                    format!("give a bound: {key} = {{ max = x }}, {{ min = x }} or {{ equals = x }}"),
-                );
-            }
-            if let Some(x) = bounds
-                .iter()
-                .map(|b| match *b {
-                    Bound::Max(x) | Bound::Min(x) | Bound::Equals(x) => x,
-                })
-                .find(|x| !x.is_finite())
-            {
-                return bad(&path, key, format!("the bound {x} must be a finite number"));
-            }
-            pass.push(Criterion { quantity, bounds });
-        }
-        let uses_metrics =
-            matches!(rank_by, Quantity::Metric(_)) || pass.iter().any(|c| matches!(c.quantity, Quantity::Metric(_)));
-        if uses_metrics && self.metrics.is_none() {
-            let path = pass
-                .iter()
-                .find(|c| matches!(c.quantity, Quantity::Metric(_)))
-                .map_or("rank_by".to_string(), |c| format!("pass.{}", c.quantity.name()));
-            return bad(
-                &path,
-                &path.replace("pass.", ""),
-                "the startup figures need a [metrics] table (n_ref = the startup's speed in rpm)".into(),
-            );
-        }
-        Ok(Some(Study { runs: t.runs as usize, seed: t.seed as u64, worst: t.worst as usize, rank_by, vary, pass }))
-    }
-
-    fn unknown_quantity(&self, name: &str) -> String {
-        let mut known: Vec<&str> = METRICS.to_vec();
-        known.push(FINAL_SPEED_ERROR);
-        let hint =
-            closest_name(name, known.iter().copied()).map(|s| format!(" (did you mean `{s}`?)")).unwrap_or_default();
-        format!(
-            "`{name}` is not a quantity a study can judge{hint}: use a startup figure ({}), {FINAL_SPEED_ERROR} or \
-             \"final.instance.output\"",
-            METRICS.join(", ")
-        )
-    }
-
-    /// The study's checks against the modelDescriptions: every varied variable exists, may
-    /// be given a start value and fits its distribution (a Real for the continuous ones;
-    /// relative needs a nominal value); every `final.` criterion names an output; the
-    /// startup figures and `final_speed_error` need a controller and a plant. Called by
-    /// [`Scenario::check_models`].
-    pub(super) fn check_study(&self, models: &[(&str, &ModelDescription)]) -> Result<(), ScenarioError> {
-        let Some(study) = self.study()? else { return Ok(()) };
-        let model_of = |inst: &str| models.iter().find(|(n, _)| *n == inst).map(|(_, m)| *m);
-        for v in &study.vary {
-            let key = v.key.to_string();
-            let path = format!("study.vary.{key}");
-            let (md, var) = self.lookup(&path, &v.key, model_of(&v.key.instance), false)?;
-            if !var.settable_at_start() {
-                return Err(self.not_settable(&path, &v.key, md, var, false));
-            }
-            if let Distribution::IntegerUniform { low, high } = v.distribution {
-                if var.ty != ScalarType::Integer {
-                    let ty = format!("{:?}", var.ty);
-                    return Err(self.invalid(
-                        &path,
-                        &key,
-                        format!("`{}` is {ty}: integer_uniform draws Integer variables only", v.key.variable),
-                    ));
-                }
-                for x in [low, high] {
-                    self.check_value(&path, &v.key, var, &ScalarValue::Int(x))?;
-                }
-                continue;
-            }
-            let continuous = !matches!(v.distribution, Distribution::Choice { .. });
-            if var.ty != ScalarType::Real && (continuous || v.distribution.relative()) {
-                let ty = format!("{:?}", var.ty);
-                return Err(self.invalid(
-                    &path,
-                    &key,
-                    format!(
-                        "`{}` is {} {ty}: vary it with distribution = \"choice\" and values of its type (not \
-                         relative)",
-                        v.key.variable,
-                        if ty.starts_with('I') { "an" } else { "a" }
-                    ),
-                ));
-            }
-            if let Distribution::Choice { values, relative: false, .. } = &v.distribution {
-                for x in values {
-                    self.check_value(&path, &v.key, var, x)?;
-                }
-            }
-            if v.distribution.relative() {
-                let nominal = self.nominal(&v.key, var);
-                if !nominal.is_some_and(|n| n.is_finite() && n != 0.0) {
-                    return Err(self.invalid(
-                        &path,
-                        &key,
-                        format!(
-                            "relative = true multiplies the nominal value, but `{}` has {}; give absolute numbers",
-                            v.key.variable,
-                            nominal.map_or("none".to_string(), |n| format!("the nominal value {n}"))
-                        ),
-                    ));
-                }
-            }
-        }
-        for c in &study.pass {
-            let path = format!("study.pass.{}", c.quantity.name());
-            if let Quantity::Final(r) = &c.quantity {
-                let (md, var) = self.lookup(&path, r, model_of(&r.instance), false)?;
-                if var.causality != "output" {
-                    return Err(self.invalid(
-                        &path,
-                        &c.quantity.name(),
-                        format!(
-                            "`{}` has causality \"{}\" in {}: a run's final values are read of outputs only",
-                            r.variable, var.causality, md.model_name
-                        ),
-                    ));
-                }
-            }
-        }
-        let needs_pair = std::iter::once(&study.rank_by)
-            .chain(study.pass.iter().map(|c| &c.quantity))
-            .find(|q| matches!(q, Quantity::Metric(_) | Quantity::FinalSpeedError));
-        if let Some(q) = needs_pair
-            && controller_and_plant(models).is_none()
-        {
-            let path =
-                if *q == study.rank_by { "study.rank_by".to_string() } else { format!("study.pass.{}", q.name()) };
-            return Err(self.invalid(
-                &path,
-                &q.name(),
-                "the startup figures and final_speed_error need a controller (with theta_ctrl and speed_ref) and a \
-                 plant (with theta_e and speed) among the FMUs; judge other FMUs by \"final.instance.output\""
-                    .into(),
-            ));
-        }
-        Ok(())
-    }
-
-    /// The value a run starts `r` with unless the study draws it: the scenario's start value,
-    /// else the modelDescription's.
-    fn nominal(&self, r: &VarRef, var: &crate::fmu::Variable) -> Option<f64> {
-        match self.parameters.get(&r.instance).and_then(|m| m.get(&r.variable)) {
-            Some(v) => Some(v.as_f64()),
-            None => var.start.as_deref()?.parse().ok(),
-        }
-    }
-
-    /// Every run's drawn values, in the order of [`Study::vary`]: run `k` draws from
-    /// stream `k` of ChaCha8 seeded with the study's seed, so a run's values depend only on
-    /// the seed, its index and the table. Each value is checked against its variable's
-    /// range before anything runs (a run that draws out of range fails the study, naming
-    /// the run, the value and the line). `runs` overrides `[study] runs`.
-    pub fn study_draws(
-        &self,
-        models: &[(&str, &ModelDescription)],
-        runs: Option<usize>,
-    ) -> Result<(Study, Vec<Vec<ScalarValue>>), ScenarioError> {
-        let Some(mut study) = self.study()? else {
-            return Err(self.invalid(
-                "",
-                "study",
-                "the scenario has no [study] table (runs, seed, [study.vary], [study.pass]): see docs/studies.md"
-                    .into(),
-            ));
-        };
-        self.check_models(models)?;
-        if let Some(n) = runs {
-            if n == 0 || n as i64 > MAX_RUNS {
-                return Err(self.invalid(
-                    "study.runs",
-                    "runs",
-                    format!("{n} runs: a study needs 1 to {MAX_RUNS} runs"),
-                ));
-            }
-            study.runs = n;
-        }
-        let model_of = |inst: &str| models.iter().find(|(n, _)| *n == inst).map(|(_, m)| *m);
-        let vars: Vec<_> = study
-            .vary
-            .iter()
-            .map(|v| {
-                let md = model_of(&v.key.instance).expect("checked");
-                let var = md.variables.iter().find(|x| x.name == v.key.variable).expect("checked");
-                (var, self.nominal(&v.key, var).unwrap_or(f64::NAN))
-            })
-            .collect();
-        let mut draws = Vec::with_capacity(study.runs);
-        for k in 0..study.runs {
-            let mut rng = ChaCha8Rng::seed_from_u64(study.seed);
-            rng.set_stream(k as u64);
-            let mut values = Vec::with_capacity(vars.len());
-            for (v, (var, nominal)) in study.vary.iter().zip(&vars) {
-                let x = v.distribution.draw(&mut rng, *nominal);
-                let path = format!("study.vary.{}", v.key);
-                self.check_value(&path, &v.key, var, &x).map_err(|e| match e {
-                    ScenarioError::BadValue { at, key, message } => ScenarioError::BadValue {
-                        at,
-                        key,
-                        message: format!(
-                            "run {k} of the study draws {x}: {message}; narrow the distribution so that every draw \
-                             is within the range"
-                        ),
-                    },
-                    e => e,
-                })?;
-                values.push(x);
-            }
-            draws.push(values);
-        }
-        Ok((study, draws))
-    }
-
-    /// The scenario of one run of the study: this one with the drawn `values` (in the
-    /// order of `study.vary`) as start values, and without its `[study]` table.
-    pub fn study_run(&self, study: &Study, values: &[ScalarValue]) -> Scenario {
-        let mut s = self.clone();
-        s.study = None;
-        for (v, x) in study.vary.iter().zip(values) {
-            s.parameters.entry(v.key.instance.clone()).or_default().insert(v.key.variable.clone(), x.clone());
-        }
-        s
-    }
 }
 
 /// The instances of the controller (with `theta_ctrl` and `speed_ref`) and of the plant
