@@ -539,7 +539,7 @@ def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="python -m csifoc.study",
         description="Run the Monte Carlo study of a scenario (its [study] table) on a Dask cluster.")
-    p.add_argument("scenario", help="the scenario file, with a [study] table")
+    p.add_argument("scenario", help="the scenario file, with a [study] table, or the name of a shipped one (monte-carlo, monte-carlo-demanding)")
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="run on the Dask cluster of this scheduler (tcp://host:port, or a scheduler file); "
                         "default: a local cluster of one worker process per core")
@@ -548,7 +548,8 @@ def _parser() -> argparse.ArgumentParser:
                         "wait until N workers have joined")
     p.add_argument("--runs", type=_positive, metavar="N", help="number of runs (default: [study].runs)")
     p.add_argument("--out", metavar="DIR", help="output folder (default: target/study/<name>/)")
-    p.add_argument("--fmu-dir", metavar="DIR", help="folder of the FMU archives (default: target/fmu/)")
+    p.add_argument("--fmu-dir", metavar="DIR",
+                   help="folder of the FMU archives (default: csifoc.fmu_dir(): the wheel's, else target/fmu/)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     return p
 
