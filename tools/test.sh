@@ -35,8 +35,8 @@ cargo test --workspace --release
 step "the Python package csifoc (python/, maturin develop into .venv)"
 (cd python && CARGO_TARGET_DIR="$PWD/../target" ../.venv/bin/maturin develop --release --quiet)
 
-step "the wheel that needs no Rust (target/wheels/, tools/wheel.sh)"
-bash tools/wheel.sh
+step "the release folder target/dist/ (FMUs, SSP packages, the wheel that needs no Rust, tools/dist.sh)"
+bash tools/dist.sh
 
 step "Python tests (fmpy, libcosimpy, ecos, FMU Manipulation Toolbox, the csifoc package and its wheel, SSP packages, reference plant)"
 .venv/bin/python -m pytest -q tests/python
