@@ -7,10 +7,13 @@ set and step from the package) against the same two FMUs wired by hand in libcos
 in fmpy (``fmpy.ssp.simulation.simulate_ssp`` with the package's parameter sets) against
 the same FMUs stepped as fmpy's SSP master steps them (Jacobi, tests/python/cosim.py), and
 in ecos (``EcosSimulation(ssp_path=...)``, each parameter set by name) against the same
-FMUs connected by hand in ecos.
+FMUs connected by hand in ecos, and as an FMU container that Renault's FMU Manipulation
+Toolbox builds from the package (``fmucontainer -container paper.ssp:1e-4``), run by fmpy.
 """
 
+import shutil
 import subprocess
+import sys
 import zipfile
 from pathlib import Path
 
@@ -160,3 +163,27 @@ def test_the_paper_package_runs_in_ecos_with_each_parameter_set_by_name(packages
             assert np.array_equal(got[name], want), f"{set_name}, {name}: max deviation {np.max(np.abs(got[name] - want))}"
         runs[set_name] = got
     assert not np.array_equal(runs["method"]["m_a"], runs["baseline"]["m_a"]), "the baseline set changes the run"
+
+
+def test_the_fmu_manipulation_toolbox_builds_a_container_from_the_paper_package(packages, controller_fmu, plant_fmu,
+                                                                               tmp_path):
+    # the toolbox reads the components and connections (not the parameter sets) and
+    # builds one FMU that steps both (Jacobi); the connected signals are its locals. 3.2 s
+    # in fmpy against the same FMUs in fmpy's Jacobi stepping
+    from fmpy import simulate_fmu
+
+    shutil.copy(packages / "paper.ssp", tmp_path / "paper.ssp")
+    exe = Path(sys.executable).with_name("fmucontainer")
+    r = subprocess.run([str(exe), "-container", "paper.ssp:1e-4", "-fmu-directory", "."], cwd=tmp_path,
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0 and (tmp_path / "paper.fmu").is_file(), r.stdout + r.stderr
+    stop, h = 3.2, 1e-4
+    signals = {"csipmsmplant.i_a": "i_a", "csipmsmplant.i_dc": "i_dc", "csipmsmplant.v_b": "v_b"}
+    got = simulate_fmu(str(tmp_path / "paper.fmu"), start_time=0.0, stop_time=stop, step_size=h, output_interval=h,
+                       output=list(signals), fmi_type="CoSimulation")
+    ref = run_two_fmus_fmpy_jacobi(controller_fmu.path, plant_fmu.path, stop=stop)
+    n = len(ref["time"])
+    assert len(got) == n + 1
+    for col, name in signals.items():
+        want, have = np.asarray(ref[name], float), np.asarray(got[col][:n], float)
+        assert np.array_equal(have, want), f"{col}: max deviation {np.max(np.abs(have - want))}"
