@@ -187,3 +187,53 @@ def test_the_fmu_manipulation_toolbox_builds_a_container_from_the_paper_package(
     for col, name in signals.items():
         want, have = np.asarray(ref[name], float), np.asarray(got[col][:n], float)
         assert np.array_equal(have, want), f"{col}: max deviation {np.max(np.abs(have - want))}"
+
+
+@pytest.fixture(scope="module")
+def paper_run_and_jacobi_packages(tmp_path_factory):
+    """`csifoc run paper` (the Gauss–Seidel master, the controller's default
+    computation_delay = true) and two packages of the paper scenario for Jacobi masters:
+    one whose variant `jacobi` sets computation_delay = false, one with it in the
+    scenario's own values (the default set, for libcosim, which applies only that)."""
+    out = tmp_path_factory.mktemp("jacobi")
+    paper = (REPO_ROOT / "scenarios" / "paper.toml").read_text()
+    variant = paper.replace('name = "paper"', 'name = "paper-jacobi-variant"', 1) + \
+        '\n[variants.jacobi]\n"controller.computation_delay" = false\n'
+    default = paper.replace('name = "paper"', 'name = "paper-jacobi-default"', 1) + \
+        '\n[parameters.controller]\ncomputation_delay = false\n'
+    (out / "variant.toml").write_text(variant)
+    (out / "default.toml").write_text(default)
+    exe = REPO_ROOT / "target" / "release" / "csifoc"
+    for cmd in (["ssp", str(out / "variant.toml"), str(out / "default.toml"), "--out", str(out)],
+                ["run", "paper", "--out", str(out), "--quiet"]):
+        r = subprocess.run([str(exe), *cmd, "--fmu-dir", str(fmu_dir())], capture_output=True, text=True, timeout=600)
+        assert r.returncode == 0, r.stderr
+    import csv
+
+    with (out / "paper" / "trace.csv").open(newline="") as f:
+        rows = list(csv.DictReader(f))
+    trace = {name: np.array([float(r[f"plant.{name}"]) for r in rows]) for name in PLANT_OUTPUTS}
+    return out, trace
+
+
+def test_a_package_for_jacobi_masters_gives_the_trajectory_of_csifoc_run_in_ecos_and_libcosim(
+        paper_run_and_jacobi_packages):
+    # with computation_delay = false from the package's parameter set, the plant outputs
+    # of ecos (the set `jacobi` by name) equal those of `csifoc run paper` bit for bit at
+    # every row of its trace (1 ms), and those of libcosim (the default set) to rounding
+    # (libcosim keeps time in integer nanoseconds)
+    out, trace = paper_run_and_jacobi_packages
+    ecospy = _load_ecospy()
+    with ecospy.EcosSimulation(ssp_path=str(out / "paper-jacobi-variant.ssp"), step_size=1e-4) as sim:
+        ec = ecos_rows(sim, "jacobi", 5.0, 1e-4)
+    lc = _libcosim_from_ssp(out / "paper-jacobi-default.ssp", 50_000)
+    n = len(trace["speed"])
+    assert n == 5000
+    worst = {}
+    for name, want in trace.items():
+        got = np.asarray(ec[name])[::10][:n]
+        assert np.array_equal(got, want), f"ecos {name}: max deviation {np.max(np.abs(got - want))}"
+        dev = np.max(np.abs(np.asarray(lc[name])[::10][:n] - want)) / np.ptp(want)
+        worst[name] = dev
+    # 5.5e-12 of range here (theta_e, 25 Dec 2026); the issue asks for 1e-9
+    assert max(worst.values()) <= 2e-11, f"libcosim, deviation of range (achieved 5.5e-12): {worst}"
