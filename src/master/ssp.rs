@@ -178,12 +178,14 @@ fn shown(ty: ScalarType, x: f64) -> String {
     }
 }
 
+/// The value element of an `.ssv` parameter: its type's element with [`shown`]'s text.
 fn typed_value(ty: ScalarType, x: f64) -> String {
-    match ty {
-        ScalarType::Integer => format!("<ssv:Integer value=\"{}\"/>", x as i64),
-        ScalarType::Boolean => format!("<ssv:Boolean value=\"{}\"/>", x != 0.0),
-        _ => format!("<ssv:Real value=\"{}\"/>", number(x)),
-    }
+    let element = match ty {
+        ScalarType::Integer => "Integer",
+        ScalarType::Boolean => "Boolean",
+        _ => "Real",
+    };
+    format!("<ssv:{element} value=\"{}\"/>", shown(ty, x))
 }
 
 fn connector_type(ty: ScalarType) -> &'static str {
