@@ -293,7 +293,7 @@ fn closed_loop(
     every_step: &[VarRef],
     stop: f64,
 ) -> Result<(Trace, u64), BenchError> {
-    let connections = study::connect_by_name(fmus);
+    let connections = sc.connections(fmus);
     let record: Vec<VarRef> = fmus
         .iter()
         .flat_map(|(n, f)| f.md.variables.iter().filter(|v| v.causality == "output").map(|v| var(n, &v.name)))

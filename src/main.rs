@@ -13,6 +13,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 use csifoc::master::scenario::Scenario;
+use csifoc::master::ssp::{SspOptions, SspSystem};
 use csifoc::packager::{self, PlatformChoice};
 use csifoc::shipped;
 
@@ -65,6 +66,17 @@ enum Cmd {
         /// Print no progress (only the table and the files written, on stdout).
         #[arg(long, short)]
         quiet: bool,
+        /// An SSP package (`SYSTEM.ssp`): its communication step, over the package's (SSP 1.0
+        /// has none of its own; OSP's `osp:FixedStepAlgorithm` annotation gives one) [s].
+        #[arg(long, value_name = "SECONDS")]
+        step: Option<f64>,
+        /// An SSP package: the stop time, over its default experiment's [s].
+        #[arg(long, value_name = "SECONDS")]
+        stop_time: Option<f64>,
+        /// An SSP package: step its components Gauss–Seidel in their order (default) or Jacobi
+        /// (as OSP libcosim, ecos and fmpy step a package).
+        #[arg(long, value_enum, default_value = "gauss-seidel")]
+        algorithm: AlgorithmChoice,
     },
     /// List the shipped scenarios (scenarios/*.toml, compiled in) with their descriptions.
     Scenarios,
@@ -120,7 +132,10 @@ fn main() -> ExitCode {
                 }
             })
             .map_err(Into::into),
-        Cmd::Run { scenario, out, fmu_dir, set, quiet } => run(scenario, out, fmu_dir, &set, quiet),
+        Cmd::Run { scenario, out, fmu_dir, set, quiet, step, stop_time, algorithm } => {
+            let ssp = SspOptions { algorithm: algorithm.into(), step, stop_time };
+            run(scenario, out, fmu_dir, &set, quiet, &ssp)
+        }
         Cmd::Scenarios => list_scenarios(),
         Cmd::Ssp { scenarios, out, fmu_dir } => write_ssps(scenarios, out, fmu_dir),
         Cmd::Bench { study: false } => csifoc::bench::run().map(|table| print!("{table}")).map_err(Into::into),
@@ -137,19 +152,66 @@ fn main() -> ExitCode {
     }
 }
 
+/// `--algorithm` of `run`.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+enum AlgorithmChoice {
+    GaussSeidel,
+    Jacobi,
+}
+
+impl From<AlgorithmChoice> for csifoc::master::cosim::Algorithm {
+    fn from(a: AlgorithmChoice) -> Self {
+        match a {
+            AlgorithmChoice::GaussSeidel => csifoc::master::cosim::Algorithm::GaussSeidel,
+            AlgorithmChoice::Jacobi => csifoc::master::cosim::Algorithm::Jacobi,
+        }
+    }
+}
+
+/// Whether `run` was given an SSP package (`X.ssp` or `X.ssp#Variant.ssd`).
+fn is_ssp(p: &std::path::Path) -> bool {
+    let s = p.to_string_lossy();
+    s.ends_with(".ssp") || s.split_once(".ssp#").is_some_and(|(_, v)| v.ends_with(".ssd"))
+}
+
 fn run(
     scenario: Option<PathBuf>,
     out: Option<PathBuf>,
     fmu_dir: Option<PathBuf>,
     set: &[String],
     quiet: bool,
+    ssp: &SspOptions,
 ) -> Result<(), Box<dyn std::error::Error>> {
     use csifoc::study;
-    let (mut sc, origin, text) = load_scenario(scenario)?;
+    // an SSP package brings its FMUs (unpacked until `package` is dropped)
+    let mut package = None;
+    let (mut sc, origin, text) = match &scenario {
+        Some(p) if is_ssp(p) => {
+            let pkg = SspSystem::open(&p.to_string_lossy(), ssp)?;
+            if !quiet {
+                for (ssd, why) in &pkg.not_run {
+                    eprintln!("not run: {ssd} of {}: {why}", p.display());
+                }
+            }
+            let sc = pkg.scenario().clone();
+            package = Some(pkg);
+            let text = sc.to_toml();
+            (sc, p.display().to_string(), text)
+        }
+        _ => {
+            if *ssp != SspOptions::default() {
+                return Err("--step, --stop-time and --algorithm are for an SSP package (SYSTEM.ssp); a scenario \
+                            file sets step, stop_time and algorithm itself"
+                    .into());
+            }
+            load_scenario(scenario)?
+        }
+    };
     for s in set {
         sc.set_override(s)?;
     }
-    let fmu_dir = study::fmus_for_run(fmu_dir)?;
+    // a package's FMUs are in its own folder, named by absolute paths
+    let fmu_dir = if package.is_some() { std::env::temp_dir() } else { study::fmus_for_run(fmu_dir)? };
     // every name, where it is set and every value, before the first step
     sc.check_fmus(&fmu_dir)?;
     let out = out.unwrap_or_else(|| packager::target_dir().join("run")).join(&sc.name);

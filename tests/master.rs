@@ -99,6 +99,7 @@ fn plant_only(stop: f64, start_values: Vec<(VarRef, Value)>, events: Vec<TimedSe
         output_interval: 1e-3,
         start_values,
         connections: vec![],
+        algorithm: Default::default(),
         events,
         record: vec![VarRef::parse("plant.speed").unwrap()],
         record_after: None,
@@ -276,4 +277,67 @@ fn a_scenario_event_retunes_a_controller_gain_mid_run() {
     let (mode, fault) = (col(&b[0], "controller.mode"), col(&b[0], "controller.fault"));
     assert_eq!(*mode.last().unwrap(), 6.0);
     assert!(fault.iter().all(|&f| f == 0.0));
+}
+
+/// 0.1 s of the paper's closed loop (calibration, then the align current) wired by name, with `change` applied to the
+/// connections, recording `record` at every step before any instance steps.
+fn closed_loop_rows(
+    algorithm: csifoc::master::cosim::Algorithm,
+    change: impl Fn(&mut Vec<csifoc::master::cosim::Connection>),
+    record: &[&str],
+) -> Vec<Vec<f64>> {
+    let (c, p) =
+        (Fmu::open(&fmu_path("CsiFocController.fmu")).unwrap(), Fmu::open(&fmu_path("CsiPmsmPlant.fmu")).unwrap());
+    let named = [("controller".to_string(), &c), ("plant".to_string(), &p)];
+    let mut connections = csifoc::master::cosim::connect_by_name(&named);
+    change(&mut connections);
+    let cfg = CoSimConfig {
+        start_time: 0.0,
+        stop_time: 0.1,
+        step: 1e-4,
+        output_interval: 1e-4,
+        start_values: vec![],
+        connections,
+        algorithm,
+        events: vec![],
+        record: record.iter().map(|r| VarRef::parse(r).unwrap()).collect(),
+        record_after: None,
+        debug_log: false,
+    };
+    let trace = CoSim::new(&[("controller", &c), ("plant", &p)], cfg).unwrap().run(&mut |_| {}).unwrap();
+    trace.rows().map(<[f64]>::to_vec).collect()
+}
+
+#[test]
+fn a_linear_transformation_scales_and_offsets_the_value_an_input_receives() {
+    use csifoc::master::cosim::Algorithm;
+    let rows = closed_loop_rows(
+        Algorithm::GaussSeidel,
+        |cs| {
+            let c = cs.iter_mut().find(|c| c.to.variable == "i_a").unwrap();
+            (c.factor, c.offset) = (2.0, 0.5);
+        },
+        &["plant.i_a", "controller.i_a"],
+    );
+    // the controller steps first: at t it is given the plant's output of t
+    for k in 1..rows.len() {
+        let (sent, got) = (rows[k - 1][1], rows[k][2]);
+        assert_eq!(got, 2.0 * sent + 0.5, "row {k}: plant.i_a = {sent}, controller.i_a = {got}");
+    }
+    assert!(rows.iter().any(|r| r[1] != 0.0), "the align current flows in the first 100 ms");
+}
+
+#[test]
+fn jacobi_gives_the_plant_the_controllers_outputs_of_the_step_before_gauss_seidel_those_of_the_same_step() {
+    use csifoc::master::cosim::Algorithm;
+    let names = ["controller.m_a", "plant.m_a"];
+    let gs = closed_loop_rows(Algorithm::GaussSeidel, |_| {}, &names);
+    let jacobi = closed_loop_rows(Algorithm::Jacobi, |_| {}, &names);
+    let moving = (1..gs.len()).filter(|&k| gs[k][1] != gs[k - 1][1]).count();
+    assert!(moving > 10, "m_a changes in {moving} steps only");
+    for k in 1..gs.len() {
+        // a row is read before the steps of t_k: the plant's input is what it stepped with from t_(k-1)
+        assert_eq!(gs[k][2], gs[k][1], "Gauss–Seidel, row {k}: the controller's m_a of its step from t_(k-1)");
+        assert_eq!(jacobi[k][2], jacobi[k - 1][1], "Jacobi, row {k}: the controller's m_a at t_(k-1)");
+    }
 }

@@ -125,6 +125,7 @@ fn the_master_refuses_an_event_on_an_output_before_the_first_step() {
         output_interval: 1e-3,
         start_values: vec![],
         connections: vec![],
+        algorithm: Default::default(),
         events: vec![ev],
         record: vec![VarRef::parse("plant.speed").unwrap()],
         record_after: None,
@@ -302,4 +303,32 @@ fn every_scenario_key_is_documented_with_its_default() {
     for key in ["start_time", "record_after", "output_interval", "[metrics]"] {
         assert!(module.contains(&format!("| `{key}` |")), "the module doc of scenario.rs lacks {key}");
     }
+}
+
+/// A `[[connections]]` entry.
+fn connection(from: &str, to: &str, extra: &str) -> String {
+    format!("\n[[connections]]\nfrom = \"{from}\"\nto = \"{to}\"\n{extra}")
+}
+
+#[test]
+fn explicit_connections_are_checked_against_the_fmus_before_the_run() {
+    let e = check(&scenario("c", &connection("plant.i_a", "plant.speed", ""))).unwrap_err().to_string();
+    assert!(e.contains("`speed` of CsiPmsmPlant is a output (causality), not an input"), "{e}");
+    let e = check(&scenario("c", &connection("controller.i_a", "plant.m_a", ""))).unwrap_err().to_string();
+    assert!(e.contains("not an output: a connection runs from an output to an input"), "{e}");
+    let twice = connection("plant.i_a", "controller.i_a", "") + &connection("plant.i_b", "controller.i_a", "");
+    let e = check(&scenario("c", &twice)).unwrap_err().to_string();
+    assert!(e.starts_with("s.toml:14: `controller.i_a`:") && e.contains("connected twice"), "{e}");
+    let e = check(&scenario("c", &connection("plant.i_a", "controller.enable", ""))).unwrap_err().to_string();
+    assert!(e.contains("is Real and `controller.enable` is Boolean: connect variables of the same type"), "{e}");
+    let e = check(&scenario("c", &connection("plant.i_a", "controller.i_a", "factor = nan"))).unwrap_err().to_string();
+    assert!(e.contains("factor = NaN must be a finite number"), "{e}");
+    let e = check(&scenario("c", &connection("plant.i_a", "controller.i_x", ""))).unwrap_err().to_string();
+    assert!(e.contains("has no variable `i_x`") || e.contains("i_x"), "{e}");
+    assert!(check(&scenario("c", &connection("plant.i_a", "controller.i_a", "factor = 2.0\noffset = 0.1"))).is_ok());
+    let top = |keys: &str| scenario("j", "").replacen("stop_time", &format!("{keys}\nstop_time"), 1);
+    let e = check(&top("record_after = \"plant\"\nalgorithm = \"jacobi\"")).unwrap_err().to_string();
+    assert!(e.contains("with algorithm = \"jacobi\" every trace row is read before the steps"), "{e}");
+    let e = check(&top("algorithm = \"jacobian\"")).unwrap_err().to_string();
+    assert!(e.contains("gauss-seidel") && e.contains("jacobi"), "{e}");
 }

@@ -33,18 +33,39 @@ fn text<'a>(e: &'a [(String, Vec<u8>)], name: &str) -> &'a str {
 }
 
 #[test]
-fn a_package_binds_one_set_per_run_the_scenarios_own_first_and_declares_the_wired_signals() {
+fn a_package_binds_the_scenarios_set_and_writes_a_variant_ssd_per_variant_binding_its_set_alone() {
     let (ctrl, plant) = (open(CONTROLLER_FMU), open(PLANT_FMU));
     let e = package("switched", &ctrl, &plant);
     let ssd = text(&e, "SystemStructure.ssd");
     // the 11 signals between the FMUs, nothing else
     assert_eq!(ssd.matches("<ssd:Connection ").count(), 11, "{ssd}");
-    // sets in the order of the runs: method first (the default binding), then the variants
-    let bindings: Vec<&str> =
-        ssd.lines().filter(|l| l.contains("resources/") && l.contains("controller.ssv")).collect();
-    let order: Vec<&str> =
-        bindings.iter().map(|l| l.split("resources/").nth(1).unwrap().split('/').next().unwrap()).collect();
-    assert_eq!(order, ["method", "baseline", "estimator_off", "identification_off"]);
+    // SSP 1.0.1 §5.2.3: every binding of a component applies, so each SSD binds one set
+    let bound = |ssd: &str| -> Vec<String> {
+        ssd.lines()
+            .filter(|l| l.contains("<ssd:ParameterBinding "))
+            .map(|l| l.split("source=\"resources/").nth(1).unwrap().split('"').next().unwrap().to_string())
+            .collect()
+    };
+    assert_eq!(bound(ssd), ["method/controller.ssv", "method/plant.ssv"]);
+    let ssds: Vec<&str> = e.iter().map(|(n, _)| n.as_str()).filter(|n| n.ends_with(".ssd")).collect();
+    assert_eq!(ssds, ["SystemStructure.ssd", "baseline.ssd", "estimator_off.ssd", "identification_off.ssd"]);
+    for v in ["baseline", "estimator_off", "identification_off"] {
+        let vs = text(&e, &format!("{v}.ssd"));
+        assert_eq!(bound(vs), [format!("{v}/controller.ssv"), format!("{v}/plant.ssv")]);
+        assert!(vs.contains(&format!(r#"name="switched (variant {v})""#)), "{vs}");
+        // the same system otherwise
+        let body = |s: &str| s.split("<ssd:Connections>").nth(1).unwrap().to_string();
+        assert_eq!(body(vs), body(ssd), "{v}.ssd");
+    }
+    // csifoc's annotation: what `csifoc run X.ssp` needs beyond SSP 1.0
+    assert!(ssd.contains(r#"<ssc:Annotation type="com.csifoc.scenario">"#), "{ssd}");
+    assert!(ssd.contains(r#"<csifoc:Metrics nRef="300.0" until="5.0"/>"#), "{ssd}");
+    assert!(
+        ssd.contains(
+            r#"<csifoc:Event time="6.0" set="plant.R_c" value="15.288" until="36.0" from="11.76" every="0.01"/>"#
+        ),
+        "{ssd}"
+    );
     // the variant carries the scenario's values and its own
     let off = text(&e, "resources/estimator_off.ssv");
     for want in [

@@ -87,13 +87,21 @@ def _value(v: Any) -> str:
 
 
 def simulate(scenario: str | PathLike, set: Mapping[str, Any] | None = None, variant: str | None = None,
-             fmu_dir: str | PathLike | None = None) -> Run:
+             fmu_dir: str | PathLike | None = None, *, step: float | None = None, stop_time: float | None = None,
+             algorithm: str | None = None) -> Run:
     """Run ``scenario`` (a path, or TOML text) with the start values ``set``
     (``{"plant.R_c": 15.3}``, as ``csifoc run --set``) and return the run ``variant``
-    (default: the scenario itself, "method")."""
+    (default: the scenario itself, "method").
+
+    ``scenario`` may also be an SSP 1.0 package, ``"SYSTEM.ssp"`` (its default SSD and
+    every parameter variant of it, a variant's run named after its ``.ssd``) or
+    ``"SYSTEM.ssp#Variant.ssd"``, run with the FMUs it carries (``fmu_dir`` is not used);
+    ``step`` and ``stop_time`` [s] give what the package does not, ``algorithm`` is
+    ``"gauss-seidel"`` (default, in the components' order) or ``"jacobi"``."""
     text = fspath(scenario) if isinstance(scenario, PathLike) else scenario
     overrides = [f"{k}={_value(v)}" for k, v in (set or {}).items()]
-    runs = _simulate(text, overrides, fspath(fmu_dir) if fmu_dir is not None else str(_default_fmu_dir()))
+    runs = _simulate(text, overrides, fspath(fmu_dir) if fmu_dir is not None else str(_default_fmu_dir()),
+                     step, stop_time, algorithm)
     want = variant or "method"
     for r in runs:
         if r["name"] == want:

@@ -14,7 +14,9 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 
+use csifoc_master::cosim::Algorithm;
 use csifoc_master::scenario::{ScalarValue, Scenario};
+use csifoc_master::ssp::{SspOptions, SspSystem};
 use csifoc_master::{Fmu, ModelDescription, fmu, shipped};
 use csifoc_packager as packager;
 use csifoc_study as study;
@@ -81,15 +83,47 @@ fn load(scenario: &str) -> Result<Scenario, String> {
 /// checkout's `target/fmu`). Returns one dict per run: `name`, `columns` (name → list of
 /// floats at the output interval), `every_step` (the same at every communication step,
 /// for what the figures and metrics need), `metrics` (dict, or None), `wall_s`.
+/// An SSP package (`SYSTEM.ssp`, `SYSTEM.ssp#Variant.ssd`) is run as `csifoc run` runs it,
+/// with its own FMUs; `step`, `stop_time` and `algorithm` ("gauss-seidel", "jacobi") apply
+/// to a package only.
 #[pyfunction]
-#[pyo3(signature = (scenario, set = Vec::new(), fmu_dir = None))]
-fn simulate(py: Python<'_>, scenario: &str, set: Vec<String>, fmu_dir: Option<PathBuf>) -> PyResult<Py<PyList>> {
+#[pyo3(signature = (scenario, set = Vec::new(), fmu_dir = None, step = None, stop_time = None, algorithm = None))]
+fn simulate(
+    py: Python<'_>,
+    scenario: &str,
+    set: Vec<String>,
+    fmu_dir: Option<PathBuf>,
+    step: Option<f64>,
+    stop_time: Option<f64>,
+    algorithm: Option<String>,
+) -> PyResult<Py<PyList>> {
     let fail = |e: String| SimulationError::new_err(e);
-    let mut sc = load(scenario).map_err(fail)?;
+    let is_ssp = scenario.ends_with(".ssp") || scenario.split_once(".ssp#").is_some_and(|(_, v)| v.ends_with(".ssd"));
+    // a package's FMUs stay unpacked while `package` lives
+    let mut package = None;
+    let mut sc = if is_ssp {
+        let algorithm = match algorithm.as_deref() {
+            None | Some("gauss-seidel") => Algorithm::GaussSeidel,
+            Some("jacobi") => Algorithm::Jacobi,
+            Some(other) => return Err(fail(format!("algorithm = {other:?}: write \"gauss-seidel\" or \"jacobi\""))),
+        };
+        let p =
+            SspSystem::open(scenario, &SspOptions { algorithm, step, stop_time }).map_err(|e| fail(e.to_string()))?;
+        let sc = p.scenario().clone();
+        package = Some(p);
+        sc
+    } else {
+        if step.is_some() || stop_time.is_some() || algorithm.is_some() {
+            return Err(fail(
+                "step, stop_time and algorithm are for an SSP package; a scenario sets them itself".into(),
+            ));
+        }
+        load(scenario).map_err(fail)?
+    };
     for s in &set {
         sc.set_override(s).map_err(|e| fail(e.to_string()))?;
     }
-    let dir = fmu_dir.unwrap_or_else(packager::fmu_dir);
+    let dir = if package.is_some() { std::env::temp_dir() } else { fmu_dir.unwrap_or_else(packager::fmu_dir) };
     sc.check_fmus(&dir).map_err(|e| fail(e.to_string()))?;
     let runs = py.detach(|| study::run(&sc, &dir, &mut |_, _| {})).map_err(|e| fail(e.to_string()))?;
     let out = PyList::empty(py);

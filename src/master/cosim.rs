@@ -1,9 +1,12 @@
-//! Fixed-step Gauss–Seidel co-simulation of connected FMI 2.0 CS FMUs.
+//! Fixed-step co-simulation of connected FMI 2.0 CS FMUs, Gauss–Seidel or Jacobi.
 //!
 //! At each communication point t, instances are stepped in the configured order; before an
 //! instance steps, each of its connected inputs is set from the source's current output
 //! (so an instance later in the order sees the outputs its predecessors produced for t —
-//! the controller-first order of docs/design.md §4). Timed input changes apply at the first
+//! the controller-first order of docs/design.md §4). With [`Algorithm::Jacobi`] every
+//! connected output is read at t before any instance steps, so no instance sees another's
+//! step to t + h. A connection may carry an SSP linear transformation ([`Connection`]).
+//! Timed input changes apply at the first
 //! communication point at or after their time; their targets must be inputs or tunable
 //! parameters, which is checked with every name before the first step. A trace row for t
 //! is read after the instance named `record_after` has stepped (default: before any
@@ -82,6 +85,46 @@ pub struct TimedSet {
     pub value: Value,
 }
 
+/// How the instances exchange values within a communication step.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Algorithm {
+    /// In stepping order, each instance's inputs set from its predecessors' outputs of the
+    /// same step just before it steps (the controller-first order of docs/design.md §4).
+    #[default]
+    GaussSeidel,
+    /// Every connected output read at t before any instance steps, then every instance
+    /// stepped from t (as OSP libcosim, ecos and fmpy's `simulate_ssp` step).
+    Jacobi,
+}
+
+/// A connection output → input, with the SSP linear transformation
+/// `to = factor · from + offset` (identity: 1 and 0, applied as no operation, so the value
+/// passes bit for bit).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Connection {
+    /// The output.
+    pub from: VarRef,
+    /// The input.
+    pub to: VarRef,
+    /// Factor (Real connections only).
+    pub factor: f64,
+    /// Offset (Real connections only).
+    pub offset: f64,
+}
+
+impl Connection {
+    /// `from` → `to` unchanged.
+    pub fn direct(from: VarRef, to: VarRef) -> Connection {
+        Connection { from, to, factor: 1.0, offset: 0.0 }
+    }
+
+    /// Whether the value passes unchanged.
+    pub fn is_identity(&self) -> bool {
+        self.factor == 1.0 && self.offset == 0.0
+    }
+}
+
 /// Everything a run needs besides the FMUs.
 #[derive(Clone, Debug, PartialEq)]
 pub struct CoSimConfig {
@@ -96,7 +139,9 @@ pub struct CoSimConfig {
     /// Start values set after instantiation (parameters, input start values).
     pub start_values: Vec<(VarRef, Value)>,
     /// Connections output → input.
-    pub connections: Vec<(VarRef, VarRef)>,
+    pub connections: Vec<Connection>,
+    /// Gauss–Seidel (stepping order) or Jacobi.
+    pub algorithm: Algorithm,
     /// Timed input changes.
     pub events: Vec<TimedSet>,
     /// Variables recorded in the trace.
@@ -251,11 +296,13 @@ fn batches(slots: impl IntoIterator<Item = (usize, Slot)>) -> Vec<Batch> {
     out.into_iter().map(Batch::sized).collect()
 }
 
-/// The connections into one instance: read `from` batches into `buf`, write `to` batches.
+/// The connections into one instance: read `from` batches into `buf`, transform the
+/// columns of `linear` (column, factor, offset), write `to` batches.
 struct Transfer {
     from: Vec<Batch>,
     to: Vec<Batch>,
     buf: Vec<f64>,
+    linear: Vec<(usize, f64, f64)>,
 }
 
 /// A timed set, resolved: when, the one-value batch, the value, the text for an error.
@@ -452,16 +499,20 @@ impl<'a> CoSim<'a> {
         let mut transfers: Vec<Option<Transfer>> = (0..self.members.len()).map(|_| None).collect();
         for (i, slot) in transfers.iter_mut().enumerate() {
             let mut pairs = Vec::new();
-            for (from, to) in &cfg.connections {
-                let t = self.slot(to)?;
+            let mut linear = Vec::new();
+            for c in &cfg.connections {
+                let t = self.slot(&c.to)?;
                 if t.inst == i {
-                    pairs.push((self.slot(from)?, t));
+                    if !c.is_identity() {
+                        linear.push((pairs.len(), c.factor, c.offset));
+                    }
+                    pairs.push((self.slot(&c.from)?, t));
                 }
             }
             if !pairs.is_empty() {
                 let from = batches(pairs.iter().enumerate().map(|(c, p)| (c, p.0)));
                 let to = batches(pairs.iter().enumerate().map(|(c, p)| (c, p.1)));
-                *slot = Some(Transfer { from, to, buf: vec![0.0; pairs.len()] });
+                *slot = Some(Transfer { from, to, buf: vec![0.0; pairs.len()], linear });
             }
         }
         let mut events: Vec<Event> = cfg
@@ -493,12 +544,16 @@ impl<'a> CoSim<'a> {
             })?),
         };
 
+        for m in &mut self.members {
+            let s = m.instance.setup_experiment(None, cfg.start_time, Some(cfg.stop_time));
+            check(m, "fmi2SetupExperiment", s)?;
+        }
+        // the start values after fmi2SetupExperiment (FMI 2.0 allows them before as well, but
+        // an FMU that sets its defaults there would lose them: 20-sim's do)
         for (b, v, what) in &mut starts {
             self.write(b, v, || format!("start value {what}"))?;
         }
         for m in &mut self.members {
-            let s = m.instance.setup_experiment(None, cfg.start_time, Some(cfg.stop_time));
-            check(m, "fmi2SetupExperiment", s)?;
             let s = m.instance.enter_initialization_mode();
             check(m, "fmi2EnterInitializationMode", s)?;
         }
@@ -532,10 +587,17 @@ impl<'a> CoSim<'a> {
             if last {
                 break;
             }
+            let jacobi = cfg.algorithm == Algorithm::Jacobi;
+            if jacobi {
+                // every connected output at t, before anything steps
+                for tr in transfers.iter_mut().flatten() {
+                    self.gather(tr)?;
+                }
+            }
             for (i, transfer) in transfers.iter_mut().enumerate() {
                 if let Some(tr) = transfer {
-                    for b in &mut tr.from {
-                        self.read(b, &mut tr.buf)?;
+                    if !jacobi {
+                        self.gather(tr)?;
                     }
                     for b in &mut tr.to {
                         self.write(b, &tr.buf, || format!("fmi2Set of the connected inputs at t = {t}"))?;
@@ -566,6 +628,18 @@ impl<'a> CoSim<'a> {
         Ok(Recorded { trace, every_step })
     }
 
+    /// Read the outputs of one transfer into its buffer and apply its transformations.
+    fn gather(&mut self, tr: &mut Transfer) -> Result<(), FmuError> {
+        for b in &mut tr.from {
+            self.read(b, &mut tr.buf)?;
+        }
+        for &(c, factor, offset) in &tr.linear {
+            // SSP LinearTransformation
+            tr.buf[c] = factor * tr.buf[c] + offset;
+        }
+        Ok(())
+    }
+
     /// Read one row at `t` into the recorder's trace (no allocation: the trace was
     /// reserved for every row of the run).
     fn read_row(&mut self, t: f64, r: &mut Recorder) -> Result<(), FmuError> {
@@ -579,14 +653,15 @@ impl<'a> CoSim<'a> {
 }
 
 /// Connect every output of one instance to the identically named input of another (how
-/// `csifoc run` wires a scenario's instances, and the connections of its SSP package).
-pub fn connect_by_name(instances: &[(String, &Fmu)]) -> Vec<(VarRef, VarRef)> {
+/// `csifoc run` wires a scenario's instances without `[[connections]]`, and the
+/// connections of its SSP package).
+pub fn connect_by_name(instances: &[(String, &Fmu)]) -> Vec<Connection> {
     let mut out = Vec::new();
     for (src, sf) in instances {
         for v in sf.md.variables.iter().filter(|v| v.causality == "output") {
             for (dst, df) in instances.iter().filter(|(d, _)| d != src) {
                 if df.md.variables.iter().any(|w| w.causality == "input" && w.name == v.name) {
-                    out.push((
+                    out.push(Connection::direct(
                         VarRef { instance: src.clone(), variable: v.name.clone() },
                         VarRef { instance: dst.clone(), variable: v.name.clone() },
                     ));

@@ -31,8 +31,10 @@
 //! | `stop_time` | float, s, **required** | — | end of the run, after `start_time` |
 //! | `step` | float, s | `1e-4` | communication step (> 0) |
 //! | `output_interval` | float, s | `1e-3` | interval of the `trace.csv` rows, a whole multiple (≥ 1) of `step` |
-//! | `record_after` | string | the first instance of `[fmus]` | instance after whose step each trace row is read, so a sampled controller's outputs pair with the plant state of the same instant (no row at `stop_time` itself then) |
+//! | `record_after` | string | the first instance of `[fmus]` | instance after whose step each trace row is read, so a sampled controller's outputs pair with the plant state of the same instant (no row at `stop_time` itself then); not with `algorithm = "jacobi"`, whose rows are read before the steps |
+//! | `algorithm` | string | `"gauss-seidel"` | `"gauss-seidel"`: instances step in the order of `[fmus]`, each after its inputs were set from the outputs its predecessors produced in the same step; `"jacobi"`: every connected output is read before any instance steps (as OSP libcosim, ecos and fmpy's `simulate_ssp` step) |
 //! | `[fmus]` | table, **required** | — | `instance = "File.fmu"`, at least one, in stepping order (Gauss–Seidel); relative file names are in the FMU folder (`target/fmu/`, or `--fmu-dir`) |
+//! | `[[connections]]` | array of tables | every output to the input of the same name in another instance | explicit wiring instead (`connections = []`: none): `from` (`"instance.output"`), `to` (`"instance.input"`), both **required**, of the same type; each input at most once; for Reals optionally `factor` and `offset`: `to = factor · from + offset` (the SSP linear transformation) |
 //! | `[parameters.<instance>]` | table | none | `variable = value`: start values set before initialization, for parameters (fixed or tunable) and inputs |
 //! | `[[events]]` | array of tables | none | timed sets of inputs and tunable parameters, see below |
 //! | `[variants.<name>]` | table | none | an extra run beside the main one (`method`): `"instance.variable" = value` start values over `[parameters]`; `<name>` is a plain folder name (it names `trace-<name>.csv`), not `method` |
@@ -126,7 +128,7 @@ mod value;
 mod variable_check;
 
 pub use error::{Location, ScenarioError, closest_name};
-pub use format::{Event, MetricsSpec, Scenario};
+pub use format::{ConnectionSpec, Event, MetricsSpec, Scenario};
 pub use value::ScalarValue;
 
 #[cfg(test)]

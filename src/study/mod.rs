@@ -342,7 +342,7 @@ pub fn run_opened(
 ) -> Result<Vec<RunResult>, StudyError> {
     // every name, where it is set and every value, before the first step (master::scenario)
     scenario.check(refs).map_err(|e| StudyError::Scenario(e.to_string()))?;
-    let connections = connect_by_name(refs);
+    let connections = scenario.connections(refs);
     let record: Vec<VarRef> = refs
         .iter()
         .flat_map(|(n, f)| {

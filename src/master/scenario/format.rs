@@ -17,6 +17,7 @@ use super::error::{Location, ScenarioError, closest_name};
 use super::source::Source;
 use super::study_table;
 use super::value::ScalarValue;
+use crate::cosim::Algorithm;
 
 /// One timed input change, or a ramp of them.
 #[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
@@ -61,6 +62,26 @@ impl Event {
     }
 }
 
+/// One connection of `[[connections]]`: `to = factor · from + offset`.
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ConnectionSpec {
+    /// The output, `instance.variable`.
+    pub from: String,
+    /// The input, `instance.variable`.
+    pub to: String,
+    /// Factor of a linear transformation (Real only; default 1).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub factor: Option<f64>,
+    /// Offset of a linear transformation (Real only; default 0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub offset: Option<f64>,
+}
+
+fn is_default<T: Default + PartialEq>(x: &T) -> bool {
+    *x == T::default()
+}
+
 fn default_step() -> f64 {
     1e-4
 }
@@ -93,12 +114,19 @@ pub struct Scenario {
     /// Read trace rows after this instance stepped (default: the first instance).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub record_after: Option<String>,
+    /// Gauss–Seidel in the order of `[fmus]` (default) or Jacobi.
+    #[serde(default, skip_serializing_if = "is_default")]
+    pub algorithm: Algorithm,
     /// Instance name → parameter/start-value overrides.
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub parameters: BTreeMap<String, BTreeMap<String, ScalarValue>>,
     /// Timed input changes.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub events: Vec<Event>,
+    /// Explicit connections (`connections = []`: none); without the key every output is
+    /// connected to the input of the same name.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub connections: Option<Vec<ConnectionSpec>>,
     /// Extra variants: name → `instance.variable` = value overrides.
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub variants: BTreeMap<String, BTreeMap<String, ScalarValue>>,

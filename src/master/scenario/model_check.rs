@@ -110,6 +110,44 @@ impl Scenario {
             }
             self.check_value(&format!("events[{i}].value"), &r, v, &e.value)?;
         }
+        for (i, c) in self.connections.iter().flatten().enumerate() {
+            let mut ends = Vec::new();
+            for (key, name, causality) in [("from", &c.from, "output"), ("to", &c.to, "input")] {
+                let path = format!("connections[{i}].{key}");
+                let r =
+                    VarRef::parse(name).ok_or_else(|| self.invalid(&path, name, "write instance.variable".into()))?;
+                let (md, v) = lookup(&path, &r, key == "to")?;
+                if v.causality != causality {
+                    return Err(self.invalid(
+                        &path,
+                        name,
+                        format!(
+                            "`{}` of {} is a {} (causality), not an {causality}: a connection runs from an output to \
+                             an input",
+                            r.variable, md.model_name, v.causality
+                        ),
+                    ));
+                }
+                ends.push(v.ty);
+            }
+            if ends[0] != ends[1] {
+                return Err(self.invalid(
+                    &format!("connections[{i}].to"),
+                    &c.to,
+                    format!(
+                        "`{}` is {:?} and `{}` is {:?}: connect variables of the same type",
+                        c.from, ends[0], c.to, ends[1]
+                    ),
+                ));
+            }
+            if ends[0] != ScalarType::Real && (c.factor.is_some() || c.offset.is_some()) {
+                return Err(self.invalid(
+                    &format!("connections[{i}].factor"),
+                    &c.to,
+                    "factor and offset transform Real values only".into(),
+                ));
+            }
+        }
         self.check_study(models)
     }
 }

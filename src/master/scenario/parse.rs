@@ -13,7 +13,7 @@ use super::error::{Location, ScenarioError, with_suggestion};
 use super::format::Scenario;
 use super::source::{Source, key_lines, line_at};
 use super::value::ScalarValue;
-use crate::cosim::VarRef;
+use crate::cosim::{Algorithm, VarRef};
 
 /// Why `name` is not a plain folder name, if it is not.
 fn folder_name_problem(name: &str) -> Option<String> {
@@ -42,6 +42,19 @@ impl Scenario {
             origin: origin.into(),
             at: lines.into_iter().map(|(k, l)| (k, Location::File { file: origin.into(), line: Some(l) })).collect(),
         };
+        s.validate()?;
+        Ok(s)
+    }
+
+    /// A scenario made in code (from an SSP package, [`crate::ssp::read`]): the keys of a
+    /// file in `table`, under the same rules; messages name `origin` without a line.
+    pub fn from_table(table: toml::Table, origin: &str) -> Result<Scenario, ScenarioError> {
+        let mut s: Scenario =
+            toml::Value::Table(table).try_into().map_err(|e: toml::de::Error| ScenarioError::Syntax {
+                at: Box::new(Location::File { file: origin.into(), line: None }),
+                message: with_suggestion(e.message()),
+            })?;
+        s.source = Source { origin: origin.into(), at: BTreeMap::new() };
         s.validate()?;
         Ok(s)
     }
@@ -154,6 +167,38 @@ impl Scenario {
                         &path,
                         &e.set,
                         "a ramp needs all of until, from and every (or none for a single set)".into(),
+                    ));
+                }
+            }
+        }
+        if self.algorithm == Algorithm::Jacobi && self.record_after.is_some() {
+            return Err(self.invalid(
+                "record_after",
+                "record_after",
+                "with algorithm = \"jacobi\" every trace row is read before the steps, where every instance is at \
+                 the same time: remove record_after"
+                    .into(),
+            ));
+        }
+        let mut inputs = std::collections::BTreeSet::new();
+        for (i, c) in self.connections.iter().flatten().enumerate() {
+            check_ref(&format!("connections[{i}].from"), &c.from)?;
+            check_ref(&format!("connections[{i}].to"), &c.to)?;
+            if !inputs.insert(c.to.as_str()) {
+                return Err(self.invalid(
+                    &format!("connections[{i}].to"),
+                    &c.to,
+                    format!("`{}` is connected twice: an input takes one output", c.to),
+                ));
+            }
+            for (key, x) in [("factor", c.factor), ("offset", c.offset)] {
+                if let Some(x) = x
+                    && !x.is_finite()
+                {
+                    return Err(self.invalid(
+                        &format!("connections[{i}].{key}"),
+                        &c.to,
+                        format!("{key} = {x} must be a finite number"),
                     ));
                 }
             }

@@ -9,7 +9,8 @@ use std::path::{Path, PathBuf};
 
 use super::format::Scenario;
 use super::value::ScalarValue;
-use crate::cosim::{CoSimConfig, TimedSet, Value, VarRef};
+use crate::cosim::{Algorithm, CoSimConfig, Connection, TimedSet, Value, VarRef, connect_by_name};
+use crate::fmu::Fmu;
 
 impl Scenario {
     /// The FMU file of each instance, in stepping order, resolved against `fmu_dir`.
@@ -23,18 +24,30 @@ impl Scenario {
             .collect()
     }
 
+    /// The connections of a run: `[[connections]]`, or without it every output to the
+    /// input of the same name ([`connect_by_name`]) among `instances`.
+    pub fn connections(&self, instances: &[(String, &Fmu)]) -> Vec<Connection> {
+        let Some(given) = &self.connections else {
+            return connect_by_name(instances);
+        };
+        given
+            .iter()
+            .map(|c| Connection {
+                from: VarRef::parse(&c.from).expect("checked"),
+                to: VarRef::parse(&c.to).expect("checked"),
+                factor: c.factor.unwrap_or(1.0),
+                offset: c.offset.unwrap_or(0.0),
+            })
+            .collect()
+    }
+
     /// The names of the runs: "method" then every variant.
     pub fn run_names(&self) -> Vec<String> {
         std::iter::once("method".to_string()).chain(self.variants.keys().cloned()).collect()
     }
 
     /// The co-simulation configuration of one run (`variant` = None: the main run).
-    pub fn config(
-        &self,
-        variant: Option<&str>,
-        record: Vec<VarRef>,
-        connections: Vec<(VarRef, VarRef)>,
-    ) -> CoSimConfig {
+    pub fn config(&self, variant: Option<&str>, record: Vec<VarRef>, connections: Vec<Connection>) -> CoSimConfig {
         let mut start_values = Vec::new();
         for (inst, sets) in &self.parameters {
             for (var, v) in sets {
@@ -68,7 +81,12 @@ impl Scenario {
                 })
                 .collect(),
             record,
-            record_after: self.record_after.clone().or_else(|| self.fmus.keys().next().cloned()),
+            // Jacobi reads a row before the steps, where every instance is at the same time
+            record_after: match self.algorithm {
+                Algorithm::GaussSeidel => self.record_after.clone().or_else(|| self.fmus.keys().next().cloned()),
+                Algorithm::Jacobi => None,
+            },
+            algorithm: self.algorithm,
             debug_log: false,
         }
     }

@@ -8,10 +8,13 @@
 //!   parameter (an unconnected input keeps its start value or its bound one), the
 //!   connections of the run (every output to the input of the same name, as `csifoc run`
 //!   wires them), the default experiment (start, stop) with the communication step as an
-//!   `osp:FixedStepAlgorithm` annotation (OSP libcosim), and per component one parameter
-//!   binding per parameter set: the scenario's own values first (the set `method`, the
-//!   default binding), then one set per variant (the scenario's values with the variant's
-//!   on top);
+//!   `osp:FixedStepAlgorithm` annotation (OSP libcosim), per component one parameter
+//!   binding, of the scenario's own values (the set `method`), and csifoc's own annotation
+//!   (the output interval, `record_after`, `[metrics]`, the events) for `csifoc run X.ssp`;
+//! - `<variant>.ssd`: per variant of the scenario a variant SSD (SSP 1.0 §3), the same
+//!   system binding the variant's set (the scenario's values with the variant's on top)
+//!   alone — an importer applies every binding of a component, the later over the earlier,
+//!   so one SSD may not bind alternatives;
 //! - `resources/<set>/<instance>.ssv`: those sets, one file per set and component, with
 //!   the variables' own names;
 //! - `resources/<set>.ssv`: each set once more for the whole system, with the names
@@ -24,9 +27,10 @@
 //! `ssc:Real`, `ssc:Integer`, `ssc:Boolean`. The bytes depend only on the scenario and
 //! the FMU archives (fixed entry times and order).
 //!
-//! Not representable in SSP 1.0 and therefore left out (the documentation lists them):
-//! the scenario's timed events and ramps, a `[study]` table's draws (the package is the
-//! nominal installation), `record_after` and `[metrics]`.
+//! Not representable in SSP 1.0 and therefore left to csifoc's annotation, which other
+//! importers skip (the documentation lists them): the scenario's timed events and ramps,
+//! `record_after` and `[metrics]`; and left out: a `[study]` table's draws (the package is
+//! the nominal installation).
 //!
 //! Owns: the package's layout and XML. Must not touch: running FMUs, the scenario format
 //! (it reads [`Scenario`] as parsed and checked).
@@ -38,7 +42,7 @@ use quick_xml::escape::escape;
 use zip::write::SimpleFileOptions;
 use zip::{CompressionMethod, DateTime, ZipWriter};
 
-use crate::cosim::{VarRef, connect_by_name};
+use crate::cosim::{Connection, connect_by_name};
 use crate::fmu::{Fmu, ScalarType};
 use crate::scenario::Scenario;
 
@@ -102,8 +106,21 @@ pub fn ssp_package(scenario: &Scenario, fmus: &[(String, &Fmu)]) -> Result<Vec<u
             std::fs::read(&f.path).map(|b| (name, b)).map_err(|e| SspError::Io(format!("{}: {e}", f.path.display())))
         })
         .collect::<Result<_, _>>()?;
-    let mut entries: Vec<(String, Vec<u8>)> =
-        vec![("SystemStructure.ssd".into(), system_structure(scenario, &instances, &sets, &connections).into_bytes())];
+    // the default variant binds the scenario's own values; each variant of the scenario is
+    // a variant SSD of its own (SSP 1.0 §3: more .ssd files at the root), binding its set
+    // alone: an importer applies every binding of a component, the later ones over the
+    // earlier ones, so one SSD may not bind two alternatives
+    let mut entries: Vec<(String, Vec<u8>)> = Vec::new();
+    for (k, set) in sets.iter().enumerate() {
+        let file = if k == 0 { "SystemStructure".to_string() } else { set.name.clone() };
+        if k > 0 && file == "SystemStructure" {
+            return Err(SspError::Variable(format!(
+                "the variant `{file}` would overwrite the default SystemStructure.ssd: rename it"
+            )));
+        }
+        let ssd = system_structure(scenario, &instances, set, k > 0, &connections);
+        entries.push((format!("{file}.ssd"), ssd.into_bytes()));
+    }
     for (name, bytes) in resources {
         entries.push((format!("resources/{name}"), bytes));
     }
@@ -221,12 +238,13 @@ fn parameter_set_xml(set: &str, values: &[(String, ScalarType, f64)], system: Op
     x.into_bytes()
 }
 
-/// `SystemStructure.ssd`.
+/// `SystemStructure.ssd` (the scenario's own set) or a variant's `<set>.ssd`.
 fn system_structure(
     scenario: &Scenario,
     instances: &[(&str, &Fmu)],
-    sets: &[ParameterSet],
-    connections: &[(VarRef, VarRef)],
+    set: &ParameterSet,
+    variant: bool,
+    connections: &[Connection],
 ) -> String {
     let mut x = String::from("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
     let _ = writeln!(
@@ -236,7 +254,7 @@ fn system_structure(
          xmlns:ssc=\"http://ssp-standard.org/SSP1/SystemStructureCommon\"\n    \
          xmlns:ssv=\"http://ssp-standard.org/SSP1/SystemStructureParameterValues\"\n    \
          xmlns:osp=\"http://opensimulationplatform.com/SSP/OSPAnnotations\">",
-        escape(&scenario.name),
+        escape(&if variant { format!("{} (variant {})", scenario.name, set.name) } else { scenario.name.clone() }),
         env!("CARGO_PKG_VERSION")
     );
     let _ = writeln!(
@@ -247,12 +265,8 @@ fn system_structure(
     );
     x.push_str("    <ssd:Elements>\n");
     for (inst, f) in instances {
-        let bound: Vec<&str> = sets
-            .iter()
-            .flat_map(|s| {
-                s.values.iter().filter(|(n, _)| n == inst).flat_map(|(_, vs)| vs.iter().map(|v| v.0.as_str()))
-            })
-            .collect();
+        let bound: Vec<&str> =
+            set.values.iter().filter(|(n, _)| n == inst).flat_map(|(_, vs)| vs.iter().map(|v| v.0.as_str())).collect();
         let _ = writeln!(
             x,
             "      <ssd:Component name=\"{}\" type=\"application/x-fmu-sharedlibrary\" source=\"resources/{}\">",
@@ -260,7 +274,7 @@ fn system_structure(
             escape(resource_name(f))
         );
         x.push_str("        <ssd:Connectors>\n");
-        let connected = |name: &str| connections.iter().any(|(_, to)| to.instance == *inst && to.variable == name);
+        let connected = |name: &str| connections.iter().any(|c| c.to.instance == *inst && c.to.variable == name);
         for v in &f.md.variables {
             // inputs only where connected: an importer may drive every input connector from
             // its connection and hold an unconnected one at 0 (fmpy does), where the FMU's
@@ -279,18 +293,16 @@ fn system_structure(
             );
         }
         x.push_str("        </ssd:Connectors>\n        <ssd:ParameterBindings>\n");
-        for s in sets {
-            let _ = writeln!(
-                x,
-                "          <ssd:ParameterBinding type=\"application/x-ssp-parameter-set\" source=\"resources/{}/{}.ssv\"/>",
-                escape(&s.name),
-                escape(*inst)
-            );
-        }
+        let _ = writeln!(
+            x,
+            "          <ssd:ParameterBinding type=\"application/x-ssp-parameter-set\" source=\"resources/{}/{}.ssv\"/>",
+            escape(&set.name),
+            escape(*inst)
+        );
         x.push_str("        </ssd:ParameterBindings>\n      </ssd:Component>\n");
     }
     x.push_str("    </ssd:Elements>\n    <ssd:Connections>\n");
-    for (from, to) in connections {
+    for Connection { from, to, .. } in connections {
         let _ = writeln!(
             x,
             "      <ssd:Connection startElement=\"{}\" startConnector=\"{}\" endElement=\"{}\" endConnector=\"{}\"/>",
@@ -311,7 +323,55 @@ fn system_structure(
         number(scenario.stop_time),
         number(scenario.step)
     );
+    x.push_str(&run_annotation(scenario));
     x.push_str("</ssd:SystemStructureDescription>\n");
+    x
+}
+
+/// The namespace of csifoc's own annotation.
+pub const CSIFOC_NAMESPACE: &str = "https://csifoc.invalid/SSP/ScenarioAnnotations";
+/// The `type` of csifoc's own annotation.
+pub const CSIFOC_ANNOTATION: &str = "com.csifoc.scenario";
+
+/// csifoc's annotation of the root: what SSP 1.0 cannot say of the scenario and `csifoc run
+/// X.ssp` reads back (the trace's output interval, `record_after`, `[metrics]` and the
+/// timed events), so that the package runs there as the scenario file does. Other
+/// importers skip an annotation of a type they do not know (SSP 1.0 §2.5).
+fn run_annotation(scenario: &Scenario) -> String {
+    let mut x = String::new();
+    let _ = write!(
+        x,
+        "  <ssd:Annotations>\n    <ssc:Annotation type=\"{CSIFOC_ANNOTATION}\">\n      \
+         <csifoc:Run xmlns:csifoc=\"{CSIFOC_NAMESPACE}\" outputInterval=\"{}\"",
+        number(scenario.output_interval)
+    );
+    if let Some(r) = &scenario.record_after {
+        let _ = write!(x, " recordAfter=\"{}\"", escape(r.as_str()));
+    }
+    x.push_str(">\n");
+    if let Some(m) = &scenario.metrics {
+        let _ = write!(x, "        <csifoc:Metrics nRef=\"{}\"", number(m.n_ref));
+        if let Some(u) = m.until {
+            let _ = write!(x, " until=\"{}\"", number(u));
+        }
+        x.push_str("/>\n");
+    }
+    for e in &scenario.events {
+        let _ = write!(
+            x,
+            "        <csifoc:Event time=\"{}\" set=\"{}\" value=\"{}\"",
+            number(e.time),
+            escape(e.set.as_str()),
+            e.value
+        );
+        for (key, v) in [("until", e.until), ("from", e.from), ("every", e.every)] {
+            if let Some(v) = v {
+                let _ = write!(x, " {key}=\"{}\"", number(v));
+            }
+        }
+        x.push_str("/>\n");
+    }
+    x.push_str("      </csifoc:Run>\n    </ssc:Annotation>\n  </ssd:Annotations>\n");
     x
 }
 
@@ -345,10 +405,11 @@ fn documentation(scenario: &Scenario, instances: &[(&str, &Fmu)], sets: &[Parame
         );
     }
     h.push_str(
-        "</ul>\n<h2>Parameter sets</h2>\n<p>Each component binds every set, the scenario's own values \
-        (<code>method</code>) first: a tool that applies the first binding runs the scenario's main run. \
-        <code>resources/&lt;set&gt;.ssv</code> holds the same set for the whole system, with qualified names \
-        (fmpy: <code>simulate_ssp(..., parameter_set=read_ssv(...))</code>).</p>\n<table>\n\
+        "</ul>\n<h2>Parameter sets</h2>\n<p><code>SystemStructure.ssd</code> (the default variant) binds the \
+        scenario's own values (<code>method</code>); each other set is a variant SSD of its own, \
+        <code>&lt;set&gt;.ssd</code> beside it, that binds that set alone (the scenario's values with the \
+        variant's on top). <code>resources/&lt;set&gt;.ssv</code> holds each set for the whole system, with \
+        qualified names (fmpy: <code>simulate_ssp(..., parameter_set=read_ssv(...))</code>).</p>\n<table>\n\
         <tr><th>set</th><th>values</th></tr>\n",
     );
     for s in sets {
