@@ -3,7 +3,7 @@
 #   fmu/                 CsiFocController.fmu, CsiPmsmPlant.fmu (linux64 + win64)
 #   fmu/linux-aarch64/   the same for aarch64 Linux
 #   ssp/<scenario>.ssp   an SSP 1.0 system package per shipped scenario
-#   wheel/               the Python wheel that needs no Rust
+#   wheel/               the Python wheels that need no Rust (manylinux2014 x86_64, win_amd64)
 #   README.md            for the receiver: which file to load in which tool (tools/dist-README.md)
 #   SHA256SUMS           of every file above (`sha256sum -c SHA256SUMS` in target/dist/)
 # Installs what it needs first (tools/install-toolchains.sh), like the test command.

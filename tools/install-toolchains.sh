@@ -5,7 +5,9 @@
 #   - ziglang and cargo-zigbuild (pinned, into .venv, through tools/venv.sh),
 #   - Debian's wine (runs the win64 binaries), qemu-user (runs the aarch64 ones) and the
 #     aarch64 C library that qemu-aarch64 loads them with, and chromium (the headless
-#     browser that tests/study_outputs.rs opens report.html in) (apt-get; needs root).
+#     browser that tests/study_outputs.rs opens report.html in), and mingw's binutils (the
+#     dlltool that links the win_amd64 wheel, and objdump that tests read its imports with)
+#     (apt-get; needs root).
 # `cargo run --release -- run` needs none of this: it builds for the host with plain cargo.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -22,4 +24,5 @@ fi
 
 bash tools/venv.sh
 
-bash tools/apt-install.sh wine wine64 qemu-user libc6-arm64-cross libgcc-s1-arm64-cross chromium
+bash tools/apt-install.sh wine wine64 qemu-user libc6-arm64-cross libgcc-s1-arm64-cross chromium \
+    binutils-mingw-w64-x86-64

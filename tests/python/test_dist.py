@@ -15,7 +15,8 @@ SCENARIOS = sorted(p.stem for p in (REPO_ROOT / "scenarios").glob("*.toml"))
 def test_the_release_folder_holds_the_fmus_of_every_platform_the_ssps_and_the_wheel():
     files = sorted(str(p.relative_to(DIST)) for p in DIST.rglob("*") if p.is_file())
     wheels = [f for f in files if f.startswith("wheel/")]
-    assert len(wheels) == 1 and wheels[0].endswith("-cp311-abi3-manylinux_2_17_x86_64.manylinux2014_x86_64.whl"), wheels
+    assert len(wheels) == 2 and wheels[0].endswith("-cp311-abi3-manylinux_2_17_x86_64.manylinux2014_x86_64.whl") \
+        and wheels[1].endswith("-cp311-abi3-win_amd64.whl"), wheels
     want = sorted(["README.md", "SHA256SUMS", *wheels,
                    "fmu/CsiFocController.fmu", "fmu/CsiPmsmPlant.fmu",
                    "fmu/linux-aarch64/CsiFocController.fmu", "fmu/linux-aarch64/CsiPmsmPlant.fmu",
@@ -45,8 +46,8 @@ def test_the_checksums_cover_every_file_and_verify():
 def test_the_receivers_readme_names_files_that_are_there():
     text = (DIST / "README.md").read_text()
     assert "@VERSION@" not in text
-    wheel = next((DIST / "wheel").glob("*.whl")).name
-    assert wheel in text, "the install command names the wheel"
+    for wheel in (DIST / "wheel").glob("*.whl"):
+        assert wheel.name in text, f"an install command names {wheel.name}"
     for ref in set(re.findall(r"`((?:fmu|ssp|wheel)/[^`*<]+)`", text)):
         assert (DIST / ref).exists(), ref
     for tool in ("libcosim", "ecos", "fmpy", "OMSimulator", "oms.importFile", "Simulink", "Dymola"):
