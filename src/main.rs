@@ -32,8 +32,9 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Cmd {
-    /// Build every FMU into target/fmu/ (or --out DIR) for the given platforms (a checkout
-    /// command: run it inside a clone of the repository).
+    /// Build every FMU into target/fmu/ (or --out DIR) for the given platforms, and the FMI 3.0
+    /// FMUs of the same models into target/fmu3/ (beside DIR) (a checkout command: run it
+    /// inside a clone of the repository).
     Build {
         /// Output directory for the .fmu archives.
         #[arg(long)]
@@ -458,12 +459,12 @@ fn model_descriptions(check: bool) -> Result<(), Box<dyn std::error::Error>> {
             Ok(())
         }
         Err(packager::PackError::GoldenDiffers(paths)) => {
-            for spec in packager::fmus() {
-                let path = packager::golden_path(&root, &spec);
+            for (spec, fmi) in packager::fmus().into_iter().flat_map(|s| packager::Fmi::ALL.map(|f| (s, f))) {
+                let path = packager::golden_path_of(&root, &spec, fmi);
                 if !paths.contains(&path) {
                     continue;
                 }
-                let generated = (spec.description)().map_err(packager::PackError::Description)?;
+                let generated = spec.description_of(fmi).map_err(packager::PackError::Description)?;
                 let golden = std::fs::read_to_string(&path).unwrap_or_default();
                 let shown = path.strip_prefix(&root).unwrap_or(&path).display().to_string();
                 eprint!("{}", unified_diff(&golden, &generated, &shown));

@@ -2,7 +2,8 @@
 //! GUID (a stable hash of the whole interface), and the checks that keep a table legal.
 //!
 //! Owns: the XML schema subset FMI 2.0 Co-Simulation needs, `ModelStructure` derivation,
-//! `UnitDefinitions` for the units used, and [`validate_table`]. Must not know any model.
+//! `UnitDefinitions` for the units used. The table checks ([`validate_table`]) and
+//! [`real_text`] are the shared ones of `csifoc-fmi-model`. Must not know any model.
 
 use std::collections::BTreeSet;
 
@@ -11,7 +12,7 @@ use sha2::{Digest, Sha256};
 
 use super::model::{LogCategory, Model, ModelInfo};
 use super::units;
-use super::vars::{Causality, VarDecl, VarType, Variability};
+use super::vars::{Causality, VarDecl, VarType};
 
 /// Name and version written as `generationTool`.
 pub const GENERATION_TOOL: &str = concat!("csifoc ", env!("CARGO_PKG_VERSION"));
@@ -217,73 +218,8 @@ fn is_zero(x: &i32) -> bool {
     *x == 0
 }
 
-/// A Real as written in XML: shortest text that reads back to the same double.
-pub fn real_text(x: f64) -> String {
-    let s = format!("{x:?}");
-    s.strip_suffix(".0").map(str::to_string).unwrap_or(s)
-}
-
-/// Check that a variable table is legal FMI 2.0 and consistent with the unit registry.
-pub fn validate_table(table: &[VarDecl]) -> Result<(), String> {
-    let mut names = BTreeSet::new();
-    for (vr, v) in table.iter().enumerate() {
-        let at = format!("variable `{}` (value reference {vr})", v.name);
-        if !names.insert(v.name) {
-            return Err(format!("{at}: the name is declared twice"));
-        }
-        if v.causality == Causality::Parameter && !matches!(v.variability, Variability::Fixed | Variability::Tunable) {
-            return Err(format!("{at}: a parameter must be fixed or tunable"));
-        }
-        if v.causality != Causality::Parameter && matches!(v.variability, Variability::Fixed | Variability::Tunable) {
-            return Err(format!("{at}: only parameters may be fixed or tunable"));
-        }
-        if v.ty != VarType::Real && v.variability == Variability::Continuous {
-            return Err(format!("{at}: only Real variables may be continuous"));
-        }
-        if v.is_settable() != v.start.is_some() {
-            return Err(format!("{at}: parameters and inputs need a start value, calculated variables must have none"));
-        }
-        if let Some(unit) = v.unit {
-            let Some(u) = units::find(unit) else {
-                return Err(format!("{at}: unit `{unit}` is not in the unit registry (src/fmi2/units.rs)"));
-            };
-            if let Some(d) = v.display_unit
-                && !u.display.iter().any(|x| x.name == d)
-            {
-                return Err(format!("{at}: display unit `{d}` is not defined for unit `{unit}`"));
-            }
-        } else if v.display_unit.is_some() {
-            return Err(format!("{at}: a display unit needs a unit"));
-        }
-        if v.ty != VarType::Real && v.unit.is_some() {
-            return Err(format!("{at}: only Real variables carry units"));
-        }
-        if let (Some(lo), Some(hi)) = (v.min, v.max)
-            && lo > hi
-        {
-            return Err(format!("{at}: min {lo} > max {hi}"));
-        }
-        if let Some(s) = v.start {
-            if v.min.is_some_and(|lo| s < lo) || v.max.is_some_and(|hi| s > hi) {
-                return Err(format!("{at}: start {s} is outside [min, max]"));
-            }
-            if v.ty == VarType::Integer && (s.fract() != 0.0 || s.abs() > f64::from(i32::MAX)) {
-                return Err(format!("{at}: Integer start {s} is not an i32"));
-            }
-        }
-        for dep in v.initial_dependencies.unwrap_or(&[]).iter().chain(v.output_dependencies) {
-            match table.iter().find(|d| d.name == *dep) {
-                Some(d) if d.is_settable() => {}
-                Some(_) => return Err(format!("{at}: dependency `{dep}` is not a parameter or input")),
-                None => return Err(format!("{at}: dependency `{dep}` is not a variable of this model")),
-            }
-        }
-        if v.causality != Causality::Output && (v.initial_dependencies.is_some() || !v.output_dependencies.is_empty()) {
-            return Err(format!("{at}: only outputs declare dependencies"));
-        }
-    }
-    Ok(())
-}
+pub use csifoc_fmi_model::text::real_text;
+pub use csifoc_fmi_model::vars::validate_table;
 
 fn indices(table: &[VarDecl], names: &[&str]) -> String {
     let mut idx: Vec<usize> =

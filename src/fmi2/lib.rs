@@ -8,16 +8,20 @@
 //! Modelled on the Modelica Reference-FMUs: one set of `fmi2*` functions, the
 //! calling-sequence checks in one place, each model only filling in its equations and
 //! its variable table.
+//!
+//! The version-independent half — [`Model`], the variable tables, units, the FMU-state
+//! format — lives in `csifoc-fmi-model` (shared with the FMI 3.0 layer `csifoc-fmi3`) and is
+//! re-exported here under the same paths (`csifoc_fmi2::model`, `vars`, `state`, `units`,
+//! `variables!`). Owns: what is FMI 2.0 only — the GUID and the 2.0 description, the
+//! instance state machine, the C ABI.
 
 pub mod abi;
 pub mod description;
 pub mod instance;
-pub mod model;
-pub mod state;
 pub mod text;
-pub mod units;
-pub mod vars;
 
+pub use csifoc_fmi_model::{model, state, units, variables, vars};
+
+pub use csifoc_fmi_model::{Causality, Initial, Values, VarDecl, VarType, Variability};
+pub use csifoc_fmi_model::{DefaultExperiment, LogCategory, MAX_STEP_COST, Model, ModelInfo, StepLog};
 pub use instance::{Instance, LogSink, Phase, Status};
-pub use model::{DefaultExperiment, LogCategory, MAX_STEP_COST, Model, ModelInfo, StepLog};
-pub use vars::{Causality, Initial, Values, VarDecl, VarType, Variability};

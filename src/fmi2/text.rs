@@ -1,63 +1,14 @@
-//! Values in log lines as the FMI 2.0 C API names them: `NULL`, `fmi2True`/`fmi2False`,
-//! C strings in quotes, arrays in braces and numbers as `%g` writes them (with as many
-//! digits as it takes to read the same double back).
+//! Values in log lines as the FMI 2.0 C API names them: the shared formatting of
+//! `csifoc_fmi_model::text` (`NULL`, C strings, arrays, `%g` numbers) and the 2.0 booleans
+//! `fmi2True`/`fmi2False`.
 //!
-//! Owns only formatting; no model, no checks.
+//! Owns only the 2.0 names; no model, no checks.
 
-/// A double as C's `%.17g` would write it, but with the shortest digits that read back
-/// to the same value: `0.0001`, `2.5`, `1e+300`, `5e-324`, `-inf`, `nan`.
-pub fn num(x: f64) -> String {
-    if x.is_nan() {
-        return "nan".into();
-    }
-    if x.is_infinite() {
-        return if x > 0.0 { "inf" } else { "-inf" }.into();
-    }
-    if x == 0.0 {
-        return if x.is_sign_negative() { "-0" } else { "0" }.into();
-    }
-    let sci = format!("{x:e}"); // shortest round-trip digits, e.g. "1.797e308", "1e-7"
-    let (mantissa, exp) = sci.split_once('e').expect("`{:e}` always writes an exponent");
-    let exp: i32 = exp.parse().expect("`{:e}` writes a decimal exponent");
-    if (-5..17).contains(&exp) {
-        format!("{x}")
-    } else {
-        let sign = if exp < 0 { '-' } else { '+' };
-        format!("{mantissa}e{sign}{:02}", exp.unsigned_abs())
-    }
-}
+pub use csifoc_fmi_model::text::*;
 
 /// `fmi2True` / `fmi2False`.
 pub fn boolean(b: bool) -> &'static str {
     if b { "fmi2True" } else { "fmi2False" }
-}
-
-/// A C string argument: `"text"`, or `NULL`.
-pub fn c_string(s: Option<&str>) -> String {
-    match s {
-        Some(s) => format!("\"{s}\""),
-        None => "NULL".into(),
-    }
-}
-
-/// A C array of doubles: `{0.5, 1e-07}`.
-pub fn nums(xs: &[f64]) -> String {
-    braces(xs.iter().map(|&x| num(x)))
-}
-
-/// A C array of value references or integers: `{3, 7}`.
-pub fn ints<T: std::fmt::Display>(xs: &[T]) -> String {
-    braces(xs.iter().map(|x| x.to_string()))
-}
-
-/// A C array of strings: `{"logCalls", "logEvents"}`.
-pub fn strings(xs: &[&str]) -> String {
-    braces(xs.iter().map(|s| c_string(Some(s))))
-}
-
-fn braces(items: impl Iterator<Item = String>) -> String {
-    let parts: Vec<String> = items.collect();
-    format!("{{{}}}", parts.join(", "))
 }
 
 #[cfg(test)]
@@ -65,38 +16,8 @@ mod tests {
     use super::*;
 
     #[test]
-    fn numbers_are_written_like_percent_g_with_round_trip_digits() {
-        for (x, text) in [
-            (0.0, "0"),
-            (1e-4, "0.0001"),
-            (2.5, "2.5"),
-            (-3.0, "-3"),
-            (1e9, "1000000000"),
-            (1e12, "1000000000000"),
-            (1.7e9 + 0.25, "1700000000.25"),
-            (1e-7, "1e-07"),
-            (1e300, "1e+300"),
-            (1.797e308, "1.797e+308"),
-            (5e-324, "5e-324"),
-            (f64::INFINITY, "inf"),
-            (f64::NEG_INFINITY, "-inf"),
-            (f64::NAN, "nan"),
-        ] {
-            assert_eq!(num(x), text, "{x:e}");
-            if x.is_finite() {
-                assert_eq!(num(x).parse::<f64>().unwrap(), x, "{text} reads back");
-            }
-        }
-    }
-
-    #[test]
-    fn c_values_use_the_c_api_names() {
+    fn booleans_use_the_fmi2_names() {
         assert_eq!(boolean(true), "fmi2True");
         assert_eq!(boolean(false), "fmi2False");
-        assert_eq!(c_string(None), "NULL");
-        assert_eq!(c_string(Some("file:///x")), "\"file:///x\"");
-        assert_eq!(nums(&[0.5, 1e-7]), "{0.5, 1e-07}");
-        assert_eq!(ints(&[3u32, 7]), "{3, 7}");
-        assert_eq!(strings(&["logCalls"]), "{\"logCalls\"}");
     }
 }

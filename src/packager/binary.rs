@@ -1,6 +1,6 @@
 //! Checks on a built FMU binary (ELF or PE), read from the file itself: its format and machine, that it
-//! exports exactly the FMI 2.0 Co-Simulation functions, and for Linux the newest glibc
-//! symbol version it needs.
+//! exports exactly the FMI 2.0 (or 3.0) Co-Simulation functions, and for Linux the newest
+//! glibc symbol version it needs.
 //!
 //! Owns: reading ELF and PE files with the `object` crate. Must not load or run the binary.
 
@@ -155,6 +155,16 @@ fn pe(data: &[u8]) -> Result<BinaryFacts, String> {
 /// Check a binary against what its platform needs: the right format and machine, exactly
 /// the FMI 2.0 Co-Simulation exports, and the glibc floor.
 pub fn check(data: &[u8], kind: BinaryKind) -> Result<BinaryFacts, String> {
+    check_exports(data, kind, &FMI2_CS_EXPORTS, "FMI 2.0 Co-Simulation")
+}
+
+/// [`check`] for an FMI 3.0 binary: exactly the functions of fmi3Functions.h
+/// ([`csifoc_fmi3::abi::FMI3_EXPORTS`]), which FMI 3.0 requires of every FMU.
+pub fn check3(data: &[u8], kind: BinaryKind) -> Result<BinaryFacts, String> {
+    check_exports(data, kind, &csifoc_fmi3::abi::FMI3_EXPORTS, "FMI 3.0 (fmi3Functions.h)")
+}
+
+fn check_exports(data: &[u8], kind: BinaryKind, exports: &[&str], what: &str) -> Result<BinaryFacts, String> {
     let facts = inspect(data)?;
     let want_format = match kind {
         BinaryKind::Elf { machine, .. } => format!("ELF {machine}"),
@@ -163,13 +173,14 @@ pub fn check(data: &[u8], kind: BinaryKind) -> Result<BinaryFacts, String> {
     if facts.format != want_format {
         return Err(format!("is {} where {want_format} was expected", facts.format));
     }
-    let want: Vec<String> = FMI2_CS_EXPORTS.iter().map(|s| s.to_string()).collect();
+    let want: Vec<String> = exports.iter().map(|s| s.to_string()).collect();
     if facts.exports != want {
         let missing: Vec<&String> = want.iter().filter(|w| !facts.exports.contains(w)).collect();
         let extra: Vec<&String> = facts.exports.iter().filter(|e| !want.contains(e)).collect();
         return Err(format!(
-            "exports {} functions, not the 34 of FMI 2.0 Co-Simulation (missing {missing:?}, extra {extra:?})",
-            facts.exports.len()
+            "exports {} functions, not the {} of {what} (missing {missing:?}, extra {extra:?})",
+            facts.exports.len(),
+            want.len()
         ));
     }
     if let BinaryKind::Elf { glibc_floor: Some(floor), .. } = kind

@@ -1,7 +1,8 @@
-//! csifoc-packager — the FMU packager: builds each model's cdylib for the requested platforms ([`platform`]),
+//! csifoc-packager — the FMU packager: builds each model's cdylibs for the requested platforms ([`platform`]),
 //! checks every binary ([`binary`]) and writes deterministic `.fmu` archives
 //! (modelDescription.xml, `binaries/<platform>/<id>.{so,dll,dylib}`, documentation generated
-//! from the variable table, resources with the parameter defaults).
+//! from the variable table, resources with the parameter defaults): the FMI 2.0 archives in
+//! `target/fmu/` and, from the same tables, the FMI 3.0 ones in `target/fmu3/` ([`Fmi`]).
 //!
 //! Owns: the list of FMUs this project ships, archive layout, the golden modelDescription
 //! files. Must not know model equations; it only reads each model's table and info. Must not
@@ -22,6 +23,7 @@ use zip::{CompressionMethod, DateTime, ZipWriter};
 
 use csifoc_fmi2::description::{GENERATION_TOOL, guid, model_description, real_text};
 use csifoc_fmi2::{LogCategory, Model, ModelInfo, VarDecl, VarType};
+use csifoc_fmi3::description::{instantiation_token, model_description as model_description3};
 use csifoc_model_controller::ControllerModel;
 use csifoc_model_plant::PlantModel;
 pub use platform::{Platform, PlatformChoice};
@@ -39,15 +41,57 @@ pub struct FmuSpec {
     pub description: fn() -> Result<String, String>,
     /// GUID.
     pub guid: fn() -> String,
+    /// Cargo package of the FMI 3.0 cdylib (`fmus/<model>3`).
+    pub package3: &'static str,
+    /// FMI 3.0 modelDescription.xml generator.
+    pub description3: fn() -> Result<String, String>,
+    /// FMI 3.0 instantiation token.
+    pub token: fn() -> String,
 }
 
-fn spec<M: Model>(package: &'static str) -> FmuSpec {
-    FmuSpec { package, info: M::info(), table: M::variables(), description: model_description::<M>, guid: guid::<M> }
+fn spec<M: Model>(package: &'static str, package3: &'static str) -> FmuSpec {
+    FmuSpec {
+        package,
+        info: M::info(),
+        table: M::variables(),
+        description: model_description::<M>,
+        guid: guid::<M>,
+        package3,
+        description3: model_description3::<M>,
+        token: instantiation_token::<M>,
+    }
 }
 
 /// Every FMU of the project.
 pub fn fmus() -> Vec<FmuSpec> {
-    vec![spec::<PlantModel>("csi-pmsm-plant-fmu"), spec::<ControllerModel>("csi-foc-controller-fmu")]
+    vec![
+        spec::<PlantModel>("csi-pmsm-plant-fmu", "csi-pmsm-plant-fmu3"),
+        spec::<ControllerModel>("csi-foc-controller-fmu", "csi-foc-controller-fmu3"),
+    ]
+}
+
+/// The FMI version of an archive.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Fmi {
+    /// FMI 2.0 Co-Simulation (`target/fmu/`, `modelDescription/<id>.xml`).
+    V2,
+    /// FMI 3.0 Co-Simulation (`target/fmu3/`, `modelDescription/fmi3/<id>.xml`).
+    V3,
+}
+
+impl Fmi {
+    /// Both versions, in the order the archives are written.
+    pub const ALL: [Fmi; 2] = [Fmi::V2, Fmi::V3];
+}
+
+impl FmuSpec {
+    /// The modelDescription.xml of this FMU in FMI version `fmi`.
+    pub fn description_of(&self, fmi: Fmi) -> Result<String, String> {
+        match fmi {
+            Fmi::V2 => (self.description)(),
+            Fmi::V3 => (self.description3)(),
+        }
+    }
 }
 
 /// The csifoc checkout the current directory is in: the nearest folder, from the current
@@ -88,9 +132,17 @@ pub fn fmu_dir() -> PathBuf {
     target_dir().join("fmu")
 }
 
+/// Where `build` writes the FMI 3.0 archives beside the 2.0 ones in `out_dir`: `out_dir`'s
+/// sibling `fmu3/` (`target/fmu3/` for the default `target/fmu/`).
+pub fn fmu3_dir_of(out_dir: &Path) -> PathBuf {
+    out_dir.parent().map(|p| p.join("fmu3")).unwrap_or_else(|| PathBuf::from("fmu3"))
+}
+
 /// The FMU documentation page's template and the licence every archive carries, compiled
 /// in (`fmu-template/documentation/`).
 const DOC_TEMPLATE: &str = include_str!("../../fmu-template/documentation/index.html");
+/// The FMI 3.0 archives' documentation page template.
+const DOC_TEMPLATE3: &str = include_str!("../../fmu-template/documentation/index-fmi3.html");
 const LICENCE: &[u8] = include_bytes!("../../fmu-template/documentation/LICENSE.txt");
 
 /// Errors of the packager, each saying what to do.
@@ -169,6 +221,12 @@ fn value_text(v: &VarDecl, x: Option<f64>) -> String {
 /// documentation/index.html from the template, the variable table and the platforms the
 /// archive carries.
 pub fn documentation(spec: &FmuSpec, template: &str, platforms: &[Platform]) -> String {
+    documentation_of(spec, template, platforms, Fmi::V2)
+}
+
+/// [`documentation`] of the archive of FMI version `fmi` (the 3.0 page names the
+/// instantiation token and the FMI 3.0 platform folders).
+pub fn documentation_of(spec: &FmuSpec, template: &str, platforms: &[Platform], fmi: Fmi) -> String {
     let mut rows = String::from(
         "<table>\n<tr><th>name</th><th>vr</th><th>causality</th><th>variability</th><th>type</th><th>unit</th>\
          <th>start</th><th>min</th><th>max</th><th>description</th></tr>\n",
@@ -202,7 +260,7 @@ pub fn documentation(spec: &FmuSpec, template: &str, platforms: &[Platform]) -> 
         .replace("{{MODEL}}", spec.info.model_identifier)
         .replace("{{DESCRIPTION}}", &esc(spec.info.description))
         .replace("{{VERSION}}", spec.info.version)
-        .replace("{{GUID}}", &(spec.guid)())
+        .replace("{{GUID}}", &if fmi == Fmi::V2 { (spec.guid)() } else { (spec.token)() })
         .replace("{{TOOL}}", GENERATION_TOOL)
         .replace(
             "{{EXPERIMENT}}",
@@ -212,7 +270,11 @@ pub fn documentation(spec: &FmuSpec, template: &str, platforms: &[Platform]) -> 
         .replace("{{NOTES}}", &(spec.info.notes_html)())
         .replace(
             "{{PLATFORMS}}",
-            &platforms.iter().map(|p| format!("<li>{}</li>", p.describe())).collect::<Vec<_>>().join("\n"),
+            &platforms
+                .iter()
+                .map(|p| format!("<li>{}</li>", if fmi == Fmi::V2 { p.describe() } else { p.describe3() }))
+                .collect::<Vec<_>>()
+                .join("\n"),
         )
         .replace("{{VARIABLES}}", &rows)
 }
@@ -241,20 +303,32 @@ pub fn parameter_csv(spec: &FmuSpec) -> Result<String, PackError> {
 /// bytes. Entries are sorted, timestamps fixed to 1980-01-01 and permissions fixed, so
 /// identical inputs give byte-identical archives.
 pub fn archive(spec: &FmuSpec, binaries: &[(Platform, PathBuf)]) -> Result<Vec<u8>, PackError> {
-    let md = (spec.description)().map_err(PackError::Description)?;
+    archive_of(spec, binaries, Fmi::V2)
+}
+
+/// [`archive`] of FMI version `fmi`: the 3.0 archive has the 3.0 modelDescription and
+/// documentation, its binaries in the 3.0 folders (`x86_64-linux`, `x86_64-windows`,
+/// `aarch64-linux`, all in one archive), each checked to export exactly the FMI 3.0 functions.
+pub fn archive_of(spec: &FmuSpec, binaries: &[(Platform, PathBuf)], fmi: Fmi) -> Result<Vec<u8>, PackError> {
+    let md = spec.description_of(fmi).map_err(PackError::Description)?;
     let id = spec.info.model_identifier;
     let platforms: Vec<Platform> = binaries.iter().map(|(p, _)| *p).collect();
+    let template = if fmi == Fmi::V2 { DOC_TEMPLATE } else { DOC_TEMPLATE3 };
 
     let mut entries: Vec<(String, Vec<u8>)> = vec![
         ("modelDescription.xml".into(), md.into_bytes()),
-        ("documentation/index.html".into(), documentation(spec, DOC_TEMPLATE, &platforms).into_bytes()),
+        ("documentation/index.html".into(), documentation_of(spec, template, &platforms, fmi).into_bytes()),
         ("documentation/LICENSE.txt".into(), LICENCE.to_vec()),
         ("resources/parameters.csv".into(), parameter_csv(spec)?.into_bytes()),
     ];
     for (platform, library) in binaries {
         let data = io(library, fs::read(library))?;
-        binary::check(&data, platform.kind()).map_err(|m| PackError::Binary(library.clone(), m))?;
-        entries.push((format!("binaries/{}/{}", platform.fmi_dir(), platform.archived_name(id)), data));
+        let (checked, dir) = match fmi {
+            Fmi::V2 => (binary::check(&data, platform.kind()), platform.fmi_dir()),
+            Fmi::V3 => (binary::check3(&data, platform.kind()), platform.fmi3_dir()),
+        };
+        checked.map_err(|m| PackError::Binary(library.clone(), m))?;
+        entries.push((format!("binaries/{dir}/{}", platform.archived_name(id)), data));
     }
     entries.sort_by(|a, b| a.0.cmp(&b.0));
     if let Some(dup) = entries.windows(2).find(|w| w[0].0 == w[1].0) {
@@ -312,7 +386,7 @@ pub fn archive_plan(out_dir: &Path, platforms: &[Platform]) -> Vec<(PathBuf, Vec
 pub fn build(out_dir: &Path, platforms: &[Platform]) -> Result<Vec<PathBuf>, PackError> {
     let root = checkout("building the FMUs (`csifoc build`)")?;
     let specs = fmus();
-    let packages: Vec<&str> = specs.iter().map(|s| s.package).collect();
+    let packages: Vec<&str> = specs.iter().flat_map(|s| [s.package, s.package3]).collect();
     platform::cargo_build(&root, &packages, platforms)?;
     let mut written = Vec::new();
     for (dir, ps) in archive_plan(out_dir, platforms) {
@@ -323,6 +397,16 @@ pub fn build(out_dir: &Path, platforms: &[Platform]) -> Result<Vec<PathBuf>, Pac
             write_archive(s, &binaries, &out)?;
             written.push(out);
         }
+    }
+    // FMI 3.0 names a folder for every platform: one archive per FMU holds them all
+    let dir3 = fmu3_dir_of(out_dir);
+    for s in &specs {
+        let id = s.info.model_identifier;
+        let out = dir3.join(format!("{id}.fmu"));
+        let binaries: Vec<(Platform, PathBuf)> = platforms.iter().map(|&p| (p, p.built_library3(id))).collect();
+        let bytes = archive_of(s, &binaries, Fmi::V3)?;
+        write_file(&out, &bytes)?;
+        written.push(out);
     }
     Ok(written)
 }
@@ -384,19 +468,27 @@ fn archive_has(bytes: &[u8], prefix: &str) -> bool {
         .is_ok_and(|z| z.file_names().any(|n| n.is_ok_and(|n| n.starts_with(prefix))))
 }
 
-/// Path of a model's golden modelDescription in the checkout `root`.
+/// Path of a model's golden FMI 2.0 modelDescription in the checkout `root`.
 pub fn golden_path(root: &Path, spec: &FmuSpec) -> PathBuf {
-    root.join("modelDescription").join(format!("{}.xml", spec.info.model_identifier))
+    golden_path_of(root, spec, Fmi::V2)
 }
 
-/// Write the golden modelDescription files of the checkout `root` (`update`), or check them
+/// Path of a model's golden modelDescription of FMI version `fmi` in the checkout `root`
+/// (`modelDescription/<id>.xml`, `modelDescription/fmi3/<id>.xml`).
+pub fn golden_path_of(root: &Path, spec: &FmuSpec, fmi: Fmi) -> PathBuf {
+    let dir = root.join("modelDescription");
+    let dir = if fmi == Fmi::V2 { dir } else { dir.join("fmi3") };
+    dir.join(format!("{}.xml", spec.info.model_identifier))
+}
+
+/// Write the golden modelDescription files (FMI 2.0 and 3.0) of the checkout `root` (`update`), or check them
 /// against the generated text (returns the ones that differ as an error).
 pub fn golden_model_descriptions(root: &Path, update: bool) -> Result<Vec<PathBuf>, PackError> {
     let mut differ = Vec::new();
     let mut paths = Vec::new();
-    for s in fmus() {
-        let md = (s.description)().map_err(PackError::Description)?;
-        let path = golden_path(root, &s);
+    for (s, fmi) in fmus().into_iter().flat_map(|s| Fmi::ALL.map(|f| (s, f))) {
+        let md = s.description_of(fmi).map_err(PackError::Description)?;
+        let path = golden_path_of(root, &s, fmi);
         if update {
             if let Some(d) = path.parent() {
                 io(d, fs::create_dir_all(d))?;
@@ -448,5 +540,26 @@ mod tests {
                 assert!(html.contains(&format!("<code>{}</code>", v.name)), "{} missing", v.name);
             }
         }
+    }
+
+    #[test]
+    fn the_fmi3_documentation_says_fmi3_and_names_the_token_and_the_3_0_folders() {
+        for s in fmus() {
+            let html = documentation_of(&s, DOC_TEMPLATE3, &Platform::ALL, Fmi::V3);
+            assert!(!html.contains("{{"), "unfilled placeholder");
+            assert!(html.contains("— FMI 3.0 Co-Simulation FMU</title>"));
+            assert!(html.contains(&(s.token)()) && !html.contains(&(s.guid)()));
+            for dir in ["x86_64-linux", "x86_64-windows", "aarch64-linux"] {
+                assert!(html.contains(&format!("<code>binaries/{dir}</code>")), "{dir} missing");
+            }
+            for v in s.table {
+                assert!(html.contains(&format!("<code>{}</code>", v.name)), "{} missing", v.name);
+            }
+        }
+    }
+
+    #[test]
+    fn the_fmi3_archives_go_beside_the_2_0_ones() {
+        assert_eq!(fmu3_dir_of(Path::new("/x/target/fmu")), Path::new("/x/target/fmu3"));
     }
 }

@@ -115,6 +115,16 @@ impl Platform {
         }
     }
 
+    /// The FMI 3.0 folder under `binaries/` (the standard's `<arch>-<sys>` platform tuple).
+    pub fn fmi3_dir(self) -> &'static str {
+        match self {
+            Platform::Host => Platform::host_equivalent().fmi3_dir(),
+            Platform::Linux64 => "x86_64-linux",
+            Platform::Win64 => "x86_64-windows",
+            Platform::LinuxAarch64 => "aarch64-linux",
+        }
+    }
+
     /// The binary format of the platform.
     pub fn kind(self) -> BinaryKind {
         match self {
@@ -157,6 +167,32 @@ impl Platform {
             Platform::Win64 => (format!("x86_64-pc-windows-gnu/{FMU_PROFILE}"), format!("{id}.dll")),
         };
         target_dir().join(dir).join(file)
+    }
+
+    /// Where cargo writes the FMI 3.0 cdylib of a model (`fmus/<model>3`, library
+    /// `<id>3`: named apart from the 2.0 one in the same target directory).
+    pub fn built_library3(self, id: &str) -> PathBuf {
+        self.built_library(&format!("{id}3"))
+    }
+
+    /// One line for the FMI 3.0 FMU's documentation page.
+    pub fn describe3(self) -> String {
+        let dir = self.fmi3_dir();
+        match self {
+            Platform::Host => format!(
+                "<code>binaries/{dir}</code>: built for the machine that ran the build, with its own C library \
+                 (a local build; use <code>build --platforms all</code> for FMUs to hand out)"
+            ),
+            Platform::Linux64 | Platform::LinuxAarch64 => format!(
+                "<code>binaries/{dir}</code>: {} Linux with glibc ≥ {}.{}",
+                if self == Platform::Linux64 { "x86_64" } else { "aarch64" },
+                GLIBC_FLOOR.0,
+                GLIBC_FLOOR.1
+            ),
+            Platform::Win64 => {
+                format!("<code>binaries/{dir}</code>: x86_64 Windows 10 or newer; no runtime DLLs to install")
+            }
+        }
     }
 
     /// One line for the FMU's documentation page.
@@ -373,5 +409,13 @@ mod tests {
         assert_eq!(Platform::LinuxAarch64.fmi_dir(), "linux64");
         assert_eq!(Platform::LinuxAarch64.separate_folder(), Some("linux-aarch64"));
         assert_eq!(Platform::Win64.archived_name("X"), "X.dll");
+    }
+
+    #[test]
+    fn fmi3_folders_are_the_platform_tuples_and_the_library_is_named_apart() {
+        assert_eq!(Platform::Linux64.fmi3_dir(), "x86_64-linux");
+        assert_eq!(Platform::Win64.fmi3_dir(), "x86_64-windows");
+        assert_eq!(Platform::LinuxAarch64.fmi3_dir(), "aarch64-linux");
+        assert!(Platform::Win64.built_library3("X").ends_with("x86_64-pc-windows-gnu/fmu-release/X3.dll"));
     }
 }

@@ -49,6 +49,9 @@ const INFO: ModelInfo = ModelInfo {
 };
 
 impl Model for CountModel {
+    fn guid() -> std::borrow::Cow<'static, str> {
+        std::borrow::Cow::Owned(crate::description::guid::<Self>())
+    }
     fn info() -> &'static ModelInfo {
         &INFO
     }

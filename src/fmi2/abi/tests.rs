@@ -38,6 +38,9 @@ const INFO: ModelInfo = ModelInfo {
 };
 
 impl Model for PanicModel {
+    fn guid() -> std::borrow::Cow<'static, str> {
+        std::borrow::Cow::Owned(crate::description::guid::<Self>())
+    }
     fn info() -> &'static ModelInfo {
         &INFO
     }
@@ -89,6 +92,9 @@ struct OtherModel;
 const OTHER_INFO: ModelInfo = ModelInfo { model_identifier: "OtherModel", ..INFO };
 
 impl Model for OtherModel {
+    fn guid() -> std::borrow::Cow<'static, str> {
+        std::borrow::Cow::Owned(crate::description::guid::<Self>())
+    }
     fn info() -> &'static ModelInfo {
         &OTHER_INFO
     }

@@ -24,6 +24,9 @@ use decl::INFO;
 /// The GUID of the FMU, computed at build time from `decl.rs` (the build script).
 pub const GUID: &str = include!(concat!(env!("OUT_DIR"), "/guid.rs"));
 
+/// The FMI 3.0 instantiation token of the FMU, computed at build time from `decl.rs`.
+pub const TOKEN: &str = include!(concat!(env!("OUT_DIR"), "/token.rs"));
+
 /// The controller FMU's model.
 ///
 /// Time: the controller runs on the time since the start time — the sum of the
@@ -183,6 +186,10 @@ impl Model for ControllerModel {
 
     fn guid() -> Cow<'static, str> {
         Cow::Borrowed(GUID)
+    }
+
+    fn instantiation_token() -> Cow<'static, str> {
+        Cow::Borrowed(TOKEN)
     }
 
     fn initialize(values: &Values, start_time: f64, _log: &mut StepLog) -> Result<Self, String> {

@@ -23,6 +23,9 @@ pub use decl::PlantVar;
 /// The GUID of the FMU, computed at build time from `decl.rs` (the build script).
 pub const GUID: &str = include!(concat!(env!("OUT_DIR"), "/guid.rs"));
 
+/// The FMI 3.0 instantiation token of the FMU, computed at build time from `decl.rs`.
+pub const TOKEN: &str = include!(concat!(env!("OUT_DIR"), "/token.rs"));
+
 /// The plant FMU's model: the plant plus what the binding remembers between steps.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct PlantModel {
@@ -137,6 +140,10 @@ impl Model for PlantModel {
 
     fn guid() -> Cow<'static, str> {
         Cow::Borrowed(GUID)
+    }
+
+    fn instantiation_token() -> Cow<'static, str> {
+        Cow::Borrowed(TOKEN)
     }
 
     fn initialize(values: &Values, _start_time: f64, _log: &mut StepLog) -> Result<Self, String> {

@@ -2,12 +2,16 @@
 //! the value-reference dispatch and the documentation are all generated.
 //!
 //! Owns: [`VarDecl`] and its const builders, the [`Values`] store indexed by value
-//! reference, and the `variables!` macro that turns one declaration into an index enum
-//! plus its table. Must not know any particular model.
+//! reference, the `variables!` macro that turns one declaration into an index enum plus its
+//! table, and the checks of one value against its declaration ([`check_range`],
+//! [`fits_type`]) that both FMI layers apply. Must not know any particular model nor any FMI
+//! version's C types (the names here are FMI 2.0's; `csifoc-fmi3` maps them to 3.0's).
+
+use std::collections::BTreeSet;
 
 use serde::{Deserialize, Serialize};
 
-/// FMI 2.0 base type of a variable.
+/// Base type of a variable (FMI 2.0 names; FMI 3.0: Float64, Int32, Boolean).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum VarType {
     /// `fmi2Real` (double).
@@ -367,4 +371,118 @@ macro_rules! variables {
             }
         }
     };
+}
+
+fn unit_suffix(decl: &VarDecl) -> String {
+    decl.unit.map(|u| format!(" {u}")).unwrap_or_default()
+}
+
+/// The declared range of a variable as text, e.g. `[1e-06, 0.01] s`.
+pub fn range_text(decl: &VarDecl) -> String {
+    let lo = decl.min.map_or("-inf".to_string(), crate::text::num);
+    let hi = decl.max.map_or("inf".to_string(), crate::text::num);
+    format!("[{lo}, {hi}]{}", unit_suffix(decl))
+}
+
+/// A finite value against the declared `min`/`max` of its variable; the message names the
+/// variable, the value and the allowed range.
+pub fn check_range(decl: &VarDecl, value: f64) -> Result<(), String> {
+    use crate::text::num;
+    if let Some(min) = decl.min
+        && value < min
+    {
+        return Err(format!(
+            "`{}` = {} is below its minimum {}{} (allowed range {})",
+            decl.name,
+            num(value),
+            num(min),
+            unit_suffix(decl),
+            range_text(decl)
+        ));
+    }
+    if let Some(max) = decl.max
+        && value > max
+    {
+        return Err(format!(
+            "`{}` = {} is above its maximum {}{} (allowed range {})",
+            decl.name,
+            num(value),
+            num(max),
+            unit_suffix(decl),
+            range_text(decl)
+        ));
+    }
+    Ok(())
+}
+
+/// Whether a value is one the variable's type can hold (Integer: an `i32`; Boolean: 0 or 1).
+pub fn fits_type(decl: &VarDecl, value: f64) -> bool {
+    match decl.ty {
+        VarType::Real => true,
+        VarType::Integer => value.fract() == 0.0 && value >= f64::from(i32::MIN) && value <= f64::from(i32::MAX),
+        VarType::Boolean => value == 0.0 || value == 1.0,
+    }
+}
+
+/// Check that a variable table is legal (FMI 2.0 and 3.0 alike) and consistent with the unit
+/// registry; the message names the variable and what is wrong.
+pub fn validate_table(table: &[VarDecl]) -> Result<(), String> {
+    let mut names = BTreeSet::new();
+    for (vr, v) in table.iter().enumerate() {
+        let at = format!("variable `{}` (value reference {vr})", v.name);
+        if !names.insert(v.name) {
+            return Err(format!("{at}: the name is declared twice"));
+        }
+        if v.causality == Causality::Parameter && !matches!(v.variability, Variability::Fixed | Variability::Tunable) {
+            return Err(format!("{at}: a parameter must be fixed or tunable"));
+        }
+        if v.causality != Causality::Parameter && matches!(v.variability, Variability::Fixed | Variability::Tunable) {
+            return Err(format!("{at}: only parameters may be fixed or tunable"));
+        }
+        if v.ty != VarType::Real && v.variability == Variability::Continuous {
+            return Err(format!("{at}: only Real variables may be continuous"));
+        }
+        if v.is_settable() != v.start.is_some() {
+            return Err(format!("{at}: parameters and inputs need a start value, calculated variables must have none"));
+        }
+        if let Some(unit) = v.unit {
+            let Some(u) = crate::units::find(unit) else {
+                return Err(format!("{at}: unit `{unit}` is not in the unit registry (src/fmi-model/units.rs)"));
+            };
+            if let Some(d) = v.display_unit
+                && !u.display.iter().any(|x| x.name == d)
+            {
+                return Err(format!("{at}: display unit `{d}` is not defined for unit `{unit}`"));
+            }
+        } else if v.display_unit.is_some() {
+            return Err(format!("{at}: a display unit needs a unit"));
+        }
+        if v.ty != VarType::Real && v.unit.is_some() {
+            return Err(format!("{at}: only Real variables carry units"));
+        }
+        if let (Some(lo), Some(hi)) = (v.min, v.max)
+            && lo > hi
+        {
+            return Err(format!("{at}: min {lo} > max {hi}"));
+        }
+        if let Some(s) = v.start {
+            if v.min.is_some_and(|lo| s < lo) || v.max.is_some_and(|hi| s > hi) {
+                return Err(format!("{at}: start {s} is outside [min, max]"));
+            }
+            if v.ty == VarType::Integer && (s.fract() != 0.0 || s.abs() > f64::from(i32::MAX)) {
+                return Err(format!("{at}: Integer start {s} is not an i32"));
+            }
+        }
+        for dep in v.initial_dependencies.unwrap_or(&[]).iter().chain(v.output_dependencies) {
+            match table.iter().find(|d| d.name == *dep) {
+                Some(d) if d.is_settable() => {}
+                Some(_) => return Err(format!("{at}: dependency `{dep}` is not a parameter or input")),
+                None => return Err(format!("{at}: dependency `{dep}` is not a variable of this model")),
+            }
+        }
+        if v.causality != Causality::Output && (v.initial_dependencies.is_some() || !v.output_dependencies.is_empty()) {
+            return Err(format!("{at}: only outputs declare dependencies"));
+        }
+    }
+    Ok(())
 }

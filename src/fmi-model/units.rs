@@ -4,7 +4,7 @@
 //! Owns: the unit registry. Must not know any particular model; a model that uses a unit
 //! missing here fails the modelDescription generation with a message naming it.
 
-/// Exponents of the SI base units (and rad) plus factor and offset, as FMI 2.0 `BaseUnit`.
+/// Exponents of the SI base units (and rad) plus factor, as the `BaseUnit` of FMI 2.0 and 3.0.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct BaseUnit {
     /// kilogram
@@ -21,7 +21,7 @@ pub struct BaseUnit {
     pub factor: f64,
 }
 
-/// A display unit of a unit (FMI 2.0: value_in_display_unit = factor * value_in_unit).
+/// A display unit of a unit (FMI 2.0 and 3.0: value_in_display_unit = factor * value_in_unit).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct DisplayUnit {
     /// Name, e.g. `deg`.

@@ -1,17 +1,19 @@
-//! The contract between the generic FMI 2.0 layer and one model: static facts
-//! ([`ModelInfo`]), the variable table, and the equations ([`Model`]).
+//! The contract between the generic FMI layers (2.0: `csifoc-fmi2`, 3.0: `csifoc-fmi3`) and
+//! one model: static facts ([`ModelInfo`]), the variable table, and the equations
+//! ([`Model`]).
 //!
 //! Owns: the [`Model`] trait, [`ModelInfo`], log categories and [`StepLog`]. Must not know
-//! any particular model, nor anything of the C ABI.
+//! any particular model, any FMI version's calling sequence or description, nor anything of
+//! the C ABI.
 
 use std::borrow::Cow;
 
 use serde::Serialize;
 use serde::de::DeserializeOwned;
 
-use super::vars::{Values, VarDecl};
+use crate::vars::{Values, VarDecl};
 
-/// Default experiment written to modelDescription.xml.
+/// Default experiment written to modelDescription.xml (both FMI versions).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct DefaultExperiment {
     /// Start time [s].
@@ -120,7 +122,7 @@ impl StepLog {
 /// under a microsecond per internal step this bounds a call to about a second.
 pub const MAX_STEP_COST: f64 = 1e6;
 
-/// One model behind the generic FMI 2.0 Co-Simulation layer.
+/// One model behind the generic FMI Co-Simulation layers (2.0 and 3.0).
 ///
 /// The layer owns the [`Values`] of all variables (start values, what the importer set,
 /// the outputs the model wrote) and the calling sequence; the model only reads its
@@ -132,12 +134,19 @@ pub trait Model: Sized + Clone + Send + Serialize + DeserializeOwned + 'static {
     /// The variable table, in value-reference order (declared with `variables!`).
     fn variables() -> &'static [VarDecl];
 
-    /// The GUID of the model's modelDescription.xml ([`crate::description::guid`]). The
-    /// FMUs' models return the constant their build script computed from the same table
-    /// and info ([`crate::description::guid_of`]), so `fmi2Instantiate` renders nothing;
-    /// the default renders the description on every call (for models in tests).
-    fn guid() -> Cow<'static, str> {
-        Cow::Owned(crate::description::guid::<Self>())
+    /// The GUID of the model's FMI 2.0 modelDescription.xml (`csifoc_fmi2::description::guid`).
+    /// The FMUs' models return the constant their build script computed from the same table
+    /// and info (`csifoc_fmi2::description::guid_of`), so `fmi2Instantiate` renders nothing;
+    /// a model in a test returns `Cow::Owned(csifoc_fmi2::description::guid::<Self>())`.
+    fn guid() -> Cow<'static, str>;
+
+    /// The `instantiationToken` of the model's FMI 3.0 modelDescription.xml
+    /// (`csifoc_fmi3::description::instantiation_token`), derived like the GUID: the FMUs'
+    /// models return the constant their build script computed (`token_of`). The default, an
+    /// empty token, is for models that are never exported as FMI 3.0:
+    /// `fmi3InstantiateCoSimulation` refuses a model without a token, and says so.
+    fn instantiation_token() -> Cow<'static, str> {
+        Cow::Borrowed("")
     }
 
     /// Build the model from the parameter and input values at the end of

@@ -1,7 +1,9 @@
-//! The serialized FMU state format (`fmi2SerializeFMUstate` / `fmi2DeSerializeFMUstate`).
+//! The serialized FMU state format of both FMI layers (`fmi2SerializeFMUstate` /
+//! `fmi2DeSerializeFMUstate`, `fmi3SerializeFMUState` / `fmi3DeserializeFMUState`).
 //!
 //! Layout, all integers little-endian:
-//! `b"CSIFOCST"` | format version `u32` | GUID length `u16` | GUID bytes |
+//! `b"CSIFOCST"` | format version `u32` | GUID length `u16` | GUID bytes (FMI 3.0: the
+//! instantiation token) |
 //! payload length `u64` | payload (postcard of the instance snapshot) | SHA-256 of all
 //! preceding bytes (32 bytes).
 //!
