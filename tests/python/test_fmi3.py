@@ -44,7 +44,7 @@ def test_fmpy_validates_the_fmi3_archive(model_id):
     assert md.fmiVersion == "3.0"
     assert md.coSimulation.modelIdentifier == model_id
     assert md.modelExchange is None and md.scheduledExecution is None
-    assert md.coSimulation.canGetAndSetFMUState and md.coSimulation.canSerializeFMUState
+    assert md.coSimulation.canGetAndSetFMUstate and md.coSimulation.canSerializeFMUstate  # fmpy's names
     assert md.guid.startswith("{") and len(md.guid) == 38, md.guid
     md2 = read_model_description(str(fmu_dir() / f"{model_id}.fmu"))
     assert md.guid != md2.guid, "the instantiation token is not the 2.0 GUID"
@@ -54,7 +54,7 @@ def test_fmpy_validates_the_fmi3_archive(model_id):
     types3 = {"Float64": "Real", "Int32": "Integer", "Boolean": "Boolean"}
     assert [types3[v.type] for v in table3] == [v.type for v in md2.modelVariables]
     assert [v.name for v in md.modelVariables if v.causality == "independent"] == ["time"]
-    assert [v.name for v in md.outputs] == [v.name for v in md2.outputs]
+    assert [u.variable.name for u in md.outputs] == [u.variable.name for u in md2.outputs]
 
 
 @pytest.mark.parametrize("model_id", IDS)
