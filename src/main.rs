@@ -187,6 +187,13 @@ fn run(
     let mut package = None;
     let (mut sc, origin, text) = match &scenario {
         Some(p) if is_ssp(p) => {
+            if fmu_dir.is_some() {
+                return Err(format!(
+                    "--fmu-dir: {} carries its own FMUs and runs with them; leave out --fmu-dir",
+                    p.display()
+                )
+                .into());
+            }
             let pkg = SspSystem::open(&p.to_string_lossy(), ssp)?;
             if !quiet {
                 for (ssd, why) in &pkg.not_run {

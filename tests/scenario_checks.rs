@@ -332,3 +332,20 @@ fn explicit_connections_are_checked_against_the_fmus_before_the_run() {
     let e = check(&top("algorithm = \"jacobian\"")).unwrap_err().to_string();
     assert!(e.contains("gauss-seidel") && e.contains("jacobi"), "{e}");
 }
+
+#[test]
+fn the_ssp_options_of_run_are_refused_where_they_do_not_apply() {
+    let o = csifoc(&["run", "paper", "--step", "1e-3"]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("--step, --stop-time and --algorithm are for an SSP package"), "{}", stderr(&o));
+    let o = csifoc(&["run", "some.ssp", "--fmu-dir", "elsewhere"]);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("some.ssp carries its own FMUs and runs with them; leave out --fmu-dir"),
+        "{}",
+        stderr(&o)
+    );
+    let o = csifoc(&["run", "missing.ssp"]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).starts_with("error: missing.ssp: No such file"), "{}", stderr(&o));
+}
