@@ -340,11 +340,25 @@ pub fn run_opened(
     every_step: &[VarRef],
     progress: &mut dyn FnMut(&str, f64),
 ) -> Result<Vec<RunResult>, StudyError> {
+    run_opened_recording(scenario, refs, every_step, true, progress)
+}
+
+/// [`run_opened`]; with `trace = false` the outputs are not recorded at the output interval
+/// ([`RunResult::trace`] has only its `time` column): a study's run reads only what is
+/// recorded at every step.
+pub fn run_opened_recording(
+    scenario: &Scenario,
+    refs: &[(String, &Fmu)],
+    every_step: &[VarRef],
+    trace: bool,
+    progress: &mut dyn FnMut(&str, f64),
+) -> Result<Vec<RunResult>, StudyError> {
     // every name, where it is set and every value, before the first step (master::scenario)
     scenario.check(refs).map_err(|e| StudyError::Scenario(e.to_string()))?;
     let connections = connect_by_name(refs);
     let record: Vec<VarRef> = refs
         .iter()
+        .filter(|_| trace)
         .flat_map(|(n, f)| {
             f.md.variables
                 .iter()

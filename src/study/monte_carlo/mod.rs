@@ -132,9 +132,11 @@ pub fn run_case(
             _ => None,
         })
         .collect();
-    let mut runs = super::run_opened(&case, fmus, &finals, &mut |_, _| {})?;
+    // nothing here reads the trace at the output interval: only what is recorded every step
+    let mut runs = super::run_opened_recording(&case, fmus, &finals, false, &mut |_, _| {})?;
     let run = runs.remove(0);
-    let last = |name: &str| run.every_step.column(name).and_then(|c| c.last().copied());
+    let rows = &run.every_step;
+    let last = |name: &str| Some(rows.row(rows.len().checked_sub(1)?)[rows.column_index(name)?]);
     let pair = pair(&models);
     let mut values = BTreeMap::new();
     for q in &qs {
