@@ -14,42 +14,50 @@ use crate::vars::{Causality, VarDecl, VarType, Variability};
 /// and falls back to the declaration (and its messages) when a check fails.
 #[derive(Clone, Copy, Debug)]
 pub(super) struct SetRule {
-    ty: VarType,
-    /// A parameter or an input.
-    settable: bool,
-    /// A parameter that is not tunable: refused after initialization.
-    fixed: bool,
+    /// In which calls a value may be stored: bit [`SetRule::bit`]`(ty, after_init)` is set
+    /// when the variable is of type `ty`, a parameter or an input, and (after
+    /// initialization) not a fixed parameter.
+    admitted: u8,
     /// A tunable parameter: a value set after initialization goes to the model with the
     /// others ([`Model::retune`]).
     tunable: bool,
-    /// `min`, or −∞.
+    /// `min`, or the most negative finite number: `lo <= value` holds for no −∞ and no NaN.
     lo: f64,
-    /// `max`, or +∞.
+    /// `max`, or the largest finite number: `value <= hi` holds for no +∞ and no NaN.
     hi: f64,
 }
 
 impl SetRule {
     pub(super) fn of(d: &VarDecl) -> SetRule {
+        let fixed = d.causality == Causality::Parameter && d.variability != Variability::Tunable;
+        let mut admitted = 0;
+        if d.is_settable() {
+            admitted |= Self::bit(d.ty, false);
+            if !fixed {
+                admitted |= Self::bit(d.ty, true);
+            }
+        }
         SetRule {
-            ty: d.ty,
-            settable: d.is_settable(),
-            fixed: d.causality == Causality::Parameter && d.variability != Variability::Tunable,
+            admitted,
             tunable: d.causality == Causality::Parameter && d.variability == Variability::Tunable,
-            lo: d.min.unwrap_or(f64::NEG_INFINITY),
-            hi: d.max.unwrap_or(f64::INFINITY),
+            // a NaN bound stays NaN (it admits nothing, as the declaration's check)
+            lo: d.min.map_or(f64::MIN, |m| if m < f64::MIN { f64::MIN } else { m }),
+            hi: d.max.map_or(f64::MAX, |m| if m > f64::MAX { f64::MAX } else { m }),
         }
     }
 
+    /// The bit of a set of type `ty` before (`after_init` false) or after initialization.
+    #[inline]
+    fn bit(ty: VarType, after_init: bool) -> u8 {
+        1 << (2 * ty as u8 + u8::from(after_init))
+    }
+
     /// Whether `value` of type `ty` may be stored now (`after_init`: in StepComplete);
-    /// the same verdict as [`Instance::check_settable`] with the type check of `lookup`.
+    /// the same verdict as [`Instance::check_settable`] with the type check of `lookup`:
+    /// the range's finite ends refuse ±∞ and NaN, as `is_finite` does.
     #[inline]
     fn admits(&self, ty: VarType, value: f64, after_init: bool) -> bool {
-        self.ty == ty
-            && self.settable
-            && !(self.fixed && after_init)
-            && value.is_finite()
-            && value >= self.lo
-            && value <= self.hi
+        self.admitted & Self::bit(ty, after_init) != 0 && value >= self.lo && value <= self.hi
     }
 }
 
@@ -229,10 +237,17 @@ impl<M: Model> Instance<M> {
             self.outputs_current = false;
             let after_init = self.core.phase == Phase::StepComplete;
             let rules = &self.rules;
-            let admitted = vrs
-                .iter()
-                .enumerate()
-                .all(|(i, &vr)| rules.get(vr as usize).is_some_and(|r| r.admits(ty, value(i), after_init)));
+            // one pass: every value admitted, and whether any is a tunable parameter
+            let (mut admitted, mut tunable) = (true, false);
+            for (i, &vr) in vrs.iter().enumerate() {
+                match rules.get(vr as usize) {
+                    Some(r) => {
+                        admitted &= r.admits(ty, value(i), after_init);
+                        tunable |= r.tunable;
+                    }
+                    None => admitted = false,
+                }
+            }
             if !admitted {
                 // the declarations say which value was refused and why
                 for (i, &vr) in vrs.iter().enumerate() {
@@ -249,6 +264,7 @@ impl<M: Model> Instance<M> {
             // a tunable parameter that changes during the run goes to the model (one that is
             // set to the value it has, as importers do at every step, needs nothing)
             let retune = after_init
+                && tunable
                 && vrs.iter().enumerate().any(|(i, &vr)| {
                     rules.get(vr as usize).is_some_and(|r| r.tunable)
                         && self.core.values.get(vr as usize).to_bits() != stored(ty, value(i)).to_bits()
