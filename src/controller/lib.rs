@@ -518,10 +518,12 @@ impl Controller {
             self.r_fit.add(i_raw, v_raw);
         }
 
+        // Half a sample along the PLL's speed, e^{jω̂ T_s/2}: the estimator's and the
+        // observer's rotation (one sine and cosine for both).
+        let half_e = Cplx::expj(0.5 * self.pll.omega() * ts);
         // Measurement estimator (estimator): the control law sees its estimates.
         let (i, v, i_dc) = match est_gains!(self) {
             Some(g) => {
-                let half_e = Cplx::expj(0.5 * self.pll.omega() * ts);
                 let x = self.est.update(i_raw, v_raw, i_dc_raw, half_e, p.v_rect_est, g);
                 (x.i, x.v, x.i_dc)
             }
@@ -533,7 +535,7 @@ impl Controller {
         // synchronous frame, and the estimator's EMF turns with the PLL's own speed, a
         // loop its gains were not computed for (module doc of `estimator`).
         let obs_model = ObserverModel { r: self.r_used(), l: p.l_est, ts, a: self.derived.obs_a };
-        let e_hat = self.obs.update(i_raw, v_raw, self.pll.omega(), &obs_model);
+        let e_hat = self.obs.update_turned(i_raw, v_raw, half_e, &obs_model);
         let e_mag = e_hat.norm();
         // Tracking gains once sensorless: the narrower PLL and speed filter
         // (`pll_bandwidth_sensorless`, `speed_filter_bandwidth_sensorless`).

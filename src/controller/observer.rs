@@ -55,6 +55,12 @@ impl EmfObserver {
     /// One update with the samples `i` = `i_s,αβ`, `v` = `v_c,αβ` of this instant and the
     /// estimated electrical speed `omega_e` (rad/s). Returns `ê_αβ`.
     pub fn update(&mut self, i: Cplx, v: Cplx, omega_e: f64, m: &ObserverModel) -> Cplx {
+        self.update_turned(i, v, Cplx::expj(0.5 * omega_e * m.ts), m)
+    }
+
+    /// [`EmfObserver::update`] with the half-sample rotation `half` = e^{jω_e T_s/2} given
+    /// (the controller has it already, for the estimator).
+    pub fn update_turned(&mut self, i: Cplx, v: Cplx, half: Cplx, m: &ObserverModel) -> Cplx {
         if !self.primed {
             self.i_prev = i;
             self.v_prev = v;
@@ -68,7 +74,6 @@ impl EmfObserver {
         self.i_prev = i;
         self.v_prev = v;
         // Mid-point value advanced half a sample to instant k along the rotation e^{jωt}.
-        let half = Cplx::expj(0.5 * omega_e * m.ts);
         let e_meas = e_mid * half;
         // Synchronous-frame first-order low-pass: prediction by rotation, then correction.
         let pred = self.e_hat * (half * half);
