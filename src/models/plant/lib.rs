@@ -11,6 +11,7 @@
 use serde::{Deserialize, Serialize};
 
 use std::borrow::Cow;
+use std::cell::Cell;
 
 use csifoc_fmi2::{Model, ModelInfo, StepLog, Values, VarDecl};
 use csifoc_plant::{CableModel, InverterModel, Plant, PlantError, PlantInputs, PlantParams, RectifierModel};
@@ -27,6 +28,18 @@ pub const GUID: &str = include!(concat!(env!("OUT_DIR"), "/guid.rs"));
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct PlantModel {
     plant: Plant,
+    /// The last [`Model::step_cost`] of the plant's own parameters, with the `h`, `R_c` and
+    /// `T_break` it was counted for (the other parameters are fixed): the work bound is
+    /// checked before every step, and a master steps with one h. Derived, not state.
+    #[serde(skip)]
+    cost: Cell<Option<StepCost>>,
+}
+
+/// A step cost and the bits of the `h`, `R_c` and `T_break` it was counted for.
+#[derive(Clone, Copy, Debug)]
+struct StepCost {
+    key: [u64; 3],
+    cost: f64,
 }
 
 /// Whether the parameter values in `v` make a valid plant (the checks of the plant's
@@ -141,15 +154,24 @@ impl Model for PlantModel {
 
     fn initialize(values: &Values, _start_time: f64, _log: &mut StepLog) -> Result<Self, String> {
         let plant = Plant::new(params(values)?).map_err(|e| e.to_string())?;
-        Ok(PlantModel { plant })
+        Ok(PlantModel { plant, cost: Cell::new(None) })
     }
 
     /// Internal steps of a communication step ([`Plant::internal_steps`]; a step with a
     /// stick/slip or diode event adds a bounded number of short pieces), with the `R_c` and
     /// `T_break` the step will use.
     fn step_cost(&self, h: f64, values: &Values) -> f64 {
-        if !retuned(self.plant.params(), values) {
-            return self.plant.internal_steps(h) as f64;
+        let p = self.plant.params();
+        if !retuned(p, values) {
+            let key = [h.to_bits(), p.r_c.to_bits(), p.t_break.to_bits()];
+            if let Some(c) = self.cost.get()
+                && c.key == key
+            {
+                return c.cost;
+            }
+            let cost = self.plant.internal_steps(h) as f64;
+            self.cost.set(Some(StepCost { key, cost }));
+            return cost;
         }
         let next = tuned(self.plant.params(), values);
         match next.validate() {
