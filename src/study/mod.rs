@@ -284,15 +284,16 @@ fn metrics_of(s: &Scenario, fmus: &[(String, &Fmu)], variant: Option<&str>, trac
     let mut tl = timeline_of(s, fmus, variant)?;
     let (ci, cf, pi) = controller_and_plant(fmus)?;
     let col = |n: &str| trace.column(n);
+    let time = col("time");
     if let (Some(time), Some(mode), Some(t_align)) =
-        (col("time"), col(&format!("{ci}.mode")), start_value(s, ci, cf, "t_align", variant))
+        (&time, col(&format!("{ci}.mode")), start_value(s, ci, cf, "t_align", variant))
     {
-        let shift = timeline_shift(&time, &mode, t_align);
+        let shift = timeline_shift(time, &mode, t_align);
         tl.t_terminal2 += shift;
         tl.t_terminal3 += shift;
     }
     Some(startup_metrics(
-        &col("time")?,
+        &time?,
         &col(&format!("{pi}.speed"))?,
         &col(&format!("{pi}.i_d"))?,
         &col(&format!("{pi}.i_q"))?,
@@ -388,19 +389,19 @@ pub fn run_opened_recording(
         let ci = controller_and_plant(refs).map(|(c, _, p)| (c.to_string(), p.to_string()));
         let entered_terminal3 = ci
             .as_ref()
-            .and_then(|(c, _)| rec.every_step.column(&format!("{c}.mode")))
-            .is_some_and(|m| m.contains(&5.0));
+            .and_then(|(c, _)| rec.every_step.column_index(&format!("{c}.mode")))
+            .is_some_and(|m| rec.every_step.rows().any(|r| r[m] == 5.0));
         let startup_end = timeline
             .map_or(scenario.stop_time, |t| scenario.metrics.as_ref().and_then(|m| m.until).unwrap_or(t.t_terminal3));
-        let steps = match ci
-            .as_ref()
-            .and_then(|(_, p)| Some((rec.every_step.column("time")?, rec.every_step.column(&format!("{p}.speed"))?)))
-        {
-            Some((t, n)) => {
-                steps_of(scenario, refs, variant, startup_end).iter().map(|st| step_metrics(&t, &n, st)).collect()
-            }
-            None => Vec::new(),
-        };
+        // (the columns are copied only for a scenario with such steps)
+        let step_list = if ci.is_some() { steps_of(scenario, refs, variant, startup_end) } else { Vec::new() };
+        let steps =
+            match ci.as_ref().filter(|_| !step_list.is_empty()).and_then(|(_, p)| {
+                Some((rec.every_step.column("time")?, rec.every_step.column(&format!("{p}.speed"))?))
+            }) {
+                Some((t, n)) => step_list.iter().map(|st| step_metrics(&t, &n, st)).collect(),
+                None => Vec::new(),
+            };
         let overrides: Vec<(String, f64)> = scenario
             .config(variant, Vec::new(), Vec::new())
             .start_values
