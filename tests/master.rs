@@ -205,6 +205,26 @@ fn the_same_run_gives_the_same_trace() {
     assert_eq!(a[0].trace, b[0].trace);
 }
 
+/// The every-step recording, read with the connections' calls (`share_reads`), holds bit for
+/// bit what the trace's own calls read at the same communication points.
+#[test]
+fn the_every_step_recording_reads_what_the_trace_reads() {
+    let mut sc =
+        Scenario::load(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/paper.toml")).unwrap();
+    sc.variants.clear();
+    sc.stop_time = 0.2;
+    let run = &study::run(&sc, &packager::fmu_dir(), &mut |_, _| {}).unwrap()[0];
+    let (trace, dense) = (&run.trace, &run.every_step);
+    let every = dense.len() / trace.len();
+    assert!(every > 1 && trace.len() > 100, "{} trace rows, {} every-step rows", trace.len(), dense.len());
+    for (c, name) in dense.names.iter().enumerate() {
+        let Some(t) = trace.column_index(name) else { continue };
+        for k in 0..trace.len() {
+            assert_eq!(dense.row(k * every)[c].to_bits(), trace.row(k)[t].to_bits(), "{name} at row {k}");
+        }
+    }
+}
+
 #[test]
 fn identical_sources_give_byte_identical_fmu_archives() {
     use packager::Platform;

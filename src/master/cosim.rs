@@ -15,7 +15,8 @@
 //! output interval) is made before the first step, so the loop itself allocates nothing
 //! on the master side. The trace is one flat `Vec<f64>` with a row stride; variables
 //! needed at every communication point (the startup metrics) are recorded separately with
-//! [`CoSim::record_every_step`].
+//! [`CoSim::record_every_step`], read with the connections' calls where no set or step
+//! comes between (`share_reads`).
 //!
 //! Owns: [`CoSim`], [`Trace`], the start-value/connection/event plumbing. Must not know
 //! any model: everything goes through variable names of the modelDescriptions.
@@ -198,7 +199,8 @@ struct Slot {
 }
 
 /// Values of one type moved in one FMI call: from `vrs` of instance `inst` to `cols`, with
-/// the scratch buffers of the call made once, so a step allocates nothing.
+/// the scratch buffers of the call made once, so a step allocates nothing. `vrs` may go on
+/// past `cols`: those values are read for another batch ([`share_reads`]).
 struct Batch {
     inst: usize,
     ty: ScalarType,
@@ -207,11 +209,23 @@ struct Batch {
     reals: Vec<f64>,
     ints: Vec<i32>,
     bools: Vec<bool>,
+    /// Read by another batch's call ([`share_reads`]): that batch's index and where its
+    /// values for this one begin.
+    shared: Option<(usize, usize)>,
 }
 
 impl Batch {
     fn new(inst: usize, ty: ScalarType) -> Batch {
-        Batch { inst, ty, vrs: Vec::new(), cols: Vec::new(), reals: Vec::new(), ints: Vec::new(), bools: Vec::new() }
+        Batch {
+            inst,
+            ty,
+            vrs: Vec::new(),
+            cols: Vec::new(),
+            reals: Vec::new(),
+            ints: Vec::new(),
+            bools: Vec::new(),
+            shared: None,
+        }
     }
 
     fn one(s: Slot) -> Batch {
@@ -223,6 +237,11 @@ impl Batch {
 
     /// Size the scratch buffer of this batch's type.
     fn sized(mut self) -> Batch {
+        self.size_scratch();
+        self
+    }
+
+    fn size_scratch(&mut self) {
         let n = self.vrs.len();
         match self.ty {
             ScalarType::Real => self.reals = vec![0.0; n],
@@ -230,7 +249,44 @@ impl Batch {
             ScalarType::Boolean => self.bools = vec![false; n],
             ScalarType::String => {}
         }
-        self
+    }
+
+    /// Copy the values `src` read for this batch ([`Batch::shared`]) into `buf[cols[j]]`.
+    fn copy_shared(&self, src: &Batch, at: usize, buf: &mut [f64]) {
+        for (j, &c) in self.cols.iter().enumerate() {
+            buf[c] = match src.ty {
+                ScalarType::Real => src.reals[at + j],
+                ScalarType::Integer => f64::from(src.ints[at + j]),
+                ScalarType::Boolean => f64::from(u8::from(src.bools[at + j])),
+                ScalarType::String => f64::NAN,
+            };
+        }
+    }
+}
+
+/// Read what the every-step recording `dense` (read after instance `after` stepped) and the
+/// connections need of one instance with one FMI call where nothing sets or steps that
+/// instance between the two reads, so both see the same values: a variable of another
+/// instance with the connections into `after` (read just before it steps), and a variable of
+/// `after` itself with the connections into each later instance (read after the recording).
+fn share_reads(transfers: &mut [Option<Transfer>], dense: &mut Recorder, after: usize) {
+    for (x, rb) in dense.batches.iter_mut().enumerate() {
+        if rb.inst != after {
+            let Some(tr) = transfers[after].as_mut() else { continue };
+            if let Some((y, fb)) = tr.from.iter_mut().enumerate().find(|(_, f)| f.inst == rb.inst && f.ty == rb.ty) {
+                rb.shared = Some((y, fb.vrs.len()));
+                fb.vrs.extend_from_slice(&rb.vrs);
+                fb.size_scratch();
+            }
+        } else {
+            for tr in transfers[after + 1..].iter_mut().flatten() {
+                if let Some(fb) = tr.from.iter_mut().find(|f| f.inst == after && f.ty == rb.ty) {
+                    fb.shared = Some((x, rb.vrs.len()));
+                    rb.vrs.extend_from_slice(&fb.vrs);
+                }
+            }
+            rb.size_scratch();
+        }
     }
 }
 
@@ -492,6 +548,11 @@ impl<'a> CoSim<'a> {
                 FmuError::UnknownVariable("the scenario".into(), format!("record_after = {n} (not an instance)"))
             })?),
         };
+        if let Some(after) = record_after
+            && recorders[1].on
+        {
+            share_reads(&mut transfers, &mut recorders[1], after);
+        }
 
         for (b, v, what) in &mut starts {
             self.write(b, v, || format!("start value {what}"))?;
@@ -525,7 +586,7 @@ impl<'a> CoSim<'a> {
             if record_after.is_none() {
                 for r in &mut recorders {
                     if due(r) {
-                        self.read_row(t, r)?;
+                        self.read_row(t, r, None)?;
                     }
                 }
             }
@@ -535,7 +596,10 @@ impl<'a> CoSim<'a> {
             for (i, transfer) in transfers.iter_mut().enumerate() {
                 if let Some(tr) = transfer {
                     for b in &mut tr.from {
-                        self.read(b, &mut tr.buf)?;
+                        match b.shared {
+                            Some((x, at)) => b.copy_shared(&recorders[1].batches[x], at, &mut tr.buf),
+                            None => self.read(b, &mut tr.buf)?,
+                        }
                     }
                     for b in &mut tr.to {
                         self.write(b, &tr.buf, || format!("fmi2Set of the connected inputs at t = {t}"))?;
@@ -549,7 +613,7 @@ impl<'a> CoSim<'a> {
                 if record_after == Some(i) {
                     for r in &mut recorders {
                         if due(r) {
-                            self.read_row(t, r)?;
+                            self.read_row(t, r, transfer.as_ref())?;
                         }
                     }
                 }
@@ -567,11 +631,15 @@ impl<'a> CoSim<'a> {
     }
 
     /// Read one row at `t` into the recorder's trace (no allocation: the trace was
-    /// reserved for every row of the run).
-    fn read_row(&mut self, t: f64, r: &mut Recorder) -> Result<(), FmuError> {
+    /// reserved for every row of the run); `into` holds the connections just read into the
+    /// instance that stepped, whose calls read some of the row ([`share_reads`]).
+    fn read_row(&mut self, t: f64, r: &mut Recorder, into: Option<&Transfer>) -> Result<(), FmuError> {
         r.row[0] = t;
         for b in &mut r.batches {
-            self.read(b, &mut r.row)?;
+            match (b.shared, into) {
+                (Some((y, at)), Some(tr)) => b.copy_shared(&tr.from[y], at, &mut r.row),
+                _ => self.read(b, &mut r.row)?,
+            }
         }
         r.trace.push_row(&r.row);
         Ok(())
