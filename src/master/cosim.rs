@@ -165,7 +165,7 @@ impl Trace {
     /// A column by name.
     pub fn column(&self, name: &str) -> Option<Vec<f64>> {
         let i = self.column_index(name)?;
-        Some(self.rows().map(|r| r[i]).collect())
+        Some(self.data.iter().skip(i).step_by(self.stride()).copied().collect())
     }
 
     /// Write as CSV: a header with the names, then one line per row with every value in
@@ -253,13 +253,24 @@ impl Batch {
 
     /// Copy the values `src` read for this batch ([`Batch::shared`]) into `buf[cols[j]]`.
     fn copy_shared(&self, src: &Batch, at: usize, buf: &mut [f64]) {
-        for (j, &c) in self.cols.iter().enumerate() {
-            buf[c] = match src.ty {
-                ScalarType::Real => src.reals[at + j],
-                ScalarType::Integer => f64::from(src.ints[at + j]),
-                ScalarType::Boolean => f64::from(u8::from(src.bools[at + j])),
-                ScalarType::String => f64::NAN,
-            };
+        let n = self.cols.len();
+        match src.ty {
+            ScalarType::Real => {
+                for (v, &c) in src.reals[at..at + n].iter().zip(&self.cols) {
+                    buf[c] = *v;
+                }
+            }
+            ScalarType::Integer => {
+                for (v, &c) in src.ints[at..at + n].iter().zip(&self.cols) {
+                    buf[c] = f64::from(*v);
+                }
+            }
+            ScalarType::Boolean => {
+                for (v, &c) in src.bools[at..at + n].iter().zip(&self.cols) {
+                    buf[c] = f64::from(u8::from(*v));
+                }
+            }
+            ScalarType::String => {}
         }
     }
 }
