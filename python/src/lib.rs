@@ -204,6 +204,27 @@ fn opened(path: &Path) -> Result<Arc<Fmu>, String> {
     Ok(f)
 }
 
+/// The scenario and study [`study_case`] parsed last in this process, with the text and
+/// origin they were parsed from: a worker runs every draw of one study, and parsing it
+/// again for each cost about as much as 1 % of a run.
+type ParsedStudy = Arc<(Scenario, csifoc_master::study_table::Study)>;
+static PARSED: Mutex<Option<(String, String, ParsedStudy)>> = Mutex::new(None);
+
+fn parsed_study(text: &str, origin: &str) -> Result<ParsedStudy, String> {
+    let mut last = PARSED.lock().unwrap_or_else(|p| p.into_inner());
+    if let Some((t, o, p)) = last.as_ref()
+        && t == text
+        && o == origin
+    {
+        return Ok(p.clone());
+    }
+    let sc = Scenario::parse(text, origin).map_err(|e| e.to_string())?;
+    let study = sc.study().map_err(|e| e.to_string())?.ok_or_else(|| format!("{origin}: no [study] table"))?;
+    let p = Arc::new((sc, study));
+    *last = Some((text.to_string(), origin.to_string(), p.clone()));
+    Ok(p)
+}
+
 /// Close every FMU [`study_case`] opened in this process (their unpacked folders are
 /// removed). The runner calls it when a worker process exits; a later `study_case` opens
 /// them again.
@@ -230,9 +251,8 @@ fn study_case(
 ) -> PyResult<String> {
     let fail = |e: String| SimulationError::new_err(e);
     let values: Vec<ScalarValue> = values.iter().map(from_py).collect::<PyResult<_>>()?;
-    let sc = Scenario::parse(text, origin).map_err(|e| fail(e.to_string()))?;
-    let study =
-        sc.study().map_err(|e| fail(e.to_string()))?.ok_or_else(|| fail(format!("{origin}: no [study] table")))?;
+    let parsed = parsed_study(text, origin).map_err(fail)?;
+    let (sc, study) = &*parsed;
     let mut open = Vec::new();
     for inst in sc.fmus.keys() {
         let path = fmus.get(inst).ok_or_else(|| fail(format!("no FMU archive given for instance `{inst}`")))?;
@@ -241,7 +261,7 @@ fn study_case(
     let record = py
         .detach(|| {
             let refs: Vec<(String, &Fmu)> = open.iter().map(|(n, f)| (n.clone(), &**f)).collect();
-            monte_carlo::run_case(&sc, &study, index, &values, &refs)
+            monte_carlo::run_case(sc, study, index, &values, &refs)
         })
         .map_err(|e| fail(e.to_string()))?;
     serde_json::to_string(&record).map_err(|e| fail(e.to_string()))
