@@ -336,7 +336,8 @@ pub const CSIFOC_ANNOTATION: &str = "com.csifoc.scenario";
 /// csifoc's annotation of the root: what SSP 1.0 cannot say of the scenario and `csifoc run
 /// X.ssp` reads back (the trace's output interval, `record_after`, `[metrics]` and the
 /// timed events), so that the package runs there as the scenario file does. Other
-/// importers skip an annotation of a type they do not know (SSP 1.0 §2.5).
+/// importers skip an annotation of a type they do not know (SSP 1.0.1 §2.1.1: its content
+/// is the annotation type's own).
 fn run_annotation(scenario: &Scenario) -> String {
     let mut x = String::new();
     let _ = write!(
