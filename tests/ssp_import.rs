@@ -213,6 +213,23 @@ fn what_the_reader_does_not_support_is_refused_with_file_line_element_and_reason
         ),
         (ssd(&inline(&real("R_c", "-5"), ""), "", EXPERIMENT), "`plant.R_c`: -5 is outside the range of `R_c`"),
         (ssd(&inline(&real("R_cc", "5"), ""), "", EXPERIMENT), "has no variable `R_cc`"),
+        (
+            ssd(
+                &inline(r#"<ssv:Parameter name="R_c"><ssv:Real value="5" unit="mOhm"/></ssv:Parameter>"#, ""),
+                "",
+                EXPERIMENT,
+            ),
+            ":11: <ssv:Real>: unit=\"mOhm\": the FMU of `plant` declares `R_c` in `Ohm`; no unit is converted",
+        ),
+        (
+            ssd(
+                "",
+                r#"<ssd:Connections><ssd:Connection startElement="plant" startConnector="i_a" endElement="controller"
+            endConnector="speed_ref"/></ssd:Connections>"#,
+                EXPERIMENT,
+            ),
+            "the connection plant.i_a -> controller.speed_ref joins `A` to `rpm`, and no unit is converted here: set suppressUnitConversion",
+        ),
         (ssd("", "", EXPERIMENT).replace("</ssd:System>", "</ssd:Sys>"), ":13: <?xml>: not well-formed XML"),
         (
             ssd("", "", EXPERIMENT).replacen("?>", "?><!DOCTYPE x [<!ENTITY a \"b\">]>", 1),
@@ -258,4 +275,18 @@ fn a_variant_ssd_that_changes_the_structure_is_not_run_beside_the_default_and_sa
     );
     let alone = SspSystem::open(&format!("{p}#Longer.ssd"), &SspOptions::default()).unwrap();
     assert_eq!((alone.scenario().stop_time, alone.scenario().name.as_str()), (0.02, "v-Longer"));
+}
+
+#[test]
+fn a_value_in_the_fmus_unit_and_a_connection_that_suppresses_unit_conversion_are_taken() {
+    let dir = tempfile::tempdir().unwrap();
+    let values = inline(r#"<ssv:Parameter name="R_c"><ssv:Real value="5" unit="Ohm"/></ssv:Parameter>"#, "");
+    let conns = r#"<ssd:Connections><ssd:Connection startElement="plant" startConnector="speed" endElement="controller"
+        endConnector="speed_ref" suppressUnitConversion="true"><ssc:LinearTransformation factor="2"/></ssd:Connection>
+        <ssd:Connection startElement="plant" startConnector="i_a" endElement="controller" endConnector="i_a"
+        suppressUnitConversion="true"/></ssd:Connections>"#;
+    let p = package_with(dir.path(), &ssd(&values, conns, EXPERIMENT));
+    let pkg = SspSystem::open(&p, &SspOptions::default()).unwrap();
+    assert_eq!(pkg.scenario().parameters["plant"]["R_c"], ScalarValue::Float(5.0));
+    assert_eq!(pkg.scenario().connections.as_ref().map(Vec::len), Some(2));
 }

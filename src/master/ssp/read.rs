@@ -262,6 +262,8 @@ struct Link {
     to: (String, String),
     factor: Option<f64>,
     offset: Option<f64>,
+    /// `suppressUnitConversion="true"`: the value passes in its own unit.
+    raw_units: bool,
 }
 
 /// csifoc's own annotation.
@@ -285,6 +287,14 @@ struct AnnotatedEvent {
     every: Option<f64>,
 }
 
+/// The unit an `ssv:Real` gives its value in, and where.
+#[derive(Clone, Debug, PartialEq)]
+struct GivenUnit {
+    unit: String,
+    file: String,
+    line: usize,
+}
+
 /// One SSD as read: everything a run of it needs.
 #[derive(Clone, Debug, PartialEq)]
 struct System {
@@ -292,8 +302,8 @@ struct System {
     description: String,
     components: Vec<Component>,
     links: Vec<Link>,
-    /// (component, variable, value) in the order they apply.
-    values: Vec<(String, String, Value)>,
+    /// (component, variable, value, its unit if given) in the order they apply.
+    values: Vec<(String, String, Value, Option<GivenUnit>)>,
     start: Option<f64>,
     stop: Option<f64>,
     step: Option<f64>,
@@ -543,8 +553,8 @@ fn system(
             }
             let entry = entry_of(d, e, d.need(e, "source")?)?;
             if let Some(b) = e.first(SSD, "ParameterBindings") {
-                for (var, v) in bindings(d, b, load)? {
-                    out.values.push((name.clone(), var, v));
+                for (var, v, unit) in bindings(d, b, load)? {
+                    out.values.push((name.clone(), var, v, unit));
                 }
             }
             out.components.push(Component { name, entry });
@@ -557,13 +567,13 @@ fn system(
         system_values = bindings(d, b, load)?;
     }
     // the system's bindings, hierarchical names `component.variable`, over the components'
-    for (name, v) in system_values {
+    for (name, v, unit) in system_values {
         let Some(c) = out.components.iter().find(|c| name.starts_with(&format!("{}.", c.name))) else {
             // SSP 1.0.1 §5.2.3: a value that names nothing in the system is ignored
             continue;
         };
         let var = name[c.name.len() + 1..].to_string();
-        out.values.push((c.name.clone(), var, v));
+        out.values.push((c.name.clone(), var, v, unit));
     }
     if let Some(conns) = sys.first(SSD, "Connections") {
         for c in conns.all(SSD, "Connection") {
@@ -583,6 +593,7 @@ fn system(
                 to: (ee.to_string(), d.need(c, "endConnector")?.to_string()),
                 factor: None,
                 offset: None,
+                raw_units: c.attr("suppressUnitConversion") == Some("true"),
             };
             for t in &c.children {
                 if t.is(SSC, "LinearTransformation") {
@@ -635,7 +646,7 @@ fn bindings(
     d: &Doc,
     b: &Node,
     load: &mut dyn FnMut(&str, &Node, &Doc) -> Result<Doc, SspImportError>,
-) -> Result<Vec<(String, Value)>, SspImportError> {
+) -> Result<Vec<(String, Value, Option<GivenUnit>)>, SspImportError> {
     let mut out = Vec::new();
     for pb in b.all(SSD, "ParameterBinding") {
         let ty = pb.attr("type").unwrap_or("application/x-ssp-parameter-set");
@@ -688,7 +699,12 @@ fn bindings(
                     return Err(doc.err(v, format!("a {other} parameter is not supported (Real, Integer, Boolean)")));
                 }
             };
-            out.push((name, value));
+            let unit = v.attr("unit").filter(|_| v.name == "Real").map(|u| GivenUnit {
+                unit: u.to_string(),
+                file: doc.file.clone(),
+                line: v.line,
+            });
+            out.push((name, value, unit));
         }
     }
     Ok(out)
@@ -727,6 +743,41 @@ fn to_scenario(
     let type_of = |inst: &str, var: &str| {
         models.iter().find(|(n, _)| n == inst).and_then(|(_, m)| m.variables.iter().find(|v| v.name == var))
     };
+    // csifoc converts no units: a value or a connection across two units is refused
+    for (inst, var, _, given) in main.values.iter().chain(variants.iter().flat_map(|(_, v)| v.values.iter())) {
+        if let (Some(g), Some(v)) = (given, type_of(inst, var))
+            && v.unit.as_deref() != Some(g.unit.as_str())
+        {
+            return Err(SspImportError::At {
+                file: g.file.clone(),
+                line: g.line,
+                element: "ssv:Real".into(),
+                reason: format!(
+                    "unit=\"{}\": the FMU of `{inst}` declares `{var}` in {}; no unit is converted: give the value \
+                     in the FMU's unit",
+                    g.unit,
+                    v.unit.as_deref().map_or("no unit".to_string(), |u| format!("`{u}`"))
+                ),
+            });
+        }
+    }
+    for l in &main.links {
+        let (Some(a), Some(b)) = (type_of(&l.from.0, &l.from.1), type_of(&l.to.0, &l.to.1)) else { continue };
+        if let (Some(ua), Some(ub)) = (&a.unit, &b.unit)
+            && ua != ub
+            && !l.raw_units
+        {
+            return Err(SspImportError::Archive {
+                file: origin.into(),
+                reason: format!(
+                    "the connection {}.{} -> {}.{} joins `{ua}` to `{ub}`, and no unit is converted here: set \
+                     suppressUnitConversion=\"true\" on it (with an ssc:LinearTransformation that converts, if one \
+                     is needed)",
+                    l.from.0, l.from.1, l.to.0, l.to.1
+                ),
+            });
+        }
+    }
     let mut t = toml::Table::new();
     t.insert("name".into(), name.into());
     let description = if main.description.is_empty() { main.name.clone() } else { main.description.clone() };
@@ -759,7 +810,7 @@ fn to_scenario(
     }
     t.insert("fmus".into(), f.into());
     let mut params = toml::Table::new();
-    for (inst, var, v) in &main.values {
+    for (inst, var, v, _) in &main.values {
         let ty = type_of(inst, var).map_or(ScalarType::Real, |x| x.ty);
         let table = params.entry(inst.clone()).or_insert_with(|| toml::Table::new().into());
         if let Some(tb) = table.as_table_mut() {
@@ -791,8 +842,8 @@ fn to_scenario(
         // the variant's values over the default's; a value the default binds and the
         // variant does not is the FMU's start value in the variant
         let mut sets = toml::Table::new();
-        for (inst, var, _) in &main.values {
-            if !v.values.iter().any(|(i, x, _)| i == inst && x == var)
+        for (inst, var, _, _) in &main.values {
+            if !v.values.iter().any(|(i, x, _, _)| i == inst && x == var)
                 && let Some(var_md) = type_of(inst, var)
                 && let Some(start) = &var_md.start
             {
@@ -804,7 +855,7 @@ fn to_scenario(
                 sets.insert(format!("{inst}.{var}"), typed(var_md.ty, &value));
             }
         }
-        for (inst, var, val) in &v.values {
+        for (inst, var, val, _) in &v.values {
             let ty = type_of(inst, var).map_or(ScalarType::Real, |x| x.ty);
             sets.insert(format!("{inst}.{var}"), typed(ty, val));
         }
